@@ -1,0 +1,93 @@
+"""The 6-DOF "active wrist" of Hao & Merlet (2005), sections 2 and 9.
+
+Six legs of fixed length l join the mobile platform (ball joints on a circle of radius r) to U-joints
+that linear actuators move vertically on the base (attachment points on a circle of radius R). The
+actuated coordinate rho_i of leg i is the height of its U-joint, within [0, s].
+
+Design parameters P = (R, r, alpha, beta, l, s); pose parameters Q = (x, y, z_r, phi1, phi2, phi3), the
+platform centre C = (x, y, z_n + z_r) and the rotation Rz(phi3) Ry(phi2) Rx(phi1). Angles in radians.
+
+Table 1 of our copy of the paper is garbled: the ranges below are as section 9 and Table 1 read; the
+epsilons (R 10, r 10, alpha 2.8 deg, beta 2.8 deg, l 100, s 100) are our best reading of its last row.
+"""
+import sympy as sp
+
+from generator import Architecture
+
+R, r, alpha, beta, l, s = sp.symbols("R r alpha beta l s", positive=True)
+x, y, z_r, phi1, phi2, phi3 = sp.symbols("x y z_r phi1 phi2 phi3", real=True)
+
+
+def rotation(phi1, phi2, phi3):
+    """Rz(phi3) Ry(phi2) Rx(phi1)."""
+    rx = sp.Matrix([[1, 0, 0], [0, sp.cos(phi1), -sp.sin(phi1)], [0, sp.sin(phi1), sp.cos(phi1)]])
+    ry = sp.Matrix([[sp.cos(phi2), 0, sp.sin(phi2)], [0, 1, 0], [-sp.sin(phi2), 0, sp.cos(phi2)]])
+    rz = sp.Matrix([[sp.cos(phi3), -sp.sin(phi3), 0], [sp.sin(phi3), sp.cos(phi3), 0], [0, 0, 1]])
+    return rz * ry * rx
+
+
+def base_angle(i):
+    """theta_i: legs 2k and 2k+1 sit at 2*pi*k/3 -+ alpha."""
+    k = i // 2
+    return 2 * sp.pi * k / 3 - alpha if i % 2 == 0 else 2 * sp.pi * k / 3 + alpha
+
+
+def platform_angle(i):
+    """psi_i: 2*pi*k/3 - pi/3 + beta (i even), 2*pi*k/3 + pi/3 - beta (i odd)."""
+    k = i // 2
+    if i % 2 == 0:
+        return 2 * sp.pi * k / 3 - sp.pi / 3 + beta
+    return 2 * sp.pi * k / 3 + sp.pi / 3 - beta
+
+
+# Nominal height, equation (2): z of C when every actuator is at mid-stroke s/2.
+gamma = sp.pi / 3 - alpha - beta
+z_n = s / 2 + sp.sqrt(l**2 - R**2 - r**2 + 2 * R * r * sp.cos(gamma))
+
+rot = rotation(phi1, phi2, phi3)
+centre = sp.Matrix([x, y, z_n + z_r])
+
+rho = []       # actuated coordinates rho_i(P, Q), equation (8)
+reach = []     # l^2 - d_x^2 - d_y^2: the leg can be assembled when >= 0
+for i in range(6):
+    a = sp.Matrix([R * sp.cos(base_angle(i)), R * sp.sin(base_angle(i)), 0])
+    b = sp.Matrix([r * sp.cos(platform_angle(i)), r * sp.sin(platform_angle(i)), 0])
+    d = centre + rot * b - a
+    reach.append(l**2 - d[0] ** 2 - d[1] ** 2)
+    rho.append(d[2] - sp.sqrt(reach[-1]))
+
+constraints = {}
+for i in range(6):
+    constraints[f"rho{i}_min"] = rho[i] >= 0            # equation (9): 0 <= rho_i
+    constraints[f"rho{i}_max"] = rho[i] <= s            #               rho_i <= s
+    constraints[f"leg{i}_assembly"] = reach[i] >= 0     # the square root of equation (8) is real
+
+checkpoints = [
+    {x: vx, y: vy, z_r: vz, phi1: -sp.pi / 9, phi2: -sp.pi / 9, phi3: -sp.pi / 6}
+    for vx in (-100, 100) for vy in (-100, 100) for vz in (-500, 500)
+]
+
+architecture = Architecture(
+    name="active_wrist",
+    description="Hao & Merlet 2005: 6-DOF active wrist, vertical actuators (section 2, example of section 9)",
+    design={
+        R: (500, 550),
+        r: (130, 180),
+        alpha: (sp.rad(10), sp.rad(30)),
+        beta: (sp.rad(10), sp.rad(30)),
+        l: (500, 1200),
+        s: (1400, 2200),
+    },
+    epsilon={R: 10, r: 10, alpha: sp.rad(sp.Rational(28, 10)), beta: sp.rad(sp.Rational(28, 10)),
+             l: 100, s: 100},
+    pose={
+        x: (-100, 100),
+        y: (-100, 100),
+        z_r: (-500, 500),
+        phi1: (-sp.pi / 9, sp.pi / 9),
+        phi2: (-sp.pi / 9, sp.pi / 9),
+        phi3: (-sp.pi / 6, sp.pi / 6),
+    },
+    constraints=constraints,
+    checkpoints=checkpoints,
+)

@@ -1,0 +1,76 @@
+"""Evaluator throughput on the active wrist: interval enclosures vs double-precision point values.
+
+Prints ns per (design box, pose box) pair for batches of random box pairs inside APB x workspace, for
+the interval evaluator (enclosures + status of all 18 constraints) and for the point evaluator generated
+from the same program, and their ratio. Figures, not a timed test: run `make bench`.
+
+    python benchmarks/bench_evaluator.py [--pairs 100000] [--repeat 7] [--seed 1]
+"""
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+
+import numpy as np
+
+from generator import compile_architecture, load_architecture
+
+
+def random_pairs(module, n: int, rng: np.random.Generator):
+    """n random sub-boxes of the APB and of the workspace, of relative widths from 1e-4 to 1/2."""
+    def boxes(params):
+        lo = np.array([p["lo"] for p in params])
+        hi = np.array([p["hi"] for p in params])
+        width = (hi - lo) * 10.0 ** rng.uniform(-4, np.log10(0.5), size=(n, len(params)))
+        a = lo + rng.uniform(size=(n, len(params))) * (hi - lo - width)
+        return a, a + width
+    return (*boxes(module.meta["design"]), *boxes(module.meta["pose"]))
+
+
+def best_of(fn, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t)
+    return min(times)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--pairs", type=int, default=100_000)
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+
+    module = compile_architecture(load_architecture("active_wrist"))
+    rng = np.random.default_rng(args.seed)
+    n = args.pairs
+    plo, phi, qlo, qhi = (np.ascontiguousarray(a.T) for a in random_pairs(module, n, rng))
+    pmid, qmid = np.ascontiguousarray((plo + phi) / 2), np.ascontiguousarray((qlo + qhi) / 2)
+    g = np.empty((module.n_constraints, n))
+
+    interval_full = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n), args.repeat)
+    interval_cls = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n, enclosures=False,
+                                                       status=False), args.repeat)
+    point = best_of(lambda: module.point_soa(pmid, qmid, g, n=n), args.repeat)
+    ev = module.evaluate_soa(plo, phi, qlo, qhi, n=n)
+    share = {k: float(np.mean(ev.pair == v)) for k, v in (("violated", -1), ("undecided", 0), ("satisfied", 1))}
+
+    ns = lambda s: s / n * 1e9  # noqa: E731
+    print(f"active wrist: {module.n_constraints} constraints, {module.meta['operations']} operations, "
+          f"{n} random box pairs, best of {args.repeat}, seed {args.seed}")
+    print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
+    print(f"  interval, enclosures + status : {ns(interval_full):8.1f} ns/pair  "
+          f"({n / interval_full / 1e6:.2f} M pairs/s)")
+    print(f"  interval, classification only : {ns(interval_cls):8.1f} ns/pair  "
+          f"({n / interval_cls / 1e6:.2f} M pairs/s)")
+    print(f"  point (double, same program)  : {ns(point):8.1f} ns/pair")
+    print(f"  ratio interval / point        : {interval_cls / point:8.2f} (classification only), "
+          f"{interval_full / point:.2f} (with enclosures)")
+    print("  pairs: " + ", ".join(f"{k} {v:.1%}" for k, v in share.items()))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,319 @@
+"""The `Architecture` a user writes in a sympy file, validated on construction.
+
+An architecture is the paper's triple (P, Q, T): design parameters with their allowed box (APB) and
+epsilon, pose parameters with their workspace box, and constraints T(P, Q) <= 0. Everything is checked
+here, before any code is generated; each problem raises an `ArchitectureError` naming the item.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import sympy
+from sympy.core.relational import Relational
+
+from .constants import NotAConstantError, enclose
+from .errors import ArchitectureError
+from .lowering import find_unsupported
+
+_NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
+_KIND_DESIGN, _KIND_POSE, _KIND_MIXED = "design", "pose", "mixed"
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One design or pose parameter and its range.
+
+    `lo`, `hi` are doubles: rounded inward for design ranges (no design outside the allowed box is
+    ever examined) and outward for pose ranges (the box always covers the exact workspace).
+    """
+
+    symbol: sympy.Symbol
+    kind: str
+    exact_lo: sympy.Expr
+    exact_hi: sympy.Expr
+    lo: float
+    hi: float
+    epsilon: float | None = None
+
+    @property
+    def name(self) -> str:
+        return self.symbol.name
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """A compulsory constraint in the normal form g <= 0 (g < 0 when `strict`).
+
+    `kind` says which parameters g depends on: "design", "pose" (a workspace shape) or "mixed".
+    """
+
+    name: str
+    source: Any
+    g: sympy.Expr
+    strict: bool
+    kind: str
+
+    @property
+    def text(self) -> str:
+        return str(self.source)
+
+
+@dataclass(frozen=True)
+class Checkpoint:
+    """A named pose: exact values and their double enclosures, in the order of the pose parameters."""
+
+    name: str
+    exact: tuple[sympy.Expr, ...]
+    lo: tuple[float, ...]
+    hi: tuple[float, ...]
+
+
+class Architecture:
+    """A mechanism to design: build one at module level of an architecture file.
+
+    >>> R, r = sympy.symbols("R r"); x = sympy.Symbol("x")
+    >>> Architecture(name="toy", design={R: (1, 2), r: (0, 1)}, epsilon={R: 0.1, r: 0.1},
+    ...              pose={x: (-1, 1)}, constraints={"reach": x**2 + r <= R})
+    Architecture('toy', design=[R, r], pose=[x], constraints=['reach'])
+    """
+
+    def __init__(self, *, name: str, design: Mapping, epsilon: Mapping, pose: Mapping,
+                 constraints: Mapping, checkpoints=None, description: str = ""):
+        self.name = _check_name(name)
+        self.description = str(description)
+        self.design = _parameters(design, _KIND_DESIGN)
+        self.pose = _parameters(pose, _KIND_POSE, allow_empty=True)
+        self._check_disjoint()
+        self.design = _with_epsilon(self.design, epsilon)
+        self.constraints = _constraints(constraints, self.design, self.pose)
+        self.checkpoints = _checkpoints(checkpoints, self.pose)
+        # Set by the loader: where the architecture came from.
+        self.file: str | None = None
+        self.source_sha256: str | None = None
+
+    # -- convenience views ------------------------------------------------------------------
+    @property
+    def design_symbols(self) -> list[sympy.Symbol]:
+        return [p.symbol for p in self.design]
+
+    @property
+    def pose_symbols(self) -> list[sympy.Symbol]:
+        return [p.symbol for p in self.pose]
+
+    @property
+    def design_names(self) -> list[str]:
+        return [p.name for p in self.design]
+
+    @property
+    def pose_names(self) -> list[str]:
+        return [p.name for p in self.pose]
+
+    @property
+    def constraint_names(self) -> list[str]:
+        return [c.name for c in self.constraints]
+
+    def constraint(self, name: str) -> Constraint:
+        for c in self.constraints:
+            if c.name == name:
+                return c
+        raise KeyError(name)
+
+    def __repr__(self) -> str:
+        return (f"Architecture({self.name!r}, design={self.design_symbols}, pose={self.pose_symbols}, "
+                f"constraints={self.constraint_names})")
+
+    def _check_disjoint(self) -> None:
+        design = set(self.design_symbols)
+        for p in self.pose:
+            if p.symbol in design:
+                raise ArchitectureError("declared both as a design and as a pose parameter",
+                                        item=f"symbol '{p.name}'")
+
+
+# -- validation helpers ----------------------------------------------------------------------
+def _check_name(name: Any) -> str:
+    if not isinstance(name, str) or not _NAME.match(name):
+        raise ArchitectureError("must be a string of letters, digits, '_' or '-' starting with a letter "
+                                f"(it names the build folder), not {name!r}", item="name")
+    return name
+
+
+def _number(value: Any, item: str) -> sympy.Expr:
+    """An exact finite real number from a Python or sympy number (strings are refused)."""
+    if isinstance(value, (str, bytes)) or isinstance(value, bool):
+        raise ArchitectureError(f"{value!r} is not a number", item=item)
+    try:
+        number = sympy.sympify(value, strict=True)
+    except (sympy.SympifyError, TypeError, ValueError):
+        raise ArchitectureError(f"{value!r} is not a number", item=item) from None
+    if not isinstance(number, sympy.Expr) or number.free_symbols:
+        raise ArchitectureError(f"{value!r} is not a constant number", item=item)
+    try:
+        enclose(number)
+    except NotAConstantError as exc:
+        raise ArchitectureError(f"{value!r} is not a finite real number ({exc})", item=item) from None
+    return number
+
+
+def _compare(a: sympy.Expr, b: sympy.Expr) -> int:
+    """Sign of a - b, decided exactly when possible."""
+    diff = a - b
+    if diff.is_zero:
+        return 0
+    if diff.is_positive:
+        return 1
+    if diff.is_negative:
+        return -1
+    lo, hi = enclose(diff)
+    if lo > 0:
+        return 1
+    if hi < 0:
+        return -1
+    return 0
+
+
+def _parameters(ranges: Any, kind: str, allow_empty: bool = False) -> list[Parameter]:
+    if not isinstance(ranges, Mapping):
+        raise ArchitectureError(f"must be a dict {{symbol: (lo, hi)}}, not {type(ranges).__name__}",
+                                item=kind)
+    if not ranges and not allow_empty:
+        raise ArchitectureError("declares no parameter", item=kind)
+    params = []
+    for symbol, rng in ranges.items():
+        if not isinstance(symbol, sympy.Symbol):
+            raise ArchitectureError(f"keys must be sympy symbols, not {symbol!r}", item=kind)
+        item = f"{kind} range of '{symbol.name}'"
+        if not isinstance(rng, (tuple, list)) or len(rng) != 2:
+            raise ArchitectureError(f"must be a pair (lo, hi), not {rng!r}", item=item)
+        lo, hi = (_number(v, item) for v in rng)
+        order = _compare(lo, hi)
+        if order > 0:
+            raise ArchitectureError(f"reversed: lower bound {lo} > upper bound {hi}", item=item)
+        if order == 0:
+            raise ArchitectureError(f"empty: lower bound {lo} equals upper bound {hi} "
+                                    "(write a constant instead of a parameter)", item=item)
+        if kind == _KIND_DESIGN:  # inward: only allowed designs are examined
+            dlo, dhi = enclose(lo)[1], enclose(hi)[0]
+        else:  # outward: the box covers the whole workspace
+            dlo, dhi = enclose(lo)[0], enclose(hi)[1]
+        if not dlo < dhi:
+            raise ArchitectureError(f"narrower than a double can represent: [{lo}, {hi}]", item=item)
+        params.append(Parameter(symbol, kind, lo, hi, dlo, dhi))
+    return params
+
+
+def _with_epsilon(design: list[Parameter], epsilon: Any) -> list[Parameter]:
+    if not isinstance(epsilon, Mapping):
+        raise ArchitectureError(f"must be a dict {{symbol: eps}}, not {type(epsilon).__name__}",
+                                item="epsilon")
+    names = {p.symbol for p in design}
+    for symbol in epsilon:
+        if symbol not in names:
+            label = symbol.name if isinstance(symbol, sympy.Symbol) else repr(symbol)
+            raise ArchitectureError("is not a design parameter", item=f"epsilon of '{label}'")
+    out = []
+    for p in design:
+        item = f"epsilon of '{p.name}'"
+        if p.symbol not in epsilon:
+            raise ArchitectureError("missing: every design parameter needs its epsilon "
+                                    "(twice the manufacturing tolerance)", item=item)
+        eps = _number(epsilon[p.symbol], item)
+        value = enclose(eps)[0]
+        if not value > 0:
+            raise ArchitectureError(f"must be > 0, not {eps}", item=item)
+        out.append(Parameter(p.symbol, p.kind, p.exact_lo, p.exact_hi, p.lo, p.hi, value))
+    return out
+
+
+def _normal_form(name: str, relation: Any) -> tuple[sympy.Expr, bool]:
+    """(g, strict) with the constraint meaning g <= 0, or g < 0 when strict."""
+    item = f"constraint '{name}'"
+    if isinstance(relation, (bool, sympy.logic.boolalg.BooleanAtom)):
+        raise ArchitectureError(f"is always {bool(relation)}: sympy decided the relation when it was "
+                                "written (it has no symbol left)", item=item)
+    if isinstance(relation, Relational):
+        if isinstance(relation, (sympy.Eq, sympy.Ne)):
+            raise ArchitectureError(f"{relation} is an (in)equality: interval bisection cannot certify "
+                                    "it; write it as inequalities (<=, >=, <, >)", item=item)
+        lhs, rhs = relation.lhs, relation.rhs
+        if isinstance(relation, (sympy.LessThan, sympy.StrictLessThan)):
+            g = lhs - rhs
+        else:
+            g = rhs - lhs
+        return g, isinstance(relation, (sympy.StrictLessThan, sympy.StrictGreaterThan))
+    if isinstance(relation, sympy.Expr):
+        return relation, False
+    raise ArchitectureError(f"is neither a sympy relational (a <= b) nor an expression (meaning "
+                            f"expr <= 0): got {type(relation).__name__} {relation!r}", item=item)
+
+
+def _constraints(constraints: Any, design: list[Parameter], pose: list[Parameter]) -> list[Constraint]:
+    if not isinstance(constraints, Mapping):
+        raise ArchitectureError("must be a dict {'name': relation}", item="constraints")
+    if not constraints:
+        raise ArchitectureError("declares no constraint", item="constraints")
+    design_syms = {p.symbol for p in design}
+    pose_syms = {p.symbol for p in pose}
+    out = []
+    for name, relation in constraints.items():
+        if not isinstance(name, str) or not name.strip() or "\n" in name:
+            raise ArchitectureError(f"constraint names must be non-empty one-line strings, not {name!r}",
+                                    item="constraints")
+        item = f"constraint '{name}'"
+        g, strict = _normal_form(name, relation)
+        if g.has(sympy.I) or g.has(sympy.zoo) or g.has(sympy.nan) or g.has(sympy.oo):
+            raise ArchitectureError(f"contains a non-real or infinite constant: {relation}", item=item)
+        symbols = g.free_symbols
+        for s in sorted(symbols, key=lambda s: s.name):
+            if s not in design_syms and s not in pose_syms:
+                raise ArchitectureError(f"uses symbol '{s.name}', which is neither a design nor a pose "
+                                        "parameter", item=item)
+        if not symbols:
+            raise ArchitectureError(f"{relation} uses no parameter", item=item)
+        bad = find_unsupported(g)
+        if bad is not None:
+            node, why = bad
+            raise ArchitectureError(f"{why}: {node}", item=item)
+        uses_design = bool(symbols & design_syms)
+        uses_pose = bool(symbols & pose_syms)
+        kind = _KIND_MIXED if uses_design and uses_pose else (_KIND_DESIGN if uses_design else _KIND_POSE)
+        out.append(Constraint(name, relation, g, strict, kind))
+    return out
+
+
+def _checkpoints(checkpoints: Any, pose: list[Parameter]) -> list[Checkpoint]:
+    if checkpoints is None:
+        return []
+    if isinstance(checkpoints, Mapping):
+        named = list(checkpoints.items())
+    elif isinstance(checkpoints, (list, tuple)):
+        named = [(f"M{i + 1}", point) for i, point in enumerate(checkpoints)]
+    else:
+        raise ArchitectureError("must be a list of {symbol: value} dicts or a dict of them by name",
+                                item="checkpoints")
+    out = []
+    for label, point in named:
+        item = f"checkpoint '{label}'"
+        if not isinstance(point, Mapping):
+            raise ArchitectureError(f"must be a dict {{symbol: value}}, not {point!r}", item=item)
+        pose_syms = [p.symbol for p in pose]
+        for s in point:
+            if s not in pose_syms:
+                label_s = s.name if isinstance(s, sympy.Symbol) else repr(s)
+                raise ArchitectureError(f"'{label_s}' is not a pose parameter", item=item)
+        exact, lo, hi = [], [], []
+        for p in pose:
+            if p.symbol not in point:
+                raise ArchitectureError(f"gives no value for '{p.name}'", item=item)
+            v = _number(point[p.symbol], f"{item}, '{p.name}'")
+            if _compare(v, p.exact_lo) < 0 or _compare(v, p.exact_hi) > 0:
+                raise ArchitectureError(f"'{p.name}' = {v} lies outside the workspace range "
+                                        f"[{p.exact_lo}, {p.exact_hi}]", item=item)
+            a, b = enclose(v)
+            exact.append(v)
+            lo.append(a)
+            hi.append(b)
+        out.append(Checkpoint(str(label), tuple(exact), tuple(lo), tuple(hi)))
+    return out

@@ -1,0 +1,314 @@
+"""Lowering: sympy expressions -> a straight-line program of interval operations.
+
+Every operation of the program is one call of the interval runtime (`templates/ivruntime.h.j2`) with one
+result, so the C can be printed one operation a line, and the same program can be printed again as a
+double-precision point evaluator. The printer dispatches on the class MRO of each sympy node
+(`_lower_<Class>`); a node without a handler is an error naming the constraint and the sub-expression,
+never a silent fallback.
+
+Choices that matter for tight enclosures: x**2 is `sqr` (never x*x), x**n a dedicated integer power,
+x**(1/2) is `sqrt`, x**-1 an inverse, a/b a single division; sin(u) and cos(u) of the same u share one
+`sincos`; every constant sub-expression (1/3, pi/9, sqrt(2)) becomes one outward-rounded enclosure.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from fractions import Fraction
+
+import sympy
+
+from .constants import NotAConstantError, enclose, nearest
+from .errors import UnsupportedExpressionError
+
+# Functions of one argument printed as a runtime call; those with a domain take a flag argument.
+UNARY = {
+    sympy.exp: "exp",
+    sympy.log: "log",
+    sympy.sin: "sin",
+    sympy.cos: "cos",
+    sympy.tan: "tan",
+    sympy.asin: "asin",
+    sympy.acos: "acos",
+    sympy.atan: "atan",
+    sympy.Abs: "abs",
+}
+# Runtime functions that may be undefined on part of their argument (they set a domain flag).
+DOMAIN_FUNCS = frozenset({"sqrt", "log", "asin", "acos", "tan", "inv", "div", "powr"})
+SUPPORTED = ("+ - * /, integer and rational powers, sqrt, exp, log, sin, cos, tan, asin, acos, atan, "
+             "Abs, Min, Max")
+
+
+@dataclass(frozen=True)
+class Constant:
+    """An outward-rounded enclosure [lo, hi] of an exact constant, and its nearest double."""
+
+    name: str
+    lo: float
+    hi: float
+    nearest: float
+    text: str
+
+
+@dataclass(frozen=True)
+class Op:
+    """One runtime call: `targets = func(args)`; `power` is the integer exponent of `powi`."""
+
+    targets: tuple[str, ...]
+    func: str
+    args: tuple[str, ...]
+    power: int | None = None
+    flag: str | None = None
+
+
+@dataclass
+class Program:
+    """A straight-line program computing each root from the inputs, constants and earlier results."""
+
+    inputs: dict[sympy.Symbol, str]
+    constants: list[Constant] = field(default_factory=list)
+    ops: list[Op] = field(default_factory=list)
+    roots: list[str] = field(default_factory=list)
+
+    @property
+    def flags(self) -> list[str]:
+        return [op.flag for op in self.ops if op.flag is not None]
+
+
+# -- what can be printed ------------------------------------------------------------------------
+def _exponent(e: sympy.Expr) -> Fraction | None:
+    """The exponent as an exact rational when it is one (integers, rationals, floats like 0.5)."""
+    if isinstance(e, sympy.Rational):
+        return Fraction(int(e.p), int(e.q))
+    if isinstance(e, sympy.Float):
+        exact = sympy.Rational(e)
+        if exact.q <= 1024:  # 0.5, 1.5, 0.25: the user meant the rational
+            return Fraction(int(exact.p), int(exact.q))
+    return None
+
+
+def _unsupported_reason(node: sympy.Basic) -> str | None:
+    """Why a node cannot be printed (None when it can); constant sub-trees are always printable."""
+    if not node.free_symbols:
+        if isinstance(node, sympy.Expr):
+            try:
+                enclose(node)
+                return None
+            except NotAConstantError as exc:
+                return f"constant that cannot be enclosed ({exc})"
+        return f"'{type(node).__name__}' is not a real expression"
+    if isinstance(node, (sympy.Symbol, sympy.Add, sympy.Mul)):
+        return None
+    if isinstance(node, sympy.Pow):
+        if node.exp.free_symbols:
+            return "power with a non-constant exponent is not supported (write exp(y*log(x)))"
+        if not isinstance(node.exp, (sympy.Rational, sympy.Float)):
+            try:
+                enclose(node.exp)
+            except NotAConstantError:
+                return "power with an exponent that is not a real constant"
+        return None
+    if isinstance(node, (sympy.Min, sympy.Max)):
+        return None
+    for cls, _ in UNARY.items():
+        if isinstance(node, cls):
+            return None if len(node.args) == 1 else f"'{type(node).__name__}' with several arguments"
+    name = getattr(type(node), "__name__", str(type(node)))
+    return f"function '{name}' is not supported by the interval generator (supported: {SUPPORTED})"
+
+
+def find_unsupported(expr: sympy.Basic) -> tuple[sympy.Basic, str] | None:
+    """The first sub-expression (pre-order) that cannot be printed, with the reason."""
+    walk = sympy.preorder_traversal(expr)
+    for node in walk:
+        why = _unsupported_reason(node)
+        if why is not None:
+            return node, why
+        if not node.free_symbols:
+            walk.skip()  # a constant sub-tree is enclosed whole
+    return None
+
+
+# -- lowering -----------------------------------------------------------------------------------
+class Lowerer:
+    """Builds a `Program` from sympy expressions; `lower(expr)` returns the operand holding its value."""
+
+    def __init__(self, inputs: dict[sympy.Symbol, str], sincos_args: set[sympy.Expr] | None = None):
+        self.program = Program(inputs=dict(inputs))
+        self._memo: dict[sympy.Expr, str] = {}
+        self._constants: dict[tuple[float, float], Constant] = {}
+        self._sincos = sincos_args or set()
+        self._temps = 0
+        self._flags = 0
+        self.context = ""  # the constraint(s) being lowered, for error messages
+
+    # operands ------------------------------------------------------------------------------
+    def _temp(self) -> str:
+        name = f"t{self._temps}"
+        self._temps += 1
+        return name
+
+    def _emit(self, func: str, *args: str, power: int | None = None) -> str:
+        target = self._temp()
+        flag = None
+        if func in DOMAIN_FUNCS:
+            flag = f"d{self._flags}"
+            self._flags += 1
+        self.program.ops.append(Op((target,), func, tuple(args), power, flag))
+        return target
+
+    def constant(self, value: sympy.Expr) -> str:
+        lo, hi = enclose(value)
+        key = (lo, hi)
+        if key not in self._constants:
+            const = Constant(f"K{len(self._constants)}", lo, hi, nearest(value), str(value))
+            self._constants[key] = const
+            self.program.constants.append(const)
+        return self._constants[key].name
+
+    def alias(self, symbol: sympy.Symbol, operand: str) -> None:
+        """Let `symbol` (a CSE temporary) stand for an operand already computed."""
+        self._memo[symbol] = operand
+
+    def lower(self, expr: sympy.Expr) -> str:
+        if expr in self._memo:
+            return self._memo[expr]
+        if not expr.free_symbols:
+            operand = self.constant(expr)
+        else:
+            operand = self._dispatch(expr)
+        self._memo[expr] = operand
+        return operand
+
+    def _dispatch(self, expr: sympy.Expr) -> str:
+        for cls in type(expr).__mro__:
+            method = getattr(self, f"_lower_{cls.__name__}", None)
+            if method is not None:
+                return method(expr)
+        why = _unsupported_reason(expr) or "no printer for this node"
+        raise UnsupportedExpressionError(f"{why}: {expr}", item=self.context or None)
+
+    # nodes ----------------------------------------------------------------------------------
+    def _lower_Symbol(self, expr: sympy.Symbol) -> str:
+        if expr not in self.program.inputs:
+            raise UnsupportedExpressionError(f"unknown symbol '{expr}'", item=self.context or None)
+        return self.program.inputs[expr]
+
+    def _lower_Add(self, expr: sympy.Add) -> str:
+        constant = sympy.Add(*[t for t in expr.args if not t.free_symbols])
+        plus, minus = [], []
+        for term in expr.args:
+            if not term.free_symbols:
+                continue
+            coeff, _ = term.as_coeff_Mul()
+            (minus if coeff.is_negative else plus).append(-term if coeff.is_negative else term)
+        operands = [self.lower(t) for t in plus]
+        negatives = [self.lower(t) for t in minus]
+        if constant != 0:
+            if constant.is_negative:
+                negatives.append(self.constant(-constant))
+            else:
+                operands.append(self.constant(constant))
+        if operands:
+            acc = operands[0]
+            for o in operands[1:]:
+                acc = self._emit("add", acc, o)
+        else:
+            acc = self._emit("neg", negatives.pop(0))
+        for o in negatives:
+            acc = self._emit("sub", acc, o)
+        return acc
+
+    def _lower_Mul(self, expr: sympy.Mul) -> str:
+        coeff = sympy.Mul(*[f for f in expr.args if not f.free_symbols])
+        num, den = [], []
+        for factor in expr.args:
+            if not factor.free_symbols:
+                continue
+            if isinstance(factor, sympy.Pow) and factor.exp.is_number and factor.exp.is_negative:
+                den.append(sympy.Pow(factor.base, -factor.exp))
+            else:
+                num.append(factor)
+        negate = coeff == -1
+        scale = None if coeff in (1, -1) else self.constant(coeff)
+        acc = None
+        for f in num:
+            o = self.lower(f)
+            acc = o if acc is None else self._emit("mul", acc, o)
+        if scale is not None:
+            acc = scale if acc is None else self._emit("mul", scale, acc)
+        if den:
+            d = None
+            for f in den:
+                o = self.lower(f)
+                d = o if d is None else self._emit("mul", d, o)
+            acc = self._emit("inv", d) if acc is None else self._emit("div", acc, d)
+        if negate:
+            acc = self._emit("neg", acc)
+        return acc
+
+    def _lower_Pow(self, expr: sympy.Pow) -> str:
+        base, exp = expr.base, expr.exp
+        q = _exponent(exp)
+        if q is None:
+            if exp.free_symbols:
+                raise UnsupportedExpressionError(
+                    f"power with a non-constant exponent is not supported: {expr}",
+                    item=self.context or None)
+            return self._emit("powr", self.lower(base), self.constant(exp))
+        if q.denominator == 1:
+            return self._int_power(self.lower(base), q.numerator)
+        if q.denominator == 2:
+            return self._int_power(self._emit("sqrt", self.lower(base)), q.numerator)
+        return self._emit("powr", self.lower(base), self.constant(sympy.Rational(q.numerator, q.denominator)))
+
+    def _int_power(self, operand: str, n: int) -> str:
+        if n == 0:
+            return self.constant(sympy.Integer(1))
+        if n < 0:
+            return self._emit("inv", self._int_power(operand, -n))
+        if n == 1:
+            return operand
+        if n == 2:
+            return self._emit("sqr", operand)
+        return self._emit("powi", operand, power=n)
+
+    def _lower_Function(self, expr: sympy.Function) -> str:
+        for cls, name in UNARY.items():
+            if isinstance(expr, cls) and len(expr.args) == 1:
+                if name in ("sin", "cos") and expr.args[0] in self._sincos:
+                    return self._sincos_pair(expr.args[0], name)
+                return self._emit(name, self.lower(expr.args[0]))
+        raise UnsupportedExpressionError(f"{_unsupported_reason(expr)}: {expr}", item=self.context or None)
+
+    def _sincos_pair(self, arg: sympy.Expr, which: str) -> str:
+        x = self.lower(arg)
+        s, c = self._temp(), self._temp()
+        self.program.ops.append(Op((s, c), "sincos", (x,)))
+        self._memo[sympy.sin(arg)] = s
+        self._memo[sympy.cos(arg)] = c
+        return s if which == "sin" else c
+
+    def _minmax(self, expr: sympy.Expr, func: str) -> str:
+        operands = [self.lower(a) for a in expr.args]
+        acc = operands[0]
+        for o in operands[1:]:
+            acc = self._emit(func, acc, o)
+        return acc
+
+    def _lower_Min(self, expr: sympy.Min) -> str:
+        return self._minmax(expr, "min")
+
+    def _lower_Max(self, expr: sympy.Max) -> str:
+        return self._minmax(expr, "max")
+
+
+def sincos_arguments(exprs: list[sympy.Expr]) -> set[sympy.Expr]:
+    """Arguments u for which both sin(u) and cos(u) occur: they are computed by one sincos."""
+    sines, cosines = set(), set()
+    for e in exprs:
+        for node in sympy.preorder_traversal(e):
+            if isinstance(node, sympy.sin) and node.free_symbols:
+                sines.add(node.args[0])
+            elif isinstance(node, sympy.cos) and node.free_symbols:
+                cosines.add(node.args[0])
+    return sines & cosines

@@ -1,0 +1,193 @@
+"""A compiled module seen from numpy: batches of (design box, pose box) pairs in, enclosures out.
+
+This module imports neither sympy nor the rest of the generator: the kernel uses it as the documented
+interface of a compiled module (the C side is described in templates/ivd_api.h.j2). No Python loop runs
+per pair: arrays go to C whole.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import sys
+import sysconfig
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .errors import BuildError
+
+VIOLATED, UNDECIDED, SATISFIED, SKIPPED = -1, 0, 1, 2
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """Results for n pairs: arrays of shape (n, n_constraints) unless said otherwise.
+
+    lo, hi      enclosure of each g over the pair (NaN where g is defined nowhere or not evaluated)
+    status      -1 violated, 0 undecided, 1 satisfied, 2 not evaluated
+    pair        (n,): -1 some constraint violated, 1 all evaluated constraints satisfied, 0 otherwise
+    undecided   (n, words) uint64: bit j set when constraint j was evaluated and left undecided
+    """
+
+    lo: np.ndarray
+    hi: np.ndarray
+    status: np.ndarray
+    pair: np.ndarray
+    undecided: np.ndarray
+
+
+def _as_boxes(a, width: int, what: str) -> np.ndarray:
+    """(n, width) float64 from a box array, or (1, width) from one box."""
+    arr = np.asarray(a, dtype=np.float64)
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != width:
+        raise ValueError(f"{what}: expected shape (n, {width}) or ({width},), got {np.shape(a)}")
+    return arr
+
+
+class CompiledModule:
+    """The compiled evaluator of one architecture."""
+
+    def __init__(self, lib, ffi, path: Path, key: str | None):
+        self.lib = lib
+        self.ffi = ffi
+        self.path = Path(path)
+        self.key = key
+        self.meta = json.loads(ffi.string(lib.ivd_meta()).decode())
+        self.design_names = [p["name"] for p in self.meta["design"]]
+        self.pose_names = [p["name"] for p in self.meta["pose"]]
+        self.constraint_names = [c["name"] for c in self.meta["constraints"]]
+        self.n_design = len(self.design_names)
+        self.n_pose = len(self.pose_names)
+        self.n_constraints = len(self.constraint_names)
+        self.words = max(1, (self.n_constraints + 63) // 64)
+        self.cache_hit: bool | None = None
+        self.build_seconds: float | None = None
+
+    def with_build_info(self, *, cache_hit: bool, seconds: float) -> "CompiledModule":
+        self.cache_hit = cache_hit
+        self.build_seconds = seconds
+        return self
+
+    def __repr__(self) -> str:
+        return f"<CompiledModule {self.meta['name']!r} {self.n_constraints} constraints at {self.path}>"
+
+    # -- pointers -------------------------------------------------------------------------------
+    def _ptr(self, ctype: str, arr: np.ndarray | None):
+        return self.ffi.NULL if arr is None else self.ffi.cast(ctype, arr.ctypes.data)
+
+    # -- interval evaluation ----------------------------------------------------------------------
+    def evaluate_soa(self, plo: np.ndarray, phi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray, *,
+                     n: int, design_index: np.ndarray | None = None, pose_index: np.ndarray | None = None,
+                     mask: np.ndarray | None = None, enclosures: bool = True,
+                     status: bool = True) -> Evaluation:
+        """The kernel's entry: boxes already in C layout, (n_params, n_boxes) C-contiguous float64;
+        indexes int64 (n,); mask uint64 (words, n). Arrays are used as given (no checks, no copies)."""
+        lo = np.empty((self.n_constraints, n)) if enclosures else None
+        hi = np.empty((self.n_constraints, n)) if enclosures else None
+        st = np.empty((self.n_constraints, n), dtype=np.int8) if status else None
+        cls = np.empty(n, dtype=np.int8)
+        und = np.empty((self.words, n), dtype=np.uint64)
+        self.lib.ivd_eval(
+            n,
+            self._ptr("double *", plo), self._ptr("double *", phi), plo.shape[1] if plo.ndim == 2 else 0,
+            self._ptr("double *", qlo), self._ptr("double *", qhi), qlo.shape[1] if qlo.ndim == 2 else 0,
+            self._ptr("int64_t *", design_index), self._ptr("int64_t *", pose_index),
+            self._ptr("uint64_t *", mask),
+            self._ptr("double *", lo), self._ptr("double *", hi), self._ptr("int8_t *", st),
+            self._ptr("int8_t *", cls), self._ptr("uint64_t *", und))
+        empty = np.empty((n, 0))
+        return Evaluation(lo.T if lo is not None else empty, hi.T if hi is not None else empty,
+                          st.T if st is not None else np.empty((n, 0), dtype=np.int8), cls, und.T)
+
+    def _pairs(self, design_lo, design_hi, pose_lo, pose_hi):
+        dlo = _as_boxes(design_lo, self.n_design, "design_lo")
+        dhi = _as_boxes(design_hi, self.n_design, "design_hi")
+        qlo = _as_boxes(pose_lo, self.n_pose, "pose_lo")
+        qhi = _as_boxes(pose_hi, self.n_pose, "pose_hi")
+        if dlo.shape != dhi.shape or qlo.shape != qhi.shape:
+            raise ValueError("lower and upper bounds must have the same shape")
+        if not (np.all(dlo <= dhi) and np.all(qlo <= qhi)):
+            raise ValueError("every box needs lo <= hi (and no NaN)")
+        nd, nq = dlo.shape[0], qlo.shape[0]
+        if nd != nq and 1 not in (nd, nq):
+            raise ValueError(f"{nd} design boxes and {nq} pose boxes: give as many of each, or one")
+        n = max(nd, nq)
+        di = None if nd == n else np.zeros(n, dtype=np.int64)
+        qi = None if nq == n else np.zeros(n, dtype=np.int64)
+        soa = [np.ascontiguousarray(a.T) for a in (dlo, dhi, qlo, qhi)]
+        return n, soa, di, qi
+
+    def evaluate(self, design_lo, design_hi, pose_lo, pose_hi, *, mask=None) -> Evaluation:
+        """Enclosures and status of every constraint over n (design box, pose box) pairs.
+
+        Boxes are rows: design_lo, design_hi of shape (n, n_design) and pose_lo, pose_hi of shape
+        (n, n_pose), in the architecture's parameter order (radians for angles); one box (a 1-D
+        array) is paired with every box of the other side. `mask`, a boolean (n, n_constraints)
+        array, restricts the evaluation to the constraints where it is True.
+        """
+        n, (plo, phi, qlo, qhi), di, qi = self._pairs(design_lo, design_hi, pose_lo, pose_hi)
+        bits = None if mask is None else self.pack_mask(mask, n)
+        return self.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=di, pose_index=qi, mask=bits)
+
+    def pack_mask(self, mask, n: int) -> np.ndarray:
+        """A boolean (n, n_constraints) array as the C mask: (words, n) uint64."""
+        m = np.broadcast_to(np.asarray(mask, dtype=bool), (n, self.n_constraints))
+        bits = np.zeros((self.words, n), dtype=np.uint64)
+        for j in range(self.n_constraints):  # a loop over constraints, not pairs
+            bits[j // 64] |= m[:, j].astype(np.uint64) << np.uint64(j % 64)
+        return bits
+
+    # -- point evaluation -------------------------------------------------------------------------
+    def point(self, design, pose) -> np.ndarray:
+        """g of every constraint at n (design, pose) points in double precision: (n, n_constraints).
+
+        Rounded to nearest: a value, not a certificate. NaN where g is undefined.
+        """
+        p = _as_boxes(design, self.n_design, "design")
+        q = _as_boxes(pose, self.n_pose, "pose")
+        nd, nq = p.shape[0], q.shape[0]
+        if nd != nq and 1 not in (nd, nq):
+            raise ValueError(f"{nd} designs and {nq} poses: give as many of each, or one")
+        n = max(nd, nq)
+        di = None if nd == n else np.zeros(n, dtype=np.int64)
+        qi = None if nq == n else np.zeros(n, dtype=np.int64)
+        ps, qs = np.ascontiguousarray(p.T), np.ascontiguousarray(q.T)
+        g = np.empty((self.n_constraints, n))
+        self.point_soa(ps, qs, g, n=n, design_index=di, pose_index=qi)
+        return g.T
+
+    def point_soa(self, p: np.ndarray, q: np.ndarray, g: np.ndarray, *, n: int,
+                  design_index: np.ndarray | None = None, pose_index: np.ndarray | None = None) -> None:
+        self.lib.ivd_point(n, self._ptr("double *", p), p.shape[1], self._ptr("double *", q),
+                           q.shape[1] if q.ndim == 2 else 0, self._ptr("int64_t *", design_index),
+                           self._ptr("int64_t *", pose_index), self._ptr("double *", g))
+
+
+_loaded: dict[str, CompiledModule] = {}
+
+
+def load_module(folder: str | Path, module_name: str, key: str | None = None) -> CompiledModule:
+    """Load a built module from its cache folder; raises BuildError if it does not load or is not
+    the module expected (a different key)."""
+    folder = Path(folder)
+    path = folder / (module_name + (sysconfig.get_config_var("EXT_SUFFIX") or ".so"))
+    if module_name in _loaded:
+        return _loaded[module_name]
+    try:
+        spec = importlib.util.spec_from_file_location(module_name, path)
+        if spec is None or spec.loader is None:
+            raise ImportError(f"no loader for {path}")
+        ext = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(ext)
+    except (ImportError, OSError) as exc:
+        raise BuildError(f"cannot load the compiled module {path}: {exc}") from None
+    found = ext.ffi.string(ext.lib.ivd_key()).decode()
+    if key is not None and found != key:
+        raise BuildError(f"the compiled module {path} is not the one expected (key {found[:16]})")
+    module = CompiledModule(ext.lib, ext.ffi, path, found)
+    sys.modules.pop(module_name, None)
+    _loaded[module_name] = module
+    return module

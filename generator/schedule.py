@@ -1,0 +1,171 @@
+"""Scheduling: an Architecture -> one straight-line program for all its constraints, in guarded groups.
+
+Common subexpressions are shared across all constraints (`sympy.cse`, canonical order). Each operation is
+then tagged with the set of constraints that need it, and operations are ordered so that those needed by
+the same set stand together: the generated C computes a group only when one of its constraints is still
+undecided for the pair (the caller's mask), so proved constraints cost nothing. Everything here is
+deterministic (no iteration over sets or dicts keyed by hash), so the C source is byte-identical across
+runs and PYTHONHASHSEED values.
+"""
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import sympy
+
+from .architecture import Architecture
+from .errors import UnsupportedExpressionError
+from .lowering import Constant, Lowerer, Op, find_unsupported, sincos_arguments
+
+
+@dataclass(frozen=True)
+class Group:
+    """Consecutive operations needed by the same constraints (`users`, sorted indices)."""
+
+    users: tuple[int, ...]
+    ops: tuple[Op, ...]
+
+
+@dataclass(frozen=True)
+class Output:
+    """Constraint `index`: its value g is in `root`; `flags` are the domain flags it depends on."""
+
+    index: int
+    name: str
+    text: str
+    g_text: str
+    kind: str
+    strict: bool
+    root: str
+    flags: tuple[str, ...]
+
+
+@dataclass(frozen=True)
+class Plan:
+    """Everything the templates need to print one module."""
+
+    design_inputs: tuple[tuple[str, str], ...]  # (C name, parameter name), in architecture order
+    pose_inputs: tuple[tuple[str, str], ...]
+    constants: tuple[Constant, ...]
+    shared: tuple[Group, ...]  # groups used by more than one constraint, widest first
+    own: tuple[Group | None, ...]  # per constraint: the operations only it uses
+    outputs: tuple[Output, ...]
+    flags: tuple[str, ...]
+    temps: tuple[str, ...]
+
+    @property
+    def n_ops(self) -> int:
+        return sum(len(g.ops) for g in self.shared) + sum(len(g.ops) for g in self.own if g)
+
+    @property
+    def n_constraints(self) -> int:
+        return len(self.outputs)
+
+    @property
+    def words(self) -> int:
+        """64-bit words in a constraint mask."""
+        return max(1, (len(self.outputs) + 63) // 64)
+
+
+def _c_names(names: list[str], prefix: str) -> list[str]:
+    """C identifiers for parameter names: prefix + the name with other characters replaced."""
+    out, seen = [], set()
+    for i, name in enumerate(names):
+        base = prefix + re.sub(r"[^A-Za-z0-9_]", "_", name)
+        cname = base if base not in seen else f"{base}_{i}"
+        seen.add(cname)
+        out.append(cname)
+    return out
+
+
+def _cse_symbols(taken: set[str]):
+    prefix = "cse"
+    while any(n.startswith(prefix) for n in taken):
+        prefix = "_" + prefix
+    return sympy.numbered_symbols(prefix)
+
+
+def plan(arch: Architecture) -> Plan:
+    """Lower and schedule every constraint of `arch` (raises UnsupportedExpressionError)."""
+    gs = [c.g for c in arch.constraints]
+    for c in arch.constraints:
+        bad = find_unsupported(c.g)
+        if bad is not None:
+            raise UnsupportedExpressionError(f"{bad[1]}: {bad[0]}", item=f"constraint '{c.name}'")
+    design_c = _c_names(arch.design_names, "p_")
+    pose_c = _c_names(arch.pose_names, "q_")
+    inputs = dict(zip(arch.design_symbols, design_c)) | dict(zip(arch.pose_symbols, pose_c))
+    taken = set(arch.design_names) | set(arch.pose_names)
+    replacements, reduced = sympy.cse(gs, symbols=_cse_symbols(taken), order="canonical")
+    lowerer = Lowerer(inputs, sincos_arguments([e for _, e in replacements] + list(reduced)))
+    for symbol, expr in replacements:
+        lowerer.context = "a sub-expression shared by constraints"
+        lowerer.alias(symbol, lowerer.lower(expr))
+    roots = []
+    for c, expr in zip(arch.constraints, reduced):
+        lowerer.context = f"constraint '{c.name}'"
+        roots.append(lowerer.lower(expr))
+    program = lowerer.program
+    return _schedule(arch, program.ops, program.constants, roots, design_c, pose_c)
+
+
+def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], roots: list[str],
+              design_c: list[str], pose_c: list[str]) -> Plan:
+    producer = {t: i for i, op in enumerate(ops) for t in op.targets}
+    users: list[set[int]] = [set() for _ in ops]
+    flags_of: list[list[str]] = []
+    for j, root in enumerate(roots):
+        stack, seen = [root], set()
+        while stack:
+            operand = stack.pop()
+            i = producer.get(operand)
+            if i is None or i in seen:
+                continue
+            seen.add(i)
+            users[i].add(j)
+            stack.extend(ops[i].args)
+        flags_of.append([ops[i].flag for i in sorted(seen) if ops[i].flag is not None])
+    # An operation's users include those of every operation reading it, so ordering by decreasing
+    # number of users (stable within equal sets) keeps every operation after its arguments.
+    order = sorted(range(len(ops)), key=lambda i: (-len(users[i]), sorted(users[i]), i))
+    order = [i for i in order if users[i]]  # operations no constraint needs are dropped
+    groups: list[Group] = []
+    for i in order:
+        key = tuple(sorted(users[i]))
+        if groups and groups[-1].users == key:
+            groups[-1] = Group(key, groups[-1].ops + (ops[i],))
+        else:
+            groups.append(Group(key, (ops[i],)))
+    _check_order(groups, producer)
+    own: list[Group | None] = [None] * len(roots)
+    shared = []
+    for g in groups:
+        if len(g.users) == 1:
+            own[g.users[0]] = g
+        else:
+            shared.append(g)
+    outputs = tuple(
+        Output(j, c.name, c.text, str(c.g), c.kind, c.strict, roots[j], tuple(flags_of[j]))
+        for j, c in enumerate(arch.constraints))
+    used = [ops[i] for i in order]
+    return Plan(
+        design_inputs=tuple(zip(design_c, arch.design_names)),
+        pose_inputs=tuple(zip(pose_c, arch.pose_names)),
+        constants=tuple(constants),
+        shared=tuple(shared),
+        own=tuple(own),
+        outputs=outputs,
+        flags=tuple(op.flag for op in used if op.flag is not None),
+        temps=tuple(t for op in used for t in op.targets),
+    )
+
+
+def _check_order(groups: list[Group], producer: dict[str, int]) -> None:
+    defined: set[str] = set()
+    for g in groups:
+        for op in g.ops:
+            for a in op.args:
+                if a in producer and a not in defined:
+                    raise AssertionError(f"scheduling bug: {a} used before it is computed")
+            defined.update(op.targets)
