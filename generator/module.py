@@ -6,6 +6,7 @@ per pair: arrays go to C whole.
 """
 from __future__ import annotations
 
+import copy
 import importlib.util
 import json
 import sys
@@ -67,9 +68,11 @@ class CompiledModule:
         self.build_seconds: float | None = None
 
     def with_build_info(self, *, cache_hit: bool, seconds: float) -> "CompiledModule":
-        self.cache_hit = cache_hit
-        self.build_seconds = seconds
-        return self
+        """A view of this module that says how this build request was served."""
+        view = copy.copy(self)
+        view.cache_hit = cache_hit
+        view.build_seconds = seconds
+        return view
 
     def __repr__(self) -> str:
         return f"<CompiledModule {self.meta['name']!r} {self.n_constraints} constraints at {self.path}>"

@@ -1,0 +1,5 @@
+import sys
+
+from ivdesign.cli import main
+
+sys.exit(main())

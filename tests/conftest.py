@@ -1,0 +1,52 @@
+"""Shared fixtures: a private module cache for the session and strict compilation (-Wall -Werror)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, settings
+
+# Reproducible property tests: the same examples on every run and machine.
+settings.register_profile("ivdesign", derandomize=True, deadline=None,
+                          suppress_health_check=[HealthCheck.too_slow])
+settings.load_profile("ivdesign")
+
+REPO = Path(__file__).resolve().parent.parent
+STRICT_CFLAGS = ("-Wall", "-Wextra", "-Werror")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def module_cache(tmp_path_factory) -> Path:
+    """Every build of the session goes to a fresh cache folder (never the user's)."""
+    cache = tmp_path_factory.mktemp("ivdesign-cache")
+    old = os.environ.get("IVDESIGN_CACHE_DIR")
+    os.environ["IVDESIGN_CACHE_DIR"] = str(cache)
+    yield cache
+    if old is None:
+        os.environ.pop("IVDESIGN_CACHE_DIR", None)
+    else:
+        os.environ["IVDESIGN_CACHE_DIR"] = old
+
+
+@pytest.fixture(scope="session")
+def compile_strict(module_cache):
+    """compile_strict(arch) -> CompiledModule, built with warnings as errors."""
+    from generator import compile_architecture
+
+    def _compile(arch):
+        return compile_architecture(arch, cache_dir=module_cache, extra_cflags=STRICT_CFLAGS)
+
+    return _compile
+
+
+@pytest.fixture(scope="session")
+def wrist_arch():
+    from generator import load_architecture
+
+    return load_architecture("active_wrist")
+
+
+@pytest.fixture(scope="session")
+def wrist(wrist_arch, compile_strict):
+    return compile_strict(wrist_arch)

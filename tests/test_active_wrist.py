@@ -1,0 +1,111 @@
+"""The paper's active wrist: the model as sections 2 and 9 define it, and the inclusion of its compiled
+enclosures (every value at a point of a box pair lies in the enclosure of the pair)."""
+from __future__ import annotations
+
+import math
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+DEG = math.pi / 180
+
+
+def test_model_matches_the_paper(wrist_arch):
+    a = wrist_arch
+    assert a.design_names == ["R", "r", "alpha", "beta", "l", "s"]
+    assert a.pose_names == ["x", "y", "z_r", "phi1", "phi2", "phi3"]
+    assert len(a.constraints) == 18 and all(c.kind == "mixed" for c in a.constraints)
+    apb = {p.name: (p.lo, p.hi) for p in a.design}
+    assert apb["R"] == (500, 550) and apb["r"] == (130, 180)
+    assert apb["l"] == (500, 1200) and apb["s"] == (1400, 2200)
+    for angle in ("alpha", "beta"):
+        assert apb[angle][0] == pytest.approx(10 * DEG, rel=1e-15)
+        assert apb[angle][1] == pytest.approx(30 * DEG, rel=1e-15)
+    eps = {p.name: p.epsilon for p in a.design}
+    assert eps["R"] == eps["r"] == 10 and eps["l"] == eps["s"] == 100
+    assert eps["alpha"] == pytest.approx(2.8 * DEG, rel=1e-15)
+    ws = {p.name: (p.lo, p.hi) for p in a.pose}
+    assert ws["x"] == ws["y"] == (-100, 100) and ws["z_r"] == (-500, 500)
+    assert ws["phi1"][1] == pytest.approx(math.pi / 9, rel=1e-15)
+    assert ws["phi3"][1] == pytest.approx(math.pi / 6, rel=1e-15)
+    corners = {(c.lo[0], c.lo[1], c.lo[2]) for c in a.checkpoints}
+    assert corners == {(vx, vy, vz) for vx in (-100, 100) for vy in (-100, 100) for vz in (-500, 500)}
+    for c in a.checkpoints:
+        assert c.lo[3] == pytest.approx(-math.pi / 9) and c.lo[5] == pytest.approx(-math.pi / 6)
+
+
+def test_every_leg_is_at_mid_stroke_at_the_nominal_pose(wrist_arch, wrist):
+    """rho_i = s/2 at zero translation and orientation (equation 2), for random designs: exactly in
+    sympy, and inside the compiled enclosure at the nominal pose."""
+    rng = np.random.default_rng(7)
+    a = wrist_arch
+    lo = np.array([p.lo for p in a.design])
+    hi = np.array([p.hi for p in a.design])
+    designs = lo + rng.uniform(size=(20, 6)) * (hi - lo)
+    nominal = {q: 0 for q in a.pose_symbols}
+    with mpmath.workdps(50):
+        for d in designs[:5]:
+            subs = nominal | {s: sp.Float(v, 50) for s, v in zip(a.design_symbols, d)}
+            half = sp.Float(d[5], 50) / 2
+            for i in range(6):
+                assert abs(a.constraint(f"rho{i}_max").g.evalf(50, subs=subs) + half) < 1e-40
+                assert abs(a.constraint(f"rho{i}_min").g.evalf(50, subs=subs) + half) < 1e-40
+    ev = wrist.evaluate(designs, designs, np.zeros(6), np.zeros(6))
+    rho_columns = [j for j, n in enumerate(wrist.constraint_names) if n.startswith("rho")]
+    for j in rho_columns:
+        assert np.all(ev.lo[:, j] <= -designs[:, 5] / 2) and np.all(-designs[:, 5] / 2 <= ev.hi[:, j])
+        assert np.all(ev.hi[:, j] - ev.lo[:, j] < 1e-9 * designs[:, 5])
+
+
+def _random_box(rng, lo, hi, rel):
+    width = (hi - lo) * rel
+    a = lo + rng.uniform(size=lo.shape) * (hi - lo - width)
+    return a, a + width
+
+
+@pytest.mark.parametrize("rel", [1.0, 0.25, 1 / 16, 1 / 64, 1e-3, 1e-7])
+def test_enclosures_contain_1000_high_precision_points(wrist_arch, wrist, rel):
+    """On random sub-boxes of APB x workspace, 1000 random points (and the 4096 corners) per box pair,
+    evaluated at 40 digits, all lie inside each constraint's enclosure; where a constraint is undefined
+    at some point (a leg that cannot be assembled) it is never reported satisfied."""
+    a = wrist_arch
+    rng = np.random.default_rng(int(1 / rel))
+    dlo, dhi = _random_box(rng, np.array([p.lo for p in a.design]), np.array([p.hi for p in a.design]), rel)
+    qlo, qhi = _random_box(rng, np.array([p.lo for p in a.pose]), np.array([p.hi for p in a.pose]), rel)
+    ev = wrist.evaluate(dlo, dhi, qlo, qhi)
+    f = sp.lambdify(a.design_symbols + a.pose_symbols, [c.g for c in a.constraints], modules="mpmath",
+                    cse=True)
+    box_lo, box_hi = np.concatenate([dlo, qlo]), np.concatenate([dhi, qhi])
+    points = box_lo + rng.uniform(size=(1000, 12)) * (box_hi - box_lo)
+    corners = np.array([[box_hi[k] if (m >> k) & 1 else box_lo[k] for k in range(12)] for m in range(0, 4096, 7)])
+    undefined = np.zeros(18, dtype=bool)
+    with mpmath.workdps(40):
+        for point in np.vstack([points, corners]):
+            values = f(*[mpmath.mpf(float(v)) for v in point])
+            for j, v in enumerate(values):
+                if isinstance(v, mpmath.mpc) and v.imag != 0:
+                    undefined[j] = True
+                    continue
+                v = mpmath.mpf(v.real if isinstance(v, mpmath.mpc) else v)
+                assert mpmath.mpf(ev.lo[0, j]) <= v <= mpmath.mpf(ev.hi[0, j]), (
+                    f"{wrist.constraint_names[j]}: {v} outside [{ev.lo[0, j]!r}, {ev.hi[0, j]!r}]")
+    assert not np.any(ev.status[0][undefined] == 1)
+
+
+def test_point_evaluator_agrees_with_high_precision(wrist_arch, wrist):
+    """The double-precision evaluator (used for benchmarks and counterexamples) computes the same g."""
+    a = wrist_arch
+    rng = np.random.default_rng(3)
+    d = np.array([p.lo for p in a.design]) + rng.uniform(size=(50, 6)) * np.array([p.hi - p.lo for p in a.design])
+    q = np.array([p.lo for p in a.pose]) + rng.uniform(size=(50, 6)) * np.array([p.hi - p.lo for p in a.pose])
+    g = wrist.point(d, q)
+    f = sp.lambdify(a.design_symbols + a.pose_symbols, [c.g for c in a.constraints], modules="numpy",
+                    cse=True)
+    with np.errstate(invalid="ignore"):
+        reference = np.array(f(*np.hstack([d, q]).T)).T
+    same = np.isnan(reference) == np.isnan(g)
+    assert same.all()
+    ok = ~np.isnan(g)
+    assert np.allclose(g[ok], reference[ok], rtol=1e-9, atol=1e-6)

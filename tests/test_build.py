@@ -1,0 +1,154 @@
+"""Building and caching compiled modules: cache hits, concurrent builds, corrupt modules, and the
+errors a user sees when there is no compiler or the compiler fails."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from generator import Architecture, generate
+from generator.build import build
+from generator.errors import CompilerError, CompilerNotFoundError
+
+TINY = textwrap.dedent("""\
+    import sympy as sp
+    from generator import Architecture
+    a, q = sp.symbols("a q")
+    architecture = Architecture(name="tiny", design={a: (1, 2)}, epsilon={a: 0.1}, pose={q: (-1, 1)},
+                                constraints={"c": a * q <= 1})
+    """)
+
+BUILD_SCRIPT = textwrap.dedent("""\
+    import sys
+    import numpy as np
+    from generator import load_architecture, compile_architecture
+    m = compile_architecture(load_architecture(sys.argv[1]), cache_dir=sys.argv[2])
+    ev = m.evaluate(np.array([1.0]), np.array([2.0]), np.array([-1.0]), np.array([0.25]))
+    print(m.cache_hit, ev.hi[0, 0])
+    """)
+
+
+def tiny_arch(name: str = "tiny", offset: int = 1) -> Architecture:
+    a, q = sp.symbols("a q")
+    return Architecture(name=name, design={a: (1, 2)}, epsilon={a: 0.1}, pose={q: (-1, 1)},
+                        constraints={"c": a * q <= offset})
+
+
+def run_build(arch_path: Path, cache: Path) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-c", BUILD_SCRIPT, str(arch_path), str(cache)],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_second_build_is_a_cache_hit(tmp_path):
+    gen = generate(tiny_arch(offset=3))
+    first = build(gen, cache_dir=tmp_path)
+    second = build(generate(tiny_arch(offset=3)), cache_dir=tmp_path)
+    assert first.cache_hit is False and second.cache_hit is True
+    assert first.path == second.path and first.path.exists()
+    other = build(generate(tiny_arch(offset=4)), cache_dir=tmp_path)
+    assert other.path != first.path, "a different constraint is a different module"
+    assert [p.name for p in tmp_path.iterdir() if p.is_dir()].count(first.path.parent.name) == 1
+
+
+def test_two_processes_building_the_same_module_both_succeed(tmp_path):
+    arch = tmp_path / "tiny.py"
+    arch.write_text(TINY)
+    cache = tmp_path / "cache"
+    procs = [subprocess.Popen([sys.executable, "-c", BUILD_SCRIPT, str(arch), str(cache)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for _ in range(2)]
+    outs = [p.communicate(timeout=300) for p in procs]
+    assert [p.returncode for p in procs] == [0, 0], outs
+    hits = sorted(out.split()[0] for out, _ in outs)
+    assert hits == ["False", "True"], "one built it, the other waited and reused it"
+    # g = a q - 1 over [1, 2] x [-1, 1/4]: its maximum is 2 * 1/4 - 1 = -1/2
+    assert all(-0.5 <= float(out.split()[1]) < -0.49 for out, _ in outs)
+    entries = [p for p in cache.iterdir() if p.is_dir() and p.name.startswith("tiny-")]
+    assert len(entries) == 1 and not [p for p in cache.iterdir() if p.name.startswith(".build-")]
+
+
+def test_a_corrupt_cached_module_is_rebuilt(tmp_path):
+    arch = tmp_path / "tiny.py"
+    arch.write_text(TINY)
+    cache = tmp_path / "cache"
+    assert run_build(arch, cache).returncode == 0
+    (so,) = cache.glob("tiny-*/_iv_*.so")
+    so.write_bytes(b"not a shared object")
+    again = run_build(arch, cache)
+    assert again.returncode == 0, again.stderr
+    assert again.stdout.split()[0] == "False", "rebuilt, not loaded"
+    assert so.stat().st_size > 1000
+
+
+def test_no_compiler_gives_a_clear_error(tmp_path, monkeypatch):
+    gen = generate(tiny_arch(offset=5))
+    monkeypatch.setenv("CC", "/nonexistent/cc")
+    with pytest.raises(CompilerNotFoundError, match=r"\$CC .*/nonexistent/cc.*not found"):
+        build(gen, cache_dir=tmp_path)
+    monkeypatch.delenv("CC")
+    monkeypatch.setenv("PATH", str(tmp_path))
+    with pytest.raises(CompilerNotFoundError, match="no C compiler found"):
+        build(gen, cache_dir=tmp_path)
+
+
+def test_compiler_error_shows_command_stderr_and_kept_source(tmp_path, monkeypatch):
+    monkeypatch.setenv("IVDESIGN_CFLAGS", "-include /nonexistent/missing.h")
+    with pytest.raises(CompilerError) as info:
+        build(generate(tiny_arch(offset=6)), cache_dir=tmp_path)
+    err = info.value
+    assert "-include" in err.command and "missing.h" in err.stderr
+    assert Path(err.source).is_file() and Path(err.source).name == "tiny.c"
+    assert err.source in str(err) and "missing.h" in str(err)
+    leftovers = [p for p in tmp_path.glob("tiny-*") if p.suffix != ".lock"]
+    assert not leftovers, "nothing half-built is left in the cache (lock files stay, unlocked)"
+
+
+def test_strict_warnings_build_of_the_active_wrist(wrist):
+    """The generated module compiles with -Wall -Wextra -Werror (the session fixture)."""
+    assert wrist.n_constraints == 18 and wrist.path.exists()
+
+
+def test_mask_skips_constraints_and_reports_them(wrist):
+    design = np.array([525.0, 155.0, 0.3, 0.3, 850.0, 1800.0])
+    pose = np.zeros(6)
+    mask = np.zeros((1, 18), dtype=bool)
+    mask[0, [0, 5]] = True
+    ev = wrist.evaluate(design, design, pose, pose, mask=mask)
+    assert set(np.flatnonzero(ev.status[0] != 2)) == {0, 5}
+    assert np.isnan(ev.lo[0, 1]) and not np.isnan(ev.lo[0, 0])
+    full = wrist.evaluate(design, design, pose, pose)
+    assert ev.lo[0, 0] == full.lo[0, 0] and ev.hi[0, 5] == full.hi[0, 5]
+
+
+def test_many_pairs_by_index_without_copies(wrist):
+    """The kernel's entry: 3 design boxes x 4 pose boxes as 12 pairs by index, one C call."""
+    rng = np.random.default_rng(0)
+    meta = wrist.meta
+    dl = np.array([p["lo"] for p in meta["design"]])
+    dh = np.array([p["hi"] for p in meta["design"]])
+    ql = np.array([p["lo"] for p in meta["pose"]])
+    qh = np.array([p["hi"] for p in meta["pose"]])
+    d = dl + rng.uniform(size=(3, 6)) * (dh - dl)
+    q = ql + rng.uniform(size=(4, 6)) * (qh - ql)
+    di, qi = np.repeat(np.arange(3), 4), np.tile(np.arange(4), 3)
+    ev = wrist.evaluate_soa(np.ascontiguousarray(d.T), np.ascontiguousarray(d.T), np.ascontiguousarray(q.T),
+                            np.ascontiguousarray(q.T), n=12, design_index=di, pose_index=qi)
+    direct = wrist.evaluate(d[di], d[di], q[qi], q[qi])
+    assert np.array_equal(ev.lo, direct.lo) and np.array_equal(ev.pair, direct.pair)
+    assert np.array_equal(ev.undecided[:, 0], direct.undecided[:, 0])
+    bits = ev.undecided[:, 0]
+    status_undecided = (direct.status == 0)
+    for j in range(18):
+        assert np.array_equal((bits >> np.uint64(j)) & np.uint64(1), status_undecided[:, j].astype(np.uint64))
+
+
+def test_cache_dir_from_environment(tmp_path, monkeypatch):
+    monkeypatch.setenv("IVDESIGN_CACHE_DIR", str(tmp_path / "envcache"))
+    module = build(generate(tiny_arch(offset=7)))
+    assert Path(module.path).is_relative_to(tmp_path / "envcache")
+    assert os.path.isfile(module.path)

@@ -1,0 +1,96 @@
+"""The command line as a user runs it: `ivdesign gen`, `ivdesign eval`, `ivdesign list`, and clean
+one-line errors (exit status 2, no traceback) that leave earlier output untouched."""
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+GOOD = textwrap.dedent("""\
+    import sympy as sp
+    from generator import Architecture
+    a, q = sp.symbols("a q")
+    architecture = Architecture(name="clitoy", design={a: (1, 2)}, epsilon={a: 0.1}, pose={q: (-1, 1)},
+                                constraints={"c": a * q <= 1, "d": a <= sp.Rational(3, 2)})
+    """)
+
+
+def ivdesign(*args: str, cwd: Path, env: dict | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "ivdesign", *args], cwd=cwd, capture_output=True,
+                          text=True, env=dict(os.environ, **(env or {})), timeout=300)
+
+
+def assert_clean_error(result: subprocess.CompletedProcess, *words: str) -> None:
+    assert result.returncode == 2, result.stdout + result.stderr
+    assert "Traceback" not in result.stderr
+    assert result.stderr.startswith("ivdesign: error: ")
+    for w in words:
+        assert w in result.stderr, result.stderr
+
+
+def test_gen_writes_readable_c_then_hits_the_cache(tmp_path):
+    (tmp_path / "toy.py").write_text(GOOD)
+    first = ivdesign("gen", "toy.py", cwd=tmp_path)
+    assert first.returncode == 0, first.stderr
+    c_file = tmp_path / "build" / "clitoy" / "clitoy.c"
+    assert c_file.is_file() and (c_file.parent / "ivruntime.h").is_file()
+    assert "build/clitoy/clitoy.c" in first.stdout
+    assert "constraints    2 (1 design, 1 mixed)" in first.stdout
+    assert "operations" in first.stdout and "generation" in first.stdout and ".so" in first.stdout
+    assert "cache hit" not in first.stdout
+    second = ivdesign("gen", "toy.py", cwd=tmp_path)
+    assert second.returncode == 0 and "cache hit" in second.stdout
+    custom = ivdesign("gen", "toy.py", "--build-dir", "out", "-q", cwd=tmp_path)
+    assert custom.returncode == 0 and custom.stdout == "" and (tmp_path / "out" / "clitoy.c").is_file()
+
+
+def test_gen_bundled_architecture_by_name(tmp_path):
+    result = ivdesign("gen", "active_wrist", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    assert "constraints    18 (18 mixed)" in result.stdout
+    assert (tmp_path / "build" / "active_wrist" / "active_wrist.c").is_file()
+
+
+def test_errors_stop_before_anything_is_overwritten(tmp_path):
+    toy = tmp_path / "toy.py"
+    toy.write_text(GOOD)
+    assert ivdesign("gen", "toy.py", cwd=tmp_path).returncode == 0
+    c_file = tmp_path / "build" / "clitoy" / "clitoy.c"
+    before = c_file.read_bytes()
+    toy.write_text(GOOD.replace("(1, 2)", "(2, 1)").replace("a <= sp", "a + 1 <= sp"))
+    assert_clean_error(ivdesign("gen", "toy.py", cwd=tmp_path), "toy.py:", "design range of 'a'", "reversed")
+    toy.write_text(GOOD.replace("a <= sp", "a + 1 <= sp"))
+    failed = ivdesign("gen", "toy.py", cwd=tmp_path, env={"IVDESIGN_CFLAGS": "-include /nonexistent/x.h"})
+    assert_clean_error(failed, "the C compiler failed", "command:", "x.h", "source kept at")
+    assert c_file.read_bytes() == before
+
+
+def test_user_errors_are_one_line_without_traceback(tmp_path):
+    assert_clean_error(ivdesign("gen", "missing.py", cwd=tmp_path), "missing.py: file not found")
+    (tmp_path / "bad.py").write_text("architecture = 3\n")
+    assert_clean_error(ivdesign("gen", "bad.py", cwd=tmp_path), "bad.py", "not an Architecture")
+    assert_clean_error(ivdesign("gen", "active_wrist", cwd=tmp_path, env={"CC": "/nonexistent/cc"}),
+                       "C compiler", "not found")
+    assert_clean_error(ivdesign("eval", "active_wrist", "--design", "R=9:1", cwd=tmp_path), "reversed")
+    assert_clean_error(ivdesign("eval", "active_wrist", "--pose", "w=1", cwd=tmp_path),
+                       "'w' is not a parameter")
+
+
+def test_eval_prints_every_constraint(tmp_path):
+    (tmp_path / "toy.py").write_text(GOOD)
+    result = ivdesign("eval", "toy.py", "--design", "a=1:1.25", "--pose", "q=0.5", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    lines = {line.split()[0]: line.split() for line in result.stdout.splitlines()[4:] if line.strip()}
+    # c: a q - 1 over a in [1, 1.25], q = 0.5 -> [-0.5, -0.375]; d: a - 3/2 -> [-0.5, -0.25]
+    assert float(lines["c"][1]) == -0.5 and float(lines["c"][2]) == -0.375 and lines["c"][3] == "satisfied"
+    assert float(lines["d"][2]) == -0.25 and lines["d"][3] == "satisfied"
+    assert "pair: satisfied" in result.stdout
+
+
+def test_help_and_list(tmp_path):
+    help_text = ivdesign("--help", cwd=tmp_path).stdout
+    assert "gen" in help_text and "eval" in help_text and "Python and run when loaded" in help_text
+    assert "active_wrist" in ivdesign("list", cwd=tmp_path).stdout
+    assert ivdesign("--version", cwd=tmp_path).stdout.startswith("ivdesign ")
