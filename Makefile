@@ -16,8 +16,8 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(BIN)/ivdesign gen active_wrist
 	$(BIN)/ivdesign eval active_wrist \
-	    --design 'R=520:530,r=150:160,alpha=15deg:16deg,beta=15deg:16deg,l=800:810,s=1700:1710' \
-	    --pose 'x=-10:10,y=-10:10,z_r=-50:50,phi1=-1deg:1deg,phi2=-1deg:1deg,phi3=-1deg:1deg'
+	    --design 'R=540:550,r=130:135,alpha=10deg:11deg,beta=10deg:11deg,l=600:620,s=1400:1420' \
+	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
 
 # The test suite (a few minutes).
 test: $(STAMP)

@@ -167,7 +167,13 @@ def cmd_eval(args: argparse.Namespace) -> int:
     width = max(len(n) for n in module.constraint_names)
     print(f"  {'constraint':{width}s}  {'g lower':>14s}  {'g upper':>14s}  status (g <= 0)")
     for j, name in enumerate(module.constraint_names):
-        print(f"  {name:{width}s}  {ev.lo[0, j]:14.6g}  {ev.hi[0, j]:14.6g}  {words[int(ev.status[0, j])]}")
+        lo, hi, status = ev.lo[0, j], ev.hi[0, j], int(ev.status[0, j])
+        note = ""
+        if status == VIOLATED and np.isnan(lo):
+            note = " (undefined on the whole box: cannot be assembled)"
+        elif status == UNDECIDED and hi <= 0:
+            note = " (undefined on part of the box)"
+        print(f"  {name:{width}s}  {lo:14.6g}  {hi:14.6g}  {words[status]}{note}")
     print(f"  pair: {words[int(ev.pair[0])]}")
     return 0
 
