@@ -37,10 +37,23 @@ from .errors import BuildError, CompilerError, CompilerNotFoundError
 from .module import CompiledModule, load_module
 from .render import Generated, generate
 
-# Never -ffast-math: interval bounds depend on the rounding mode set at run time.
-INTERVAL_FLAGS = ("-O2", "-fPIC", "-std=c99", "-frounding-math", "-fno-fast-math", "-ffp-contract=off",
+# Never -ffast-math: interval bounds depend on the rounding mode set at run time. The safety flags come
+# after the user's flags (the last one wins), and flags that would undo them are refused.
+OPTIMIZE_FLAGS = ("-O2",)
+INTERVAL_FLAGS = ("-fPIC", "-std=c99", "-frounding-math", "-fno-fast-math", "-ffp-contract=off",
                   "-fno-math-errno")
 WRAPPER_FLAGS = ("-O2", "-fPIC")
+UNSAFE_FLAGS = ("-ffast-math", "-Ofast", "-ffinite-math-only", "-fno-rounding-math", "-fassociative-math",
+                "-freciprocal-math", "-fno-signed-zeros", "-funsafe-math-optimizations", "-fno-trapping-math",
+                "-ffp-contract=fast", "-ffp-contract=on", "-mdaz-ftz", "-ffp-model=fast")
+
+
+def check_flags(flags: list[str] | tuple[str, ...], origin: str) -> None:
+    """Refuse compiler flags that would let the compiler break outward rounding."""
+    for flag in flags:
+        if flag in UNSAFE_FLAGS or flag.startswith("-ffast-math"):
+            raise BuildError(f"{origin}: {flag} is refused: it lets the compiler ignore the rounding "
+                             "direction or NaN checks, which would make interval bounds unsound")
 
 
 def default_cache_dir() -> Path:
@@ -113,7 +126,9 @@ class BuildSpec:
 
 def build_spec(generated: Generated, extra_cflags: list[str] | tuple[str, ...] = ()) -> BuildSpec:
     cc = find_compiler()
-    cflags = tuple(INTERVAL_FLAGS) + tuple(user_cflags()) + tuple(extra_cflags)
+    check_flags(user_cflags(), "IVDESIGN_CFLAGS")
+    check_flags(extra_cflags, "extra compiler flags")
+    cflags = OPTIMIZE_FLAGS + tuple(user_cflags()) + tuple(extra_cflags) + INTERVAL_FLAGS
     h = hashlib.sha256()
     parts = {
         "ivdesign": __version__,

@@ -152,3 +152,51 @@ def test_cache_dir_from_environment(tmp_path, monkeypatch):
     module = build(generate(tiny_arch(offset=7)))
     assert Path(module.path).is_relative_to(tmp_path / "envcache")
     assert os.path.isfile(module.path)
+
+
+@pytest.mark.parametrize("flag", ["-ffast-math", "-Ofast", "-ffinite-math-only", "-fno-rounding-math"])
+def test_unsafe_compiler_flags_are_refused(tmp_path, monkeypatch, flag):
+    from generator.errors import BuildError
+
+    monkeypatch.setenv("IVDESIGN_CFLAGS", f"-O3 {flag}")
+    with pytest.raises(BuildError, match=f"IVDESIGN_CFLAGS: {flag} is refused"):
+        build(generate(tiny_arch(offset=8)), cache_dir=tmp_path)
+    monkeypatch.delenv("IVDESIGN_CFLAGS")
+    with pytest.raises(BuildError, match="is refused"):
+        build(generate(tiny_arch(offset=8)), cache_dir=tmp_path, extra_cflags=[flag])
+
+
+FTZ_C = """
+#include <stdint.h>
+#if defined(__x86_64__)
+#include <xmmintrin.h>
+static unsigned saved;
+void ftz_on(void) { saved = _mm_getcsr(); _mm_setcsr(saved | 0x8040u); }
+void ftz_off(void) { _mm_setcsr(saved); }
+#elif defined(__aarch64__)
+static uint64_t saved;
+void ftz_on(void) { uint64_t f; __asm__ volatile("mrs %0, fpcr" : "=r"(f)); saved = f;
+                    f |= (uint64_t)1 << 24; __asm__ volatile("msr fpcr, %0" : : "r"(f)); }
+void ftz_off(void) { __asm__ volatile("msr fpcr, %0" : : "r"(saved)); }
+#endif
+"""
+
+
+def test_flush_to_zero_set_by_another_library_does_not_break_bounds(tmp_path, compile_strict):
+    """Some libraries built with -ffast-math switch on flush-to-zero when loaded; the evaluator must
+    still see 1e-160 * 1e-160 > 0 (a subnormal), not 0."""
+    import ctypes
+
+    a, b = sp.symbols("a b")
+    module = compile_strict(Architecture(name="ftz", design={a: (0, 1), b: (0, 1)},
+                                         epsilon={a: 0.1, b: 0.1}, pose={}, constraints={"tiny": a * b <= 0}))
+    (tmp_path / "ftz.c").write_text(FTZ_C)
+    subprocess.run(["cc", "-shared", "-fPIC", "-o", str(tmp_path / "ftz.so"), str(tmp_path / "ftz.c")], check=True)
+    lib = ctypes.CDLL(str(tmp_path / "ftz.so"))
+    box = np.array([1e-160, 1e-160])
+    lib.ftz_on()
+    try:
+        ev = module.evaluate(box, box, np.empty(0), np.empty(0))
+    finally:
+        lib.ftz_off()
+    assert ev.lo[0, 0] > 0 and ev.status[0, 0] == -1
