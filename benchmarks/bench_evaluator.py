@@ -52,6 +52,8 @@ def main() -> None:
     g = np.empty((module.n_constraints, n))
 
     interval_full = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n), args.repeat)
+    reuse = module.evaluate_soa(plo, phi, qlo, qhi, n=n)
+    interval_reuse = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n, out=reuse), args.repeat)
     interval_cls = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n, enclosures=False,
                                                        status=False), args.repeat)
     point = best_of(lambda: module.point_soa(pmid, qmid, g, n=n), args.repeat)
@@ -64,11 +66,13 @@ def main() -> None:
     print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
     print(f"  interval, enclosures + status : {ns(interval_full):8.1f} ns/pair  "
           f"({n / interval_full / 1e6:.2f} M pairs/s)")
+    print(f"  interval, enclosures, reused  : {ns(interval_reuse):8.1f} ns/pair  "
+          f"({n / interval_reuse / 1e6:.2f} M pairs/s; output arrays reused, as the kernel does)")
     print(f"  interval, classification only : {ns(interval_cls):8.1f} ns/pair  "
           f"({n / interval_cls / 1e6:.2f} M pairs/s)")
     print(f"  point (double, same program)  : {ns(point):8.1f} ns/pair")
     print(f"  ratio interval / point        : {interval_cls / point:8.2f} (classification only), "
-          f"{interval_full / point:.2f} (with enclosures)")
+          f"{interval_reuse / point:.2f} (enclosures, reused arrays), {interval_full / point:.2f} (new arrays)")
     print("  pairs: " + ", ".join(f"{k} {v:.1%}" for k, v in share.items()))
 
 

@@ -85,14 +85,23 @@ class CompiledModule:
     def evaluate_soa(self, plo: np.ndarray, phi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray, *,
                      n: int, design_index: np.ndarray | None = None, pose_index: np.ndarray | None = None,
                      mask: np.ndarray | None = None, enclosures: bool = True,
-                     status: bool = True) -> Evaluation:
+                     status: bool = True, out: Evaluation | None = None) -> Evaluation:
         """The kernel's entry: boxes already in C layout, (n_params, n_boxes) C-contiguous float64;
-        indexes int64 (n,); mask uint64 (words, n). Arrays are used as given (no checks, no copies)."""
-        lo = np.empty((self.n_constraints, n)) if enclosures else None
-        hi = np.empty((self.n_constraints, n)) if enclosures else None
-        st = np.empty((self.n_constraints, n), dtype=np.int8) if status else None
-        cls = np.empty(n, dtype=np.int8)
-        und = np.empty((self.words, n), dtype=np.uint64)
+        indexes int64 (n,); mask uint64 (words, n). Arrays are used as given (no checks, no copies).
+        `out`, an Evaluation of the same n returned earlier, has its arrays filled again instead of
+        new ones (no allocation in a loop of batches)."""
+        def buffer(old, shape, dtype, wanted=True):
+            if not wanted:
+                return None
+            if old is not None and old.size and old.T.shape == shape and old.T.flags.c_contiguous:
+                return old.T
+            return np.empty(shape, dtype=dtype)
+        nc = self.n_constraints
+        lo = buffer(out.lo if out else None, (nc, n), np.float64, enclosures)
+        hi = buffer(out.hi if out else None, (nc, n), np.float64, enclosures)
+        st = buffer(out.status if out else None, (nc, n), np.int8, status)
+        cls = out.pair if out is not None and out.pair.shape == (n,) else np.empty(n, dtype=np.int8)
+        und = buffer(out.undecided if out else None, (self.words, n), np.uint64)
         self.lib.ivd_eval(
             n,
             self._ptr("double *", plo), self._ptr("double *", phi), plo.shape[1] if plo.ndim == 2 else 0,
