@@ -48,6 +48,16 @@ def _as_boxes(a, width: int, what: str) -> np.ndarray:
     return arr
 
 
+def _pairing(nd: int, nq: int):
+    """n pairs from nd design rows and nq pose rows (equal counts, or one row paired with all)."""
+    if nd != nq and 1 not in (nd, nq):
+        raise ValueError(f"{nd} design rows and {nq} pose rows: give as many of each, or one")
+    n = max(nd, nq)
+    di = None if nd == n else np.zeros(n, dtype=np.int64)
+    qi = None if nq == n else np.zeros(n, dtype=np.int64)
+    return n, di, qi
+
+
 class CompiledModule:
     """The compiled evaluator of one architecture."""
 
@@ -123,12 +133,7 @@ class CompiledModule:
             raise ValueError("lower and upper bounds must have the same shape")
         if not (np.all(dlo <= dhi) and np.all(qlo <= qhi)):
             raise ValueError("every box needs lo <= hi (and no NaN)")
-        nd, nq = dlo.shape[0], qlo.shape[0]
-        if nd != nq and 1 not in (nd, nq):
-            raise ValueError(f"{nd} design boxes and {nq} pose boxes: give as many of each, or one")
-        n = max(nd, nq)
-        di = None if nd == n else np.zeros(n, dtype=np.int64)
-        qi = None if nq == n else np.zeros(n, dtype=np.int64)
+        n, di, qi = _pairing(dlo.shape[0], qlo.shape[0])
         soa = [np.ascontiguousarray(a.T) for a in (dlo, dhi, qlo, qhi)]
         return n, soa, di, qi
 
@@ -160,12 +165,7 @@ class CompiledModule:
         """
         p = _as_boxes(design, self.n_design, "design")
         q = _as_boxes(pose, self.n_pose, "pose")
-        nd, nq = p.shape[0], q.shape[0]
-        if nd != nq and 1 not in (nd, nq):
-            raise ValueError(f"{nd} designs and {nq} poses: give as many of each, or one")
-        n = max(nd, nq)
-        di = None if nd == n else np.zeros(n, dtype=np.int64)
-        qi = None if nq == n else np.zeros(n, dtype=np.int64)
+        n, di, qi = _pairing(p.shape[0], q.shape[0])
         ps, qs = np.ascontiguousarray(p.T), np.ascontiguousarray(q.T)
         g = np.empty((self.n_constraints, n))
         self.point_soa(ps, qs, g, n=n, design_index=di, pose_index=qi)
