@@ -7,8 +7,11 @@ Stages, one module each:
   lowering.py      sympy -> a straight-line program of interval operations
   schedule.py      common subexpressions across constraints, operations grouped by the constraints using them
   render.py        the program -> C text through the Jinja2 templates in templates/
+  toolchain.py     the C compiler and its flags
   build.py         compiling with the C compiler and cffi, cached on disk
+  cache.py         the cache folder and its index by architecture source (no sympy)
   module.py        a compiled module seen from numpy (no sympy: the kernel uses it)
+  locate.py        finding an architecture file by path or bundled name (no sympy)
 
 Heavy imports (sympy) happen only when an attribute that needs them is used, so that the kernel can load
 a compiled module without paying for sympy.
@@ -20,7 +23,8 @@ __version__ = "0.1.0"
 _LAZY = {
     "Architecture": "architecture",
     "load_architecture": "loader",
-    "bundled_architectures": "loader",
+    "bundled_architectures": "locate",
+    "find_cached": "cache",
     "generate": "render",
     "compile_architecture": "build",
     "load_module": "module",

@@ -13,19 +13,15 @@ affects the binary.
 """
 from __future__ import annotations
 
-import fcntl
 import hashlib
-import importlib.util
 import json
 import os
-import shlex
 import shutil
 import subprocess
 import sys
 import sysconfig
 import tempfile
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -33,74 +29,12 @@ import cffi
 from cffi.recompiler import make_c_source
 
 from . import __version__
+from .cache import default_cache_dir, locked, write_index
 from .errors import BuildError, CompilerError, CompilerNotFoundError
 from .module import CompiledModule, load_module
 from .render import Generated, generate
-
-# Never -ffast-math: interval bounds depend on the rounding mode set at run time. The safety flags come
-# after the user's flags (the last one wins), and flags that would undo them are refused.
-OPTIMIZE_FLAGS = ("-O2",)
-INTERVAL_FLAGS = ("-fPIC", "-std=c99", "-frounding-math", "-fno-fast-math", "-ffp-contract=off",
-                  "-fno-math-errno")
-WRAPPER_FLAGS = ("-O2", "-fPIC")
-UNSAFE_FLAGS = ("-ffast-math", "-Ofast", "-ffinite-math-only", "-fno-rounding-math", "-fassociative-math",
-                "-freciprocal-math", "-fno-signed-zeros", "-funsafe-math-optimizations", "-fno-trapping-math",
-                "-ffp-contract=fast", "-ffp-contract=on", "-mdaz-ftz", "-ffp-model=fast")
-
-
-def check_flags(flags: list[str] | tuple[str, ...], origin: str) -> None:
-    """Refuse compiler flags that would let the compiler break outward rounding."""
-    for flag in flags:
-        if flag in UNSAFE_FLAGS or flag.startswith("-ffast-math"):
-            raise BuildError(f"{origin}: {flag} is refused: it lets the compiler ignore the rounding "
-                             "direction or NaN checks, which would make interval bounds unsound")
-
-
-def default_cache_dir() -> Path:
-    env = os.environ.get("IVDESIGN_CACHE_DIR")
-    if env:
-        return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "ivdesign"
-
-
-def find_compiler() -> list[str]:
-    """The C compiler command: $CC if set, else cc or gcc on PATH."""
-    env = os.environ.get("CC", "").strip()
-    if env:
-        cmd = shlex.split(env)
-        if shutil.which(cmd[0]) is None:
-            raise CompilerNotFoundError(f"the C compiler named by $CC ({cmd[0]!r}) was not found; "
-                                        "install one (Debian: apt install gcc) or fix $CC")
-        return cmd
-    for name in ("cc", "gcc", "clang"):
-        path = shutil.which(name)
-        if path:
-            return [path]
-    raise CompilerNotFoundError("no C compiler found (looked for $CC, cc, gcc, clang on PATH); ivdesign "
-                                "compiles the code it generates: install one (Debian: apt install gcc) "
-                                "or set $CC")
-
-
-_identity_cache: dict[tuple[str, ...], str] = {}
-
-
-def compiler_identity(cc: list[str]) -> str:
-    """The compiler's own version line (part of the cache key)."""
-    key = tuple(cc)
-    if key not in _identity_cache:
-        try:
-            out = subprocess.run(cc + ["--version"], capture_output=True, text=True, timeout=60)
-            _identity_cache[key] = (out.stdout or out.stderr).splitlines()[0] if (out.stdout or out.stderr) else ""
-        except OSError as exc:
-            raise CompilerNotFoundError(f"the C compiler {cc[0]!r} cannot be run: {exc}") from None
-    return _identity_cache[key]
-
-
-def user_cflags() -> list[str]:
-    """Extra flags from $IVDESIGN_CFLAGS (e.g. -march=native)."""
-    return shlex.split(os.environ.get("IVDESIGN_CFLAGS", ""))
-
+from .toolchain import (INTERVAL_FLAGS, OPTIMIZE_FLAGS, WRAPPER_FLAGS, check_flags, compiler_identity,
+                        find_compiler, user_cflags)
 
 @dataclass(frozen=True)
 class BuildSpec:
@@ -147,17 +81,6 @@ def build_spec(generated: Generated, extra_cflags: list[str] | tuple[str, ...] =
     return BuildSpec(generated, tuple(cc), cflags, h.hexdigest())
 
 
-@contextmanager
-def _locked(path: Path):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "a+") as handle:
-        fcntl.flock(handle, fcntl.LOCK_EX)
-        try:
-            yield
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-
-
 def _run(cmd: list[str], cwd: Path, source: Path) -> None:
     try:
         proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
@@ -202,22 +125,31 @@ def _try_load(entry: Path, spec: BuildSpec) -> CompiledModule | None:
 
 def build(generated: Generated, *, cache_dir: str | os.PathLike | None = None,
           extra_cflags: list[str] | tuple[str, ...] = ()) -> CompiledModule:
-    """The compiled module for `generated`, from the cache or built now."""
+    """The compiled module for `generated`, from the cache or built now (and indexed by the
+    architecture's source hash, for `cache.find_cached`)."""
     spec = build_spec(generated, extra_cflags)
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    entry = cache / spec.entry_name
     start = time.perf_counter()
+    module, hit = _obtain(spec, cache)
+    if generated.source_sha256:
+        write_index(cache, generated.source_sha256, extra_cflags, spec.entry_name, spec.module_name, spec.key)
+    return module.with_build_info(cache_hit=hit, seconds=time.perf_counter() - start)
+
+
+def _obtain(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
+    """(module, cache hit) for a build spec."""
+    entry = cache / spec.entry_name
     module = _try_load(entry, spec)
     if module is not None:
-        return module.with_build_info(cache_hit=True, seconds=time.perf_counter() - start)
+        return module, True
     try:
         cache.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BuildError(f"cannot create the cache folder {cache}: {exc.strerror}") from None
-    with _locked(cache / f"{spec.entry_name}.lock"):
+    with locked(cache / f"{spec.entry_name}.lock"):
         module = _try_load(entry, spec)  # another process may have built it meanwhile
         if module is not None:
-            return module.with_build_info(cache_hit=True, seconds=time.perf_counter() - start)
+            return module, True
         if entry.exists():  # present but does not load: corrupt, build again
             shutil.rmtree(entry)
         scratch = Path(tempfile.mkdtemp(prefix=f".build-{spec.entry_name}-", dir=cache))
@@ -236,8 +168,7 @@ def build(generated: Generated, *, cache_dir: str | os.PathLike | None = None,
             {"key": spec.key, "cc": list(spec.cc), "cflags": list(spec.cflags),
              "ivdesign": __version__, "cffi": cffi.__version__}, indent=1) + "\n")
         os.replace(scratch, entry)
-        module = load_module(entry, spec.module_name, spec.key)
-    return module.with_build_info(cache_hit=False, seconds=time.perf_counter() - start)
+        return load_module(entry, spec.module_name, spec.key), False
 
 
 def write_sources(generated: Generated, folder: str | os.PathLike) -> list[Path]:

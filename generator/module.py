@@ -74,6 +74,8 @@ class CompiledModule:
         self.n_pose = len(self.pose_names)
         self.n_constraints = len(self.constraint_names)
         self.words = max(1, (self.n_constraints + 63) // 64)
+        self.pose_part_size = int(lib.ivd_pose_part_size())
+        self.pose_flags_size = int(lib.ivd_pose_flags_size())
         self.cache_hit: bool | None = None
         self.build_seconds: float | None = None
 
@@ -95,11 +97,13 @@ class CompiledModule:
     def evaluate_soa(self, plo: np.ndarray, phi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray, *,
                      n: int, design_index: np.ndarray | None = None, pose_index: np.ndarray | None = None,
                      mask: np.ndarray | None = None, enclosures: bool = True,
-                     status: bool = True, out: Evaluation | None = None) -> Evaluation:
+                     status: bool = True, out: Evaluation | None = None,
+                     pose_part: tuple[np.ndarray, np.ndarray] | None = None) -> Evaluation:
         """The kernel's entry: boxes already in C layout, (n_params, n_boxes) C-contiguous float64;
         indexes int64 (n,); mask uint64 (words, n). Arrays are used as given (no checks, no copies).
         `out`, an Evaluation of the same n returned earlier, has its arrays filled again instead of
-        new ones (no allocation in a loop of batches)."""
+        new ones (no allocation in a loop of batches). `pose_part`, from `pose_part()` on the same
+        pose boxes, saves recomputing the operations on pose parameters alone."""
         def buffer(old, shape, dtype, wanted=True):
             if not wanted:
                 return None
@@ -118,11 +122,25 @@ class CompiledModule:
             self._ptr("double *", qlo), self._ptr("double *", qhi), qlo.shape[1] if qlo.ndim == 2 else 0,
             self._ptr("int64_t *", design_index), self._ptr("int64_t *", pose_index),
             self._ptr("uint64_t *", mask),
+            self._ptr("double *", pose_part[0] if pose_part else None),
+            self._ptr("unsigned *", pose_part[1] if pose_part else None),
             self._ptr("double *", lo), self._ptr("double *", hi), self._ptr("int8_t *", st),
             self._ptr("int8_t *", cls), self._ptr("uint64_t *", und))
         empty = np.empty((n, 0))
         return Evaluation(lo.T if lo is not None else empty, hi.T if hi is not None else empty,
                           st.T if st is not None else np.empty((n, 0), dtype=np.int8), cls, und.T)
+
+    def pose_part(self, qlo: np.ndarray, qhi: np.ndarray, n: int | None = None,
+                  out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """The operations on pose parameters alone for pose boxes (n_pose, stride) in C layout:
+        (values (n, size, 2), flags (n, flags)), to hand to evaluate_soa(pose_part=...).
+        With `out`, fills those arrays (rows 0..n-1) instead of new ones."""
+        n = qlo.shape[1] if n is None else n
+        if out is None:
+            out = (np.empty((n, self.pose_part_size, 2)), np.empty((n, self.pose_flags_size), dtype=np.uintc))
+        self.lib.ivd_pose_part(n, self._ptr("double *", qlo), self._ptr("double *", qhi), qlo.shape[1],
+                               self._ptr("double *", out[0]), self._ptr("unsigned *", out[1]))
+        return out
 
     def _pairs(self, design_lo, design_hi, pose_lo, pose_hi):
         dlo = _as_boxes(design_lo, self.n_design, "design_lo")

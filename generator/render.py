@@ -33,6 +33,7 @@ class Generated:
     cdef: str  # the declarations cffi needs
     plan: Plan
     seconds: float
+    source_sha256: str | None = None
 
     @property
     def module_file(self) -> str:
@@ -140,4 +141,4 @@ def generate(arch: Architecture) -> Generated:
         source_name=(arch.file or "<memory>").replace("\\", "/").rsplit("/", 1)[-1],
         source_sha256=arch.source_sha256 or "-")
     files = {f"{arch.name}.c": module, "ivruntime.h": runtime, "ivd_api.h": api}
-    return Generated(arch.name, files, cdef, plan_, time.perf_counter() - start)
+    return Generated(arch.name, files, cdef, plan_, time.perf_counter() - start, arch.source_sha256)

@@ -42,12 +42,34 @@ class Output:
 
 
 @dataclass(frozen=True)
+class Part:
+    """Operations on one side's parameters alone (design or pose), computed once per box of that side
+    and shared by all its pairs: `exports` and `flags` are what the pair evaluation reads of them."""
+
+    ops: tuple[Op, ...]
+    exports: tuple[str, ...]
+    flags: tuple[str, ...]
+    temps: tuple[str, ...]
+    reads: frozenset[str]
+
+
+def _part(ops: list[Op], read: set[str]) -> Part:
+    return Part(tuple(ops), tuple(t for op in ops for t in op.targets if t in read),
+                tuple(op.flag for op in ops if op.flag is not None),
+                tuple(t for op in ops for t in op.targets), frozenset(a for op in ops for a in op.args))
+
+
+@dataclass(frozen=True)
 class Plan:
-    """Everything the templates need to print one module."""
+    """Everything the templates need to print one module: the design part, the pose part, then the
+    operations of the pairs in guarded groups."""
 
     design_inputs: tuple[tuple[str, str], ...]  # (C name, parameter name), in architecture order
     pose_inputs: tuple[tuple[str, str], ...]
     constants: tuple[Constant, ...]
+    design: Part
+    pose: Part
+    read_in_pairs: frozenset[str]   # operands the pair evaluation reads
     shared: tuple[Group, ...]  # groups used by more than one constraint, widest first
     own: tuple[Group | None, ...]  # per constraint: the operations only it uses
     outputs: tuple[Output, ...]
@@ -56,7 +78,8 @@ class Plan:
 
     @property
     def n_ops(self) -> int:
-        return sum(len(g.ops) for g in self.shared) + sum(len(g.ops) for g in self.own if g)
+        return (len(self.design.ops) + len(self.pose.ops) + sum(len(g.ops) for g in self.shared)
+                + sum(len(g.ops) for g in self.own if g))
 
     @property
     def n_constraints(self) -> int:
@@ -126,10 +149,17 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
             users[i].add(j)
             stack.extend(ops[i].args)
         flags_of.append([ops[i].flag for i in sorted(seen) if ops[i].flag is not None])
+    # Operations on one side's parameters alone (design or pose): computed once per box of that side.
+    side: list[str] = []
+    for op in ops:  # in program order: arguments come first
+        side.append(_side(op, producer, side, set(design_c), set(pose_c)))
     # An operation's users include those of every operation reading it, so ordering by decreasing
     # number of users (stable within equal sets) keeps every operation after its arguments.
     order = sorted(range(len(ops)), key=lambda i: (-len(users[i]), sorted(users[i]), i))
-    order = [i for i in order if users[i]]  # operations no constraint needs are dropped
+    order = [i for i in order if users[i] and side[i] == "mixed"]  # unused operations are dropped
+    read = {a for i in order for a in ops[i].args} | set(roots)
+    design_ops = [op for i, op in enumerate(ops) if side[i] == "design" and users[i]]
+    pose_ops = [op for i, op in enumerate(ops) if side[i] == "pose" and users[i]]
     groups: list[Group] = []
     for i in order:
         key = tuple(sorted(users[i]))
@@ -137,7 +167,7 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
             groups[-1] = Group(key, groups[-1].ops + (ops[i],))
         else:
             groups.append(Group(key, (ops[i],)))
-    _check_order(groups, producer)
+    _check_order(groups, producer, {t for op in design_ops + pose_ops for t in op.targets})
     own: list[Group | None] = [None] * len(roots)
     shared = []
     for g in groups:
@@ -153,6 +183,9 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
         design_inputs=tuple(zip(design_c, arch.design_names)),
         pose_inputs=tuple(zip(pose_c, arch.pose_names)),
         constants=tuple(constants),
+        design=_part(design_ops, read),
+        pose=_part(pose_ops, read),
+        read_in_pairs=frozenset(read),
         shared=tuple(shared),
         own=tuple(own),
         outputs=outputs,
@@ -161,8 +194,25 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
     )
 
 
-def _check_order(groups: list[Group], producer: dict[str, int]) -> None:
-    defined: set[str] = set()
+def _side(op: Op, producer: dict[str, int], sides: list[str], design: set[str], pose: set[str]) -> str:
+    """'design' or 'pose' when the operation reads only that side's parameters (and constants)."""
+    seen = set()
+    for a in op.args:
+        if a in producer:
+            seen.add(sides[producer[a]])
+        elif a in design:
+            seen.add("design")
+        elif a in pose:
+            seen.add("pose")
+    if seen <= {"design"}:
+        return "design"  # an operation on constants alone does not occur: constants are folded
+    if seen <= {"pose"}:
+        return "pose"
+    return "mixed"
+
+
+def _check_order(groups: list[Group], producer: dict[str, int], defined: set[str]) -> None:
+    defined = set(defined)
     for g in groups:
         for op in g.ops:
             for a in op.args:

@@ -33,6 +33,7 @@ examples:
   ivdesign gen active_wrist                      # writes build/active_wrist/active_wrist.c
   ivdesign gen my_robot.py --build-dir out/
   ivdesign eval active_wrist --design 'R=520:530,l=800:810' --pose 'x=-10:10,phi1=-1deg:1deg'
+  ivdesign solve active_wrist --poses segments   # feasible design boxes, results/active_wrist-segments.npz
 
 environment:
   IVDESIGN_CACHE_DIR   where compiled modules are cached (default ~/.cache/ivdesign)
@@ -178,6 +179,71 @@ def cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _solve_module(args: argparse.Namespace):
+    """The compiled module for FILE: from the cache index when the file is unchanged (no sympy, no
+    code generation), else generated and compiled now."""
+    from generator.cache import find_cached
+    from generator.locate import resolve, source_digest
+
+    path = resolve(args.file)
+    cflags = args.cflags.split() if args.cflags else []
+    module = find_cached(source_digest(path), cache_dir=args.cache_dir, extra_cflags=cflags)
+    if module is not None:
+        return path, module, "compiled module reused from the cache (no code generated)"
+    from generator import generate, load_architecture
+    from generator.build import build
+
+    start = time.perf_counter()
+    arch = load_architecture(args.file)
+    module = build(generate(arch), cache_dir=args.cache_dir, extra_cflags=cflags)
+    how = "found in the cache" if module.cache_hit else "compiled"
+    return path, module, f"code generated and module {how} ({time.perf_counter() - start:.1f} s)"
+
+
+def cmd_solve(args: argparse.Namespace) -> int:
+    from kernel.poses import PoseSet
+    from kernel.progress import Progress
+    from kernel.session import Options, solve, write_results
+
+    start = time.perf_counter()
+    path, module, how = _solve_module(args)
+    name = module.meta["name"]
+    if args.resume and args.poses is not None:
+        raise UsageError("--poses cannot be changed on --resume: the checkpoint carries its pose set")
+    poses = args.poses or "box"
+    out = Path(args.out) if args.out else Path("results") / f"{name}-{poses}.npz"
+    checkpoint = Path(args.checkpoint) if args.checkpoint else out.with_name(
+        out.name[:-4] + ".checkpoint.npz" if out.name.endswith(".npz") else out.name + ".checkpoint.npz")
+    options = Options(poses=poses, eps_scale=args.eps_scale, varpi=args.varpi, time_limit=args.time_limit,
+                      max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
+                      resume=Path(args.resume) if args.resume else None,
+                      refine=Path(args.refine) if args.refine else None,
+                      source={"file": str(path), "name": name})
+    if args.resume:
+        out = Path(args.out) if args.out else out  # same default name
+    with Progress(enabled=not args.quiet) as bar:
+        outcome = solve(module, options, progress=bar.update)
+    written = write_results(outcome, out)
+    m = outcome.meta
+    if not args.quiet:
+        total = m["apb_volume"]
+        pose_text = PoseSet(m["poses"]["kind"], module.meta, None).describe_text()
+        print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}")
+        print(f"  module               {how}")
+        st = m["stats"]
+        print(f"  design boxes tested  {st['boxes_tested']:,} ({st['pair_evaluations']:,} box-pair evaluations)")
+        for c in ("feasible", "neglected", "infeasible", "pending"):
+            v = m["volumes"][c]
+            print(f"  {c:20s} {m['counts'][c]:,} boxes, volume {v:.6g} ({v / total:.1%} of the allowed box)")
+        print(f"  seconds              {outcome.seconds:.2f} solving, {time.perf_counter() - start:.2f} in all")
+        print(f"  results              {_shown(written)}")
+    if not outcome.complete:
+        print(f"ivdesign solve: stopped ({outcome.reason}); the pending work is in {_shown(checkpoint)}: "
+              f"continue with --resume {_shown(checkpoint)}", file=sys.stderr)
+        return 130 if outcome.reason == "interrupted" else 0
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ivdesign", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -213,6 +279,44 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pose", metavar="BOX", default=None,
                    help="the pose box, written the same way; left-out parameters span the workspace")
     p.set_defaults(func=cmd_eval)
+
+    p = sub.add_parser(
+        "solve", help="find the feasible design boxes (every design satisfies every constraint at every pose)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Bisect the allowed design box into boxes proved feasible (every design in them "
+                    "satisfies every constraint at every pose of the pose set), boxes proved infeasible, "
+                    "and neglected boxes (narrower than epsilon, undecided), as in section 4.2 of Hao & "
+                    "Merlet (2005). Builds the compiled module when the cache lacks it.",
+        epilog="pose sets:\n"
+               "  box       the whole workspace box (the requirement itself; the slowest)\n"
+               "  points    the architecture's check points\n"
+               "  segments  the check segments joining every pair of check points (section 8)\n\n"
+               "results: an .npz file (numpy.load, no pickle): feasible_lo, feasible_hi, neglected_lo, ...,\n"
+               "design_names, and meta (JSON: architecture, epsilon, pose set, volumes, statistics).")
+    common(p)
+    p.add_argument("--poses", choices=["box", "points", "segments"], default=None,
+                   help="the pose set (default: box)")
+    p.add_argument("--eps-scale", type=float, default=1.0, metavar="K",
+                   help="multiply every epsilon of the architecture by K (default 1)")
+    p.add_argument("--varpi", type=float, default=None, metavar="F",
+                   help="pose threshold as a fraction of each pose range (default 1/8 for box, 1/32 for "
+                        "segments)")
+    p.add_argument("--out", metavar="FILE", default=None,
+                   help="results file (default results/<name>-<poses>.npz)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="stop after S seconds, saving the pending work")
+    p.add_argument("--max-boxes", type=int, default=None, metavar="N",
+                   help="stop after testing N design boxes, saving the pending work")
+    p.add_argument("--checkpoint", metavar="FILE", default=None,
+                   help="checkpoint file (default: the results path with .checkpoint.npz)")
+    p.add_argument("--checkpoint-every", type=float, default=60.0, metavar="S",
+                   help="write a checkpoint every S seconds (default 60)")
+    p.add_argument("--resume", metavar="FILE", default=None, help="continue from a checkpoint")
+    p.add_argument("--refine", metavar="PREVIOUS", default=None,
+                   help="solve again only the neglected boxes of a previous results file, with epsilon "
+                        "multiplied by --eps-scale")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(func=cmd_solve)
     return parser
 
 

@@ -1,0 +1,169 @@
+"""Pose sets: the poses at which a design must satisfy its constraints, cut into pieces the solver bisects.
+
+A piece is a box in the pose set's own parameter space (one row per parameter, one column per piece)
+with an integer id:
+
+  box       the workspace box itself, bisected in all pose dimensions (parameters = pose parameters)
+  points    the architecture's check points (no parameter: a piece is a point, id = its index)
+  segments  the check segments of section 8: pose = M1 + lambda (M2 - M1) for every pair of check
+            points, lambda in [0, 1] (one parameter; id = the segment's index)
+
+`pose_boxes` maps pieces to pose boxes that contain every pose of the piece, rounding outward.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from itertools import combinations
+
+import numpy as np
+
+from .errors import SolveError
+
+POSE_SETS = ("box", "points", "segments")
+# Default pose thresholds varpi, as fractions of each parameter's range.
+DEFAULT_VARPI = {"box": 1 / 8, "segments": 1 / 32}
+_ROUND = 2.0**-50  # relative widening that covers the rounding of a + l (b - a) (a few ulps)
+_TINY = 2.0**-1000
+
+
+@dataclass
+class Pieces:
+    """Pose pieces: parameter boxes lo, hi of shape (n_params, n) and ids (n,)."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    ids: np.ndarray
+
+    def __len__(self) -> int:
+        return self.ids.shape[0]
+
+    def take(self, index) -> "Pieces":
+        return Pieces(self.lo[:, index], self.hi[:, index], self.ids[index])
+
+    @staticmethod
+    def concat(parts: list["Pieces"], n_params: int) -> "Pieces":
+        if not parts:
+            return Pieces(np.empty((n_params, 0)), np.empty((n_params, 0)), np.empty(0, dtype=np.int64))
+        return Pieces(np.concatenate([p.lo for p in parts], axis=1), np.concatenate([p.hi for p in parts], axis=1),
+                      np.concatenate([p.ids for p in parts]))
+
+
+class PoseSet:
+    """A pose set over a compiled module's workspace (`meta` from the module)."""
+
+    def __init__(self, kind: str, meta: dict, varpi: float | None = None):
+        if kind not in POSE_SETS:
+            raise SolveError(f"unknown pose set {kind!r} (choose from {', '.join(POSE_SETS)})")
+        self.kind = kind
+        self.q_lo = np.array([p["lo"] for p in meta["pose"]], dtype=np.float64)
+        self.q_hi = np.array([p["hi"] for p in meta["pose"]], dtype=np.float64)
+        self.n_pose = len(self.q_lo)
+        points = meta.get("checkpoints", [])
+        self.points_lo = np.array([c["lo"] for c in points], dtype=np.float64).reshape(-1, self.n_pose)
+        self.points_hi = np.array([c["hi"] for c in points], dtype=np.float64).reshape(-1, self.n_pose)
+        if kind == "points" and not points:
+            raise SolveError(f"architecture '{meta['name']}' declares no check points: "
+                             "use --poses box, or add checkpoints=[...] to the architecture file")
+        if kind == "segments" and len(points) < 2:
+            raise SolveError(f"architecture '{meta['name']}' declares {len(points)} check point(s): "
+                             "check segments need at least two (or use --poses box)")
+        self.segments = np.array(list(combinations(range(len(points)), 2)), dtype=np.int64).reshape(-1, 2)
+        if kind == "box":
+            self.n_params = self.n_pose
+            self.range = self.q_hi - self.q_lo
+        elif kind == "segments":
+            self.n_params = 1
+            self.range = np.ones(1)
+        else:
+            self.n_params = 0
+            self.range = np.empty(0)
+        fraction = DEFAULT_VARPI.get(kind, 0.0) if varpi is None else varpi
+        if not fraction > 0 and kind != "points":
+            raise SolveError(f"--varpi must be > 0, not {varpi}")
+        self.varpi_fraction = fraction
+        self.varpi = self.range * fraction
+
+    def describe_text(self) -> str:
+        if self.kind == "box":
+            return "the whole workspace box"
+        if self.kind == "points":
+            return f"{self.points_lo.shape[0]} check points"
+        return f"{self.segments.shape[0]} check segments (and their {self.points_lo.shape[0]} end points)"
+
+    def describe(self) -> dict:
+        return {"kind": self.kind, "varpi_fraction": self.varpi_fraction, "varpi": self.varpi.tolist(),
+                "pieces": len(self.initial())}
+
+    def initial(self) -> Pieces:
+        """The pieces that cover the whole pose set."""
+        if self.kind == "box":
+            return Pieces(self.q_lo[:, None].copy(), self.q_hi[:, None].copy(), np.zeros(1, dtype=np.int64))
+        if self.kind == "points":
+            n = self.points_lo.shape[0]
+            return Pieces(np.empty((0, n)), np.empty((0, n)), np.arange(n, dtype=np.int64))
+        # The segments, and their end points (the check points) as pieces of their own: a violation at
+        # a check point rejects a design box long before the piece of a segment around it is narrow.
+        n = self.segments.shape[0]
+        n_points = self.points_lo.shape[0]
+        first = np.array([np.flatnonzero((self.segments == i).any(axis=1))[0] for i in range(n_points)])
+        at = np.array([0.0 if self.segments[s, 0] == i else 1.0 for i, s in enumerate(first)])
+        lo = np.concatenate([np.zeros(n), at])[None, :]
+        hi = np.concatenate([np.ones(n), at])[None, :]
+        return Pieces(lo, hi, np.concatenate([np.arange(n), first]).astype(np.int64))
+
+    def pose_boxes(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
+        """Pose boxes (n_pose, n), C-contiguous, containing every pose of each piece."""
+        if self.kind == "box":
+            return np.ascontiguousarray(pieces.lo), np.ascontiguousarray(pieces.hi)
+        if self.kind == "points":
+            return (np.ascontiguousarray(self.points_lo[pieces.ids].T),
+                    np.ascontiguousarray(self.points_hi[pieces.ids].T))
+        # (1 - l) M1 + l M2 is linear in l, with 1 - l and l >= 0: its hull over [l0, l1] and over the
+        # enclosures of M1 and M2 is reached at l0 or l1, at the lower (upper) ends of M1 and M2.
+        a = self.segments[pieces.ids, 0]
+        b = self.segments[pieces.ids, 1]
+        l0, l1 = pieces.lo[0], pieces.hi[0]
+        lo = np.empty((self.n_pose, len(pieces)))
+        hi = np.empty_like(lo)
+        for k in range(self.n_pose):  # a loop over pose coordinates, not pieces
+            alo, ahi = self.points_lo[a, k], self.points_hi[a, k]
+            blo, bhi = self.points_lo[b, k], self.points_hi[b, k]
+            v_lo = [(1 - l) * alo + l * blo for l in (l0, l1)]
+            v_hi = [(1 - l) * ahi + l * bhi for l in (l0, l1)]
+            err = (np.abs(alo) + np.abs(blo) + np.abs(ahi) + np.abs(bhi)) * _ROUND + _TINY
+            lo[k] = np.minimum(*v_lo) - err
+            hi[k] = np.maximum(*v_hi) + err
+        return lo, hi
+
+    def centres(self, pieces: Pieces) -> np.ndarray:
+        """One pose per piece (n_pose, n), inside it up to round-off: for counterexample tests."""
+        if self.kind == "points":
+            return np.ascontiguousarray((self.points_lo[pieces.ids].T + self.points_hi[pieces.ids].T) / 2)
+        if self.kind == "box":
+            return np.ascontiguousarray((pieces.lo + pieces.hi) / 2)
+        l = (pieces.lo[0] + pieces.hi[0]) / 2
+        a = (self.points_lo[self.segments[pieces.ids, 0]] + self.points_hi[self.segments[pieces.ids, 0]]) / 2
+        b = (self.points_lo[self.segments[pieces.ids, 1]] + self.points_hi[self.segments[pieces.ids, 1]]) / 2
+        return np.ascontiguousarray(((1 - l)[:, None] * a + l[:, None] * b).T)
+
+    def splittable(self, pieces: Pieces) -> np.ndarray:
+        """True where a piece is still wider than varpi in some parameter."""
+        if self.n_params == 0:
+            return np.zeros(len(pieces), dtype=bool)
+        return np.any(pieces.hi - pieces.lo > self.varpi[:, None], axis=0)
+
+    def split(self, pieces: Pieces) -> Pieces:
+        """Both halves of every piece, cut at the middle of its widest parameter relative to varpi:
+        halves 0..n-1 are the lower ones, n..2n-1 the upper ones, in the order of `pieces`."""
+        n = len(pieces)
+        if n == 0 or self.n_params == 0:
+            return Pieces(np.empty((self.n_params, 0)), np.empty((self.n_params, 0)), np.empty(0, dtype=np.int64))
+        axis = np.argmax((pieces.hi - pieces.lo) / self.varpi[:, None], axis=0)
+        cols = np.arange(n)
+        mid = (pieces.lo[axis, cols] + pieces.hi[axis, cols]) / 2
+        lower_hi = pieces.hi.copy()
+        lower_hi[axis, cols] = mid
+        upper_lo = pieces.lo.copy()
+        upper_lo[axis, cols] = mid
+        return Pieces(np.concatenate([pieces.lo, upper_lo], axis=1), np.concatenate([lower_hi, pieces.hi], axis=1),
+                      np.concatenate([pieces.ids, pieces.ids]))

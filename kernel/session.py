@@ -1,0 +1,264 @@
+"""A solve session: the solver driven to completion or to a stop, with checkpoints, resume, refinement,
+and the results file.
+
+Nothing is lost: at every checkpoint and at the end, feasible + neglected + infeasible + pending volume
+equals the volume of the boxes the session started from (the allowed box, to 1e-9 relative). A stop
+(time limit, box limit, Ctrl-C or SIGTERM) writes a checkpoint of the pending work; `resume` continues
+it to the same paving as an uninterrupted run, because every decision about a design box depends only
+on that box. Checkpoints and results are written atomically.
+"""
+from __future__ import annotations
+
+import math
+import signal
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from generator import __version__
+
+from .errors import SolveError
+from .paving import CLASSIFIED, read_npz, write_npz
+from .poses import POSE_SETS, PoseSet
+from .solver import Problem, Solver, Stats, Work
+
+VOLUME_TOLERANCE = 1e-9
+CHECKPOINT_KIND = "ivdesign checkpoint"
+RESULTS_KIND = "ivdesign results"
+
+
+@dataclass
+class Options:
+    poses: str = "box"
+    eps_scale: float = 1.0
+    varpi: float | None = None
+    time_limit: float | None = None
+    max_boxes: int | None = None
+    checkpoint: Path | None = None
+    checkpoint_every: float = 60.0
+    resume: Path | None = None
+    refine: Path | None = None
+    source: dict = field(default_factory=dict)  # architecture file, name, sha256 (for meta)
+
+    def check(self) -> None:
+        if self.poses not in POSE_SETS:
+            raise SolveError(f"--poses: unknown pose set {self.poses!r} (choose from {', '.join(POSE_SETS)})")
+        if not (self.eps_scale > 0 and math.isfinite(self.eps_scale)):
+            raise SolveError(f"--eps-scale must be a positive number, not {self.eps_scale}")
+        if self.varpi is not None and not (0 < self.varpi <= 1):
+            raise SolveError(f"--varpi is a fraction of each pose range in (0, 1], not {self.varpi}")
+        if self.time_limit is not None and not self.time_limit > 0:
+            raise SolveError(f"--time-limit must be > 0 seconds, not {self.time_limit}")
+        if self.max_boxes is not None and self.max_boxes < 1:
+            raise SolveError(f"--max-boxes must be >= 1, not {self.max_boxes}")
+        if not self.checkpoint_every > 0:
+            raise SolveError(f"--checkpoint-every must be > 0 seconds, not {self.checkpoint_every}")
+        if self.resume is not None and self.refine is not None:
+            raise SolveError("--resume and --refine cannot be combined (resume the refinement's checkpoint)")
+
+
+@dataclass
+class Outcome:
+    solver: Solver
+    complete: bool
+    reason: str              # "complete", "time limit", "box limit", "interrupted"
+    start_volume: float      # volume the session accounts for
+    seconds: float
+    meta: dict
+
+
+class _Signals:
+    """Ctrl-C and SIGTERM set a flag: the solver stops after the current round."""
+
+    def __init__(self):
+        self.caught: str | None = None
+        self._old = {}
+
+    def __enter__(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._old[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread
+                pass
+        return self
+
+    def _handle(self, signum, frame):
+        self.caught = signal.Signals(signum).name
+
+    def __exit__(self, *exc):
+        for sig, old in self._old.items():
+            signal.signal(sig, old)
+
+
+def _work_arrays(solver: Solver) -> dict[str, np.ndarray]:
+    """The pending work as flat arrays (no pickle): boxes, pairs (global owners), block sizes."""
+    if solver.stack:
+        work = Work.concat(list(solver.stack))
+        sizes = np.array([w.n_boxes for w in solver.stack], dtype=np.int64)
+    else:
+        n = solver.module.n_design
+        work = Work(np.empty((n, 0)), np.empty((n, 0)), np.empty(0, bool), np.empty(0, np.int64),
+                    np.empty(0, np.int64), np.empty((solver.problem.words, 0), np.uint64))
+        sizes = np.empty(0, dtype=np.int64)
+    arrays = {"work_lo": work.lo, "work_hi": work.hi, "work_fresh": work.fresh, "work_owner": work.owner,
+              "work_piece": work.piece, "work_mask": work.mask, "work_blocks": sizes}
+    arrays.update(solver.table.state())
+    for c in CLASSIFIED:
+        lo, hi = solver.paving.boxes(c)
+        arrays[f"{c}_lo"], arrays[f"{c}_hi"] = lo, hi
+    return arrays
+
+
+def _restore(solver: Solver, arrays: dict[str, np.ndarray]) -> None:
+    solver.table.restore(arrays)
+    work = Work(arrays["work_lo"], arrays["work_hi"], arrays["work_fresh"], arrays["work_owner"],
+                arrays["work_piece"], arrays["work_mask"])
+    start = 0
+    for size in arrays["work_blocks"]:
+        solver.stack.append(work.boxes(np.arange(start, start + int(size))))
+        start += int(size)
+    for c in CLASSIFIED:
+        solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"])
+
+
+def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) -> dict:
+    meta = module.meta
+    return {
+        "architecture": meta["name"],
+        "source_sha256": meta["source_sha256"],
+        "source": options.source,
+        "module_key": module.key,
+        "design_names": [p["name"] for p in meta["design"]],
+        "apb_lo": [p["lo"] for p in meta["design"]],
+        "apb_hi": [p["hi"] for p in meta["design"]],
+        "epsilon": problem.epsilon.tolist(),
+        "eps_scale": options.eps_scale,
+        "poses": poses.describe(),
+        "constraints": [c["name"] for c in meta["constraints"]],
+        "ivdesign": __version__,
+        "python": sys.version.split()[0],
+        "numpy": np.__version__,
+    }
+
+
+def _check_same_problem(found: dict, expected: dict, path: Path, what: str) -> None:
+    for key, label in (("source_sha256", "architecture source"), ("constraints", "constraints")):
+        if found.get(key) != expected.get(key):
+            raise SolveError(f"{path}: this {what} was made for another {label} "
+                             f"(architecture {found.get('architecture')!r}); it cannot be used here")
+
+
+def solve(module, options: Options, *, progress=None) -> Outcome:
+    """Run a session (see the module doc). `progress(solver)` is called after every round."""
+    options.check()
+    if options.resume is not None:
+        arrays, saved = read_npz(options.resume, "checkpoint")
+        if saved.get("kind") != CHECKPOINT_KIND:
+            raise SolveError(f"{options.resume}: not an ivdesign checkpoint")
+        # A checkpoint carries its problem: pose set, epsilon scale, pose threshold.
+        options.poses = saved["poses"]["kind"]
+        options.eps_scale = saved["eps_scale"]
+        options.varpi = saved["poses"]["varpi_fraction"] if options.poses != "points" else None
+    problem = Problem.from_module(module, options.eps_scale)
+    poses = PoseSet(options.poses, module.meta, options.varpi)
+    solver = Solver(module, problem, poses)
+    meta = _problem_meta(module, options, poses, problem)
+    apb_volume = float(np.prod(problem.design_hi - problem.design_lo))
+    start_volume = apb_volume
+    elapsed_before = 0.0
+    if options.resume is not None:
+        _check_same_problem(saved, meta, options.resume, "checkpoint")
+        _restore(solver, arrays)
+        solver.stats = Stats(**saved["stats"])
+        elapsed_before = saved["seconds"]
+        meta["refined_from"] = saved.get("refined_from")
+    elif options.refine is not None:
+        arrays, previous = read_npz(options.refine, "results file")
+        if previous.get("kind") != RESULTS_KIND:
+            raise SolveError(f"{options.refine}: not an ivdesign results file")
+        _check_same_problem(previous, meta, options.refine, "results file")
+        if previous["poses"]["kind"] != options.poses:
+            raise SolveError(f"{options.refine}: was solved with --poses {previous['poses']['kind']}; "
+                             f"refine it with the same pose set")
+        # The neglected boxes again, with epsilon scaled from the previous run's.
+        eps = np.array(previous["epsilon"]) * options.eps_scale
+        problem.epsilon = eps
+        meta["epsilon"] = eps.tolist()
+        meta["eps_scale"] = previous["eps_scale"] * options.eps_scale
+        meta["refined_from"] = {"file": str(options.refine), "epsilon": previous["epsilon"],
+                                "neglected_volume": previous["volumes"]["neglected"]}
+        for c in ("feasible", "infeasible"):
+            solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"])
+        solver.start(np.ascontiguousarray(arrays["neglected_lo"].T), np.ascontiguousarray(arrays["neglected_hi"].T))
+    else:
+        solver.start(problem.design_lo[:, None], problem.design_hi[:, None])
+    checkpoint_path = options.checkpoint
+    start = time.perf_counter()
+    last_checkpoint = start
+    reason = "complete"
+
+    def checkpoint(outcome_reason: str) -> None:
+        if checkpoint_path is None:
+            return
+        m = dict(meta, kind=CHECKPOINT_KIND, stats=solver.stats.as_dict(), reason=outcome_reason,
+                 seconds=elapsed_before + time.perf_counter() - start)
+        _account(solver, start_volume, m)
+        write_npz(checkpoint_path, _work_arrays(solver), m)
+
+    with _Signals() as signals:
+        def stop() -> bool:
+            nonlocal reason, last_checkpoint
+            if signals.caught:
+                reason = "interrupted"
+                return True
+            now = time.perf_counter()
+            if options.time_limit is not None and now - start >= options.time_limit:
+                reason = "time limit"
+                return True
+            if options.max_boxes is not None and solver.stats.boxes_tested >= options.max_boxes:
+                reason = "box limit"
+                return True
+            if now - last_checkpoint >= options.checkpoint_every:
+                checkpoint("running")
+                last_checkpoint = time.perf_counter()
+            return False
+
+        complete = solver.run(stop=stop, on_round=progress)
+    seconds = elapsed_before + time.perf_counter() - start
+    if not complete:
+        checkpoint(reason)
+    elif checkpoint_path is not None and checkpoint_path.exists():
+        checkpoint_path.unlink()  # the work is done: the checkpoint would only mislead
+    meta.update(kind=RESULTS_KIND, complete=complete, reason=reason, stats=solver.stats.as_dict(),
+                seconds=seconds)
+    _account(solver, start_volume, meta)
+    return Outcome(solver, complete, reason, start_volume, seconds, meta)
+
+
+def _account(solver: Solver, start_volume: float, meta: dict) -> None:
+    """Record the volumes and counts, and check that nothing was lost."""
+    p = solver.paving
+    volumes = {c: p.volume(c) for c in CLASSIFIED}
+    volumes["pending"] = solver.pending_volume()
+    total = math.fsum(volumes.values())
+    if abs(total - start_volume) > VOLUME_TOLERANCE * start_volume:
+        raise AssertionError(f"volume accounting failed: {total!r} != {start_volume!r} (a bug in ivdesign)")
+    meta["volumes"] = volumes
+    meta["counts"] = {c: p.count(c) for c in CLASSIFIED} | {"pending": solver.pending_boxes()}
+    meta["apb_volume"] = start_volume
+
+
+def write_results(outcome: Outcome, path: Path) -> Path:
+    """The results file: box arrays per category, parameter names and meta (plain numpy.load)."""
+    solver = outcome.solver
+    arrays = {"design_names": np.array(outcome.meta["design_names"])}
+    for c in CLASSIFIED:
+        arrays[f"{c}_lo"], arrays[f"{c}_hi"] = solver.paving.boxes(c)
+    pending = [(w.lo, w.hi) for w in solver.stack]
+    n = solver.module.n_design
+    arrays["pending_lo"] = np.concatenate([lo.T for lo, _ in pending]) if pending else np.empty((0, n))
+    arrays["pending_hi"] = np.concatenate([hi.T for _, hi in pending]) if pending else np.empty((0, n))
+    return write_npz(path, arrays, outcome.meta)

@@ -1,0 +1,357 @@
+"""The solver: the two loops of section 4.2, run on whole frontiers of (design box, pose piece) pairs.
+
+Loop 1 runs over design boxes and loop 2 over pose pieces, with the paper's -1 / 0 / 1 logic, but each
+round evaluates every pending pair of a block of design boxes in one call of the compiled module:
+
+- a pair proved satisfied is dropped (what is proved for a box holds for its halves);
+- a pair proved violated, on a piece inside the workspace, makes its design box infeasible, even when
+  other pairs of the box are undecided (the paper stops at the first undecided pose box; scanning on
+  proves more volume infeasible);
+- an undecided pair is bisected in pose while its piece is wider than varpi; once a narrow piece stays
+  undecided, the design box is bisected (along its widest parameter relative to epsilon) unless every
+  width is below epsilon, when it is neglected; both halves inherit only the pairs still undecided,
+  with the constraints still undecided on each;
+- a box whose pairs are all proved is feasible.
+
+Beyond the paper: constraints on design parameters alone are evaluated once per design box; constraints
+on pose parameters alone (a workspace shape) once per pose piece, which is skipped when wholly outside
+and handled on the border (a violation there proves nothing); and a cheap counterexample test (the box's
+midpoint at a few poses of its pieces) bisects a design box early. Every decision about a design box
+depends only on that box, so the paving does not depend on how boxes are batched: an interrupted and
+resumed run gives the same result.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .errors import SolveError
+from .paving import Paving, box_volumes
+from .poses import Pieces, PoseSet
+from .table import PieceTable
+
+BATCH_PAIRS = 32768       # pairs evaluated per round (one C call); a round never splits a design box
+COUNTEREXAMPLE_POSES = 8  # poses tried at the midpoint of each new design box
+POSE_TO_DESIGN = 1.0
+
+
+@dataclass
+class Work:
+    """A block of pending work: design boxes (n_design, m) and their pairs, sorted by owner."""
+
+    lo: np.ndarray
+    hi: np.ndarray
+    fresh: np.ndarray        # (m,) design-only constraints and counterexample test still to do
+    owner: np.ndarray        # (k,) index of each pair's design box in this block
+    piece: np.ndarray        # (k,) index of each pair's pose piece in the piece table
+    mask: np.ndarray         # (words, k) uint64: constraints still undecided on the pair
+
+    @property
+    def n_boxes(self) -> int:
+        return self.lo.shape[1]
+
+    @property
+    def n_pairs(self) -> int:
+        return self.owner.shape[0]
+
+    def volume(self) -> float:
+        return float(np.sum(box_volumes(self.lo, self.hi)))
+
+    @staticmethod
+    def concat(blocks: list["Work"]) -> "Work":
+        if len(blocks) == 1:
+            return blocks[0]
+        offsets = np.cumsum([0] + [b.n_boxes for b in blocks[:-1]])
+        return Work(
+            lo=np.concatenate([b.lo for b in blocks], axis=1),
+            hi=np.concatenate([b.hi for b in blocks], axis=1),
+            fresh=np.concatenate([b.fresh for b in blocks]),
+            owner=np.concatenate([b.owner + o for b, o in zip(blocks, offsets)]),
+            piece=np.concatenate([b.piece for b in blocks]),
+            mask=np.concatenate([b.mask for b in blocks], axis=1),
+        )
+
+    def split(self, max_pairs: int) -> list["Work"]:
+        """Blocks of at most about max_pairs pairs (whole design boxes), in order."""
+        if self.n_pairs <= max_pairs or self.n_boxes <= 1:
+            return [self]
+        ends = np.cumsum(np.bincount(self.owner, minlength=self.n_boxes))
+        cuts, start = [], 0
+        while start < self.n_boxes:
+            base = ends[start - 1] if start else 0
+            stop = max(int(np.searchsorted(ends, base + max_pairs, side="right")), start + 1)
+            cuts.append((start, stop))
+            start = stop
+        return [self.boxes(np.arange(a, b)) for a, b in cuts]
+
+    def boxes(self, keep: np.ndarray) -> "Work":
+        """The sub-block of design boxes `keep` (sorted indices), with their pairs."""
+        new_index = np.full(self.n_boxes, -1, dtype=np.int64)
+        new_index[keep] = np.arange(len(keep))
+        owner = new_index[self.owner]
+        sel = owner >= 0
+        return Work(np.ascontiguousarray(self.lo[:, keep]), np.ascontiguousarray(self.hi[:, keep]),
+                    self.fresh[keep], owner[sel], self.piece[sel], np.ascontiguousarray(self.mask[:, sel]))
+
+
+@dataclass
+class Stats:
+    boxes_tested: int = 0        # design boxes evaluated (each once, when created)
+    pair_evaluations: int = 0    # (design box, pose piece) pairs evaluated
+    extra_evaluations: int = 0   # design-only, workspace-shape and counterexample evaluations
+    rounds: int = 0
+    design_bisections: int = 0
+    pose_bisections: int = 0
+    counterexamples: int = 0     # design boxes bisected early by the counterexample test
+    seconds: float = 0.0
+
+    def as_dict(self) -> dict:
+        return dict(self.__dict__)
+
+
+@dataclass
+class Problem:
+    """What the solver needs from a compiled module's metadata."""
+
+    design_lo: np.ndarray
+    design_hi: np.ndarray
+    epsilon: np.ndarray
+    words: int
+    design_bits: np.ndarray      # (words,) uint64 masks of the constraints of each kind
+    pose_bits: np.ndarray
+    mixed_bits: np.ndarray
+    strict_pose: bool = field(default=False)
+
+    @staticmethod
+    def from_module(module, eps_scale: float = 1.0) -> "Problem":
+        meta = module.meta
+        if not (eps_scale > 0 and math.isfinite(eps_scale)):
+            raise SolveError(f"--eps-scale must be a positive number, not {eps_scale}")
+        words = module.words
+        bits = {kind: np.zeros(words, dtype=np.uint64) for kind in ("design", "pose", "mixed")}
+        for j, c in enumerate(meta["constraints"]):
+            bits[c["kind"]][j // 64] |= np.uint64(1) << np.uint64(j % 64)
+        return Problem(
+            design_lo=np.array([p["lo"] for p in meta["design"]]),
+            design_hi=np.array([p["hi"] for p in meta["design"]]),
+            epsilon=np.array([p["epsilon"] for p in meta["design"]]) * eps_scale,
+            words=words, design_bits=bits["design"], pose_bits=bits["pose"], mixed_bits=bits["mixed"])
+
+
+class Solver:
+    """Classifies design boxes into feasible, neglected and infeasible ones (see the module doc)."""
+
+    def __init__(self, module, problem: Problem, poses: PoseSet, batch_pairs: int = BATCH_PAIRS):
+        self.module = module
+        self.problem = problem
+        self.poses = poses
+        self.batch_pairs = batch_pairs
+        self.table = PieceTable(poses, module)
+        self.paving = Paving(module.n_design)
+        self.stack: list[Work] = []
+        self.stats = Stats()
+        self.workspace_lo = np.ascontiguousarray(poses.q_lo[:, None])
+        self.workspace_hi = np.ascontiguousarray(poses.q_hi[:, None])
+        self.has_design = bool(problem.design_bits.any())
+        self.has_shape = bool(problem.pose_bits.any())
+        self.apb_width = problem.design_hi - problem.design_lo
+        self._compacted_size = 4096
+
+    # -- the pending work -----------------------------------------------------------------------
+    def start(self, lo: np.ndarray, hi: np.ndarray) -> None:
+        """Pending work: design boxes (n_design, m), each with every piece of the pose set."""
+        m = lo.shape[1]
+        base, _ = self._add_pieces(self.poses.initial())
+        k = len(base)
+        mask = np.repeat(self.problem.mixed_bits[:, None], m * k, axis=1)
+        self.stack.append(Work(np.ascontiguousarray(lo, dtype=np.float64), np.ascontiguousarray(hi, dtype=np.float64),
+                               np.ones(m, dtype=bool), np.repeat(np.arange(m, dtype=np.int64), k),
+                               np.tile(base, m), mask))
+
+    def pending_volume(self) -> float:
+        return math.fsum(w.volume() for w in self.stack)
+
+    def pending_boxes(self) -> int:
+        return sum(w.n_boxes for w in self.stack)
+
+    def done(self) -> bool:
+        return not self.stack
+
+    # -- evaluations ------------------------------------------------------------------------------
+    def _eval(self, plo, phi, qlo, qhi, n, design_index, pose_index, mask, pose_part=None):
+        ev = self.module.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=design_index,
+                                      pose_index=pose_index, mask=np.ascontiguousarray(mask),
+                                      enclosures=False, status=False, pose_part=pose_part)
+        return ev.pair, ev.undecided.T
+
+    def _add_pieces(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
+        """Classify new pieces against the workspace shape (pose-only constraints) and store those not
+        wholly outside it: (their table indices, which of `pieces` were kept)."""
+        n = len(pieces)
+        if not self.has_shape or n == 0:
+            return self.table.add(pieces, np.ones(n, dtype=bool)), np.ones(n, dtype=bool)
+        qlo, qhi = self.poses.pose_boxes(pieces)
+        plo = np.ascontiguousarray(self.problem.design_lo[:, None])
+        phi = np.ascontiguousarray(self.problem.design_hi[:, None])
+        mask = np.repeat(self.problem.pose_bits[:, None], n, axis=1)
+        cls, _ = self._eval(plo, phi, qlo, qhi, n, np.zeros(n, dtype=np.int64), None, mask)
+        self.stats.extra_evaluations += n
+        keep = cls != -1
+        return self.table.add(pieces.take(keep), (cls == 1)[keep]), keep
+
+    def _compact(self) -> None:
+        """Drop the pieces no pending pair refers to, when they are most of the table."""
+        live = np.unique(np.concatenate([w.piece for w in self.stack])) if self.stack else np.empty(0, np.int64)
+        if self.table.size < 4096 or len(live) * 2 > self.table.size:
+            return
+        remap = self.table.compact(live)
+        for w in self.stack:
+            w.piece = remap[w.piece]
+
+    # -- one round ----------------------------------------------------------------------------------
+    def step(self) -> None:
+        """Take a block of pending work from the stack, evaluate it in one batch, push what is left."""
+        blocks, pairs = [], 0
+        while self.stack and (not blocks or pairs + self.stack[-1].n_pairs <= self.batch_pairs):
+            blocks.append(self.stack.pop())
+            pairs += blocks[-1].n_pairs
+        work = Work.concat(blocks)
+        self.stats.rounds += 1
+        for block in reversed(self._round(work)):
+            self.stack.extend(reversed(block.split(self.batch_pairs)))
+        if self.table.size > 2 * self._compacted_size:
+            self._compact()
+            self._compacted_size = max(self.table.size, 4096)
+
+    def _round(self, w: Work) -> list[Work]:
+        m, k = w.n_boxes, w.n_pairs
+        t = self.table
+        inside = t.inside[w.piece]
+        infeasible = np.zeros(m, dtype=bool)
+        must_bisect = np.zeros(m, dtype=bool)
+        fresh = np.flatnonzero(w.fresh)
+        self.stats.boxes_tested += len(fresh)
+        if len(fresh) and self.has_design:
+            mask = np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1)
+            cls, _ = self._eval(np.ascontiguousarray(w.lo[:, fresh]), np.ascontiguousarray(w.hi[:, fresh]),
+                                self.workspace_lo, self.workspace_hi, len(fresh), None,
+                                np.zeros(len(fresh), dtype=np.int64), mask)
+            self.stats.extra_evaluations += len(fresh)
+            infeasible[fresh[cls == -1]] = True
+            must_bisect[fresh[cls == 0]] = True
+        splittable = self.poses.splittable(t.pieces(w.piece)) & self._coarse(w)
+        if len(fresh) and k:
+            self._counterexamples(w, inside, splittable, must_bisect, infeasible)
+        # All pairs of the block whose box is still in play, in one call over the piece table.
+        live = np.flatnonzero(~infeasible[w.owner])
+        cls = np.ones(k, dtype=np.int8)
+        und = np.zeros((self.problem.words, k), dtype=np.uint64)
+        if len(live):
+            cls[live], und[:, live] = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(live), w.owner[live],
+                                                 w.piece[live], w.mask[:, live], (t.qt, t.qf))
+            self.stats.pair_evaluations += len(live)
+        violated = (cls == -1) & inside
+        infeasible[w.owner[violated]] = True
+        border_violated = (cls == -1) & ~inside  # proves nothing: keep every constraint undecided
+        undecided = ((cls == 0) | border_violated) & ~infeasible[w.owner]
+        new_mask = np.where(border_violated[None, :], w.mask, und)
+        must_bisect[w.owner[undecided & ~splittable]] = True
+        to_split = undecided & splittable & ~must_bisect[w.owner]
+        to_keep = undecided & ~to_split
+        # Pose bisection: both halves of each piece, with the constraints still undecided on it.
+        split_idx = np.flatnonzero(to_split)
+        self.stats.pose_bisections += len(split_idx)
+        halves = self.poses.split(t.pieces(w.piece[split_idx]))
+        new, keep_halves = self._add_pieces(halves)
+        keep_idx = np.flatnonzero(to_keep)
+        half_owner = np.tile(w.owner[split_idx], 2)[keep_halves]
+        half_mask = np.tile(new_mask[:, split_idx], 2)[:, keep_halves]
+        owner = np.concatenate([w.owner[keep_idx], half_owner])
+        piece = np.concatenate([w.piece[keep_idx], new])
+        mask = np.concatenate([new_mask[:, keep_idx], half_mask], axis=1)
+        order = np.argsort(owner, kind="stable")
+        owner, piece, mask = owner[order], piece[order], mask[:, order]
+        # Design boxes.
+        count = np.bincount(owner, minlength=m)
+        feasible = ~infeasible & ~must_bisect & (count == 0)
+        bisect = ~infeasible & must_bisect
+        narrow = np.all(w.hi - w.lo < self.problem.epsilon[:, None], axis=0)
+        neglected = bisect & narrow
+        bisect &= ~narrow
+        remaining = ~infeasible & ~must_bisect & (count > 0)
+        for category, sel in (("feasible", feasible), ("neglected", neglected), ("infeasible", infeasible)):
+            self.paving.add(category, w.lo[:, sel], w.hi[:, sel])
+        rest = Work(w.lo, w.hi, np.zeros(m, dtype=bool), owner, piece, np.ascontiguousarray(mask))
+        out = []
+        if remaining.any():
+            out.append(rest.boxes(np.flatnonzero(remaining)))
+        if bisect.any():
+            out.append(self._bisect(rest.boxes(np.flatnonzero(bisect))))
+        return out
+
+    def _coarse(self, w: Work) -> np.ndarray:
+        """Pairs whose pose piece is still coarse next to its design box: relative to their ranges,
+        wider than POSE_TO_DESIGN times the box's widest side. Refining a piece further than its design
+        box pays little (the design box's own width dominates the overestimation), so such pairs wait
+        for the design box to be bisected."""
+        if self.poses.n_params == 0:
+            return np.zeros(w.n_pairs, dtype=bool)
+        design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
+        t = self.table
+        pose = np.max((t.hi[:, w.piece] - t.lo[:, w.piece]) / self.poses.range[:, None], axis=0)
+        return pose > POSE_TO_DESIGN * design[w.owner]
+
+    def _counterexamples(self, w: Work, inside: np.ndarray, splittable: np.ndarray,
+                         must_bisect: np.ndarray, infeasible: np.ndarray) -> None:
+        """Midpoint of each new design box at up to COUNTEREXAMPLE_POSES poses of its pieces (inside the
+        workspace and still to be bisected in pose): a violation proves the box is not wholly
+        feasible, so it is bisected now instead of refining its pose pieces."""
+        starts = np.searchsorted(w.owner, w.owner, side="left")
+        rank = np.arange(w.n_pairs) - starts
+        sel = np.flatnonzero(w.fresh[w.owner] & inside & splittable & (rank < COUNTEREXAMPLE_POSES)
+                             & ~infeasible[w.owner] & ~must_bisect[w.owner])
+        if not len(sel):
+            return
+        mid = np.ascontiguousarray((w.lo + w.hi) / 2)
+        centre = self.table.centre
+        cls, _ = self._eval(mid, mid, centre, centre, len(sel), w.owner[sel], w.piece[sel], w.mask[:, sel])
+        self.stats.extra_evaluations += len(sel)
+        hit = np.unique(w.owner[sel[cls == -1]])
+        self.stats.counterexamples += len(hit)
+        must_bisect[hit] = True
+
+    def _bisect(self, w: Work) -> Work:
+        """Both halves of every box of w, cut at the middle of the widest parameter relative to epsilon;
+        each half inherits its parent's pairs."""
+        m = w.n_boxes
+        self.stats.design_bisections += m
+        cols = np.arange(m)
+        axis = np.argmax((w.hi - w.lo) / self.problem.epsilon[:, None], axis=0)
+        mid = (w.lo[axis, cols] + w.hi[axis, cols]) / 2
+        lo = np.repeat(w.lo, 2, axis=1)
+        hi = np.repeat(w.hi, 2, axis=1)
+        hi[axis, 2 * cols] = mid       # lower half
+        lo[axis, 2 * cols + 1] = mid   # upper half
+        owner = np.concatenate([2 * w.owner, 2 * w.owner + 1])
+        order = np.argsort(owner, kind="stable")
+        both = np.concatenate([np.arange(w.n_pairs)] * 2)[order]
+        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner[order], w.piece[both],
+                    np.ascontiguousarray(w.mask[:, both]))
+
+    # -- driving ------------------------------------------------------------------------------------
+    def run(self, *, stop=None, on_round=None) -> bool:
+        """Rounds until the work is done (True) or `stop()` says so (False)."""
+        start = time.perf_counter()
+        try:
+            while self.stack:
+                if stop is not None and stop():
+                    return False
+                self.step()
+                if on_round is not None:
+                    on_round(self)
+            return True
+        finally:
+            self.stats.seconds += time.perf_counter() - start

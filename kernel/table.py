@@ -1,0 +1,83 @@
+"""The piece table: every pose piece in play, stored once, with its pose box, centre and workspace state.
+
+Pairs refer to pieces by index, so a round hands the compiled module the whole table and one index per
+pair: pose boxes are computed once per piece (when it is created), never per pair and round. The table
+grows as pieces are bisected and is compacted when most of it is no longer referenced.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .poses import Pieces, PoseSet
+
+
+class PieceTable:
+    def __init__(self, poses: PoseSet, module, capacity: int = 1024):
+        self.poses = poses
+        self.module = module
+        self.size = 0
+        self._alloc(capacity)
+
+    def _alloc(self, capacity: int) -> None:
+        old = getattr(self, "lo", None)
+        ns, nq = self.poses.n_params, self.poses.n_pose
+        arrays = {
+            "lo": np.empty((ns, capacity)), "hi": np.empty((ns, capacity)),
+            "ids": np.empty(capacity, dtype=np.int64),
+            "qlo": np.empty((nq, capacity)), "qhi": np.empty((nq, capacity)),
+            "centre": np.empty((nq, capacity)), "inside": np.empty(capacity, dtype=bool),
+            # the compiled module's operations on pose parameters alone, once per piece
+            "qt": np.empty((capacity, self.module.pose_part_size, 2)),
+            "qf": np.empty((capacity, self.module.pose_flags_size), dtype=np.uintc),
+        }
+        if old is not None:
+            for name, arr in arrays.items():
+                if name in ("qt", "qf"):
+                    arr[:self.size] = getattr(self, name)[:self.size]
+                else:
+                    arr[..., :self.size] = getattr(self, name)[..., :self.size]
+        for name, arr in arrays.items():
+            setattr(self, name, arr)
+        self.capacity = capacity
+
+    def pieces(self, index: np.ndarray) -> Pieces:
+        return Pieces(self.lo[:, index], self.hi[:, index], self.ids[index])
+
+    def add(self, pieces: Pieces, inside: np.ndarray) -> np.ndarray:
+        """Store pieces (with their workspace state) and return their indices."""
+        n = len(pieces)
+        if self.size + n > self.capacity:
+            self._alloc(max(2 * self.capacity, self.size + n))
+        sl = slice(self.size, self.size + n)
+        self.lo[:, sl], self.hi[:, sl], self.ids[sl] = pieces.lo, pieces.hi, pieces.ids
+        if n:
+            qlo, qhi = self.poses.pose_boxes(pieces)
+            self.qlo[:, sl], self.qhi[:, sl] = qlo, qhi
+            self.centre[:, sl] = self.poses.centres(pieces)
+            self.module.pose_part(qlo, qhi, n, out=(self.qt[sl], self.qf[sl]))
+        self.inside[sl] = inside
+        self.size += n
+        return np.arange(sl.start, sl.stop, dtype=np.int64)
+
+    def compact(self, live: np.ndarray) -> np.ndarray:
+        """Keep only the pieces `live` (sorted unique indices); returns old index -> new index."""
+        remap = np.full(self.size, -1, dtype=np.int64)
+        remap[live] = np.arange(len(live))
+        for name in ("lo", "hi", "ids", "qlo", "qhi", "centre", "inside"):
+            arr = getattr(self, name)
+            arr[..., :len(live)] = arr[..., live]
+        for name in ("qt", "qf"):
+            arr = getattr(self, name)
+            arr[:len(live)] = arr[live]
+        self.size = len(live)
+        return remap
+
+    def state(self) -> dict[str, np.ndarray]:
+        n = self.size
+        return {"piece_lo": self.lo[:, :n], "piece_hi": self.hi[:, :n], "piece_ids": self.ids[:n],
+                "piece_inside": self.inside[:n]}
+
+    def restore(self, arrays: dict[str, np.ndarray]) -> None:
+        self.size = 0
+        pieces = Pieces(arrays["piece_lo"], arrays["piece_hi"], arrays["piece_ids"])
+        self.add(pieces, arrays["piece_inside"])
