@@ -113,7 +113,11 @@ def metadata(arch: Architecture, plan_: Plan) -> dict:
         "pose": [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in arch.pose],
         "checkpoints": [{"name": c.name, "lo": list(c.lo), "hi": list(c.hi)} for c in arch.checkpoints],
         "constraints": [{"name": o.name, "text": o.text, "g": o.g_text, "kind": o.kind,
-                         "strict": o.strict} for o in plan_.outputs],
+                         "strict": o.strict,
+                         # how often each parameter occurs in g: a pose parameter occurring once cannot
+                         # tighten g's enclosure by being bisected
+                         "occurrences": {s.name: int(c.g.count(s)) for s in arch.design_symbols + arch.pose_symbols}}
+                        for o, c in zip(plan_.outputs, arch.constraints)],
         "operations": plan_.n_ops,
     }
 

@@ -97,7 +97,12 @@ class PoseSet:
     def initial(self) -> Pieces:
         """The pieces that cover the whole pose set."""
         if self.kind == "box":
-            return Pieces(self.q_lo[:, None].copy(), self.q_hi[:, None].copy(), np.zeros(1, dtype=np.int64))
+            # The box, and the check points as pieces of their own (degenerate boxes): a violation at
+            # a check point rejects a design box without refining the box around it.
+            n_points = self.points_lo.shape[0]
+            lo = np.concatenate([self.q_lo[:, None], self.points_lo.T], axis=1)
+            hi = np.concatenate([self.q_hi[:, None], self.points_hi.T], axis=1)
+            return Pieces(lo, hi, np.zeros(1 + n_points, dtype=np.int64))
         if self.kind == "points":
             n = self.points_lo.shape[0]
             return Pieces(np.empty((0, n)), np.empty((0, n)), np.arange(n, dtype=np.int64))
@@ -152,13 +157,23 @@ class PoseSet:
             return np.zeros(len(pieces), dtype=bool)
         return np.any(pieces.hi - pieces.lo > self.varpi[:, None], axis=0)
 
-    def split(self, pieces: Pieces) -> Pieces:
-        """Both halves of every piece, cut at the middle of its widest parameter relative to varpi:
-        halves 0..n-1 are the lower ones, n..2n-1 the upper ones, in the order of `pieces`."""
+    def axes(self, pieces: Pieces, prefer: np.ndarray | None = None) -> np.ndarray:
+        """The parameter each piece would be cut along: the widest relative to varpi among those still
+        wider than varpi, taking first those marked in `prefer` (n_params, n)."""
+        ratio = (pieces.hi - pieces.lo) / self.varpi[:, None]
+        score = np.where(ratio > 1, ratio, -np.inf)
+        if prefer is not None:
+            score = score + np.where(prefer & (ratio > 1), 1e300, 0.0)
+        return np.argmax(score, axis=0)
+
+    def split(self, pieces: Pieces, axis: np.ndarray | None = None) -> Pieces:
+        """Both halves of every piece, cut at the middle of parameter `axis` (default: the widest
+        relative to varpi): halves 0..n-1 are the lower ones, n..2n-1 the upper ones."""
         n = len(pieces)
         if n == 0 or self.n_params == 0:
             return Pieces(np.empty((self.n_params, 0)), np.empty((self.n_params, 0)), np.empty(0, dtype=np.int64))
-        axis = np.argmax((pieces.hi - pieces.lo) / self.varpi[:, None], axis=0)
+        if axis is None:
+            axis = self.axes(pieces)
         cols = np.arange(n)
         mid = (pieces.lo[axis, cols] + pieces.hi[axis, cols]) / 2
         lower_hi = pieces.hi.copy()

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -123,7 +123,7 @@ class Problem:
     design_bits: np.ndarray      # (words,) uint64 masks of the constraints of each kind
     pose_bits: np.ndarray
     mixed_bits: np.ndarray
-    strict_pose: bool = field(default=False)
+    multi_pose: np.ndarray       # (n_constraints, n_pose) the pose parameter occurs more than once in g
 
     @staticmethod
     def from_module(module, eps_scale: float = 1.0) -> "Problem":
@@ -134,11 +134,15 @@ class Problem:
         bits = {kind: np.zeros(words, dtype=np.uint64) for kind in ("design", "pose", "mixed")}
         for j, c in enumerate(meta["constraints"]):
             bits[c["kind"]][j // 64] |= np.uint64(1) << np.uint64(j % 64)
+        pose_names = [p["name"] for p in meta["pose"]]
+        multi = np.array([[c.get("occurrences", {}).get(q, 2) > 1 for q in pose_names]
+                          for c in meta["constraints"]], dtype=bool).reshape(len(meta["constraints"]), len(pose_names))
         return Problem(
             design_lo=np.array([p["lo"] for p in meta["design"]]),
             design_hi=np.array([p["hi"] for p in meta["design"]]),
             epsilon=np.array([p["epsilon"] for p in meta["design"]]) * eps_scale,
-            words=words, design_bits=bits["design"], pose_bits=bits["pose"], mixed_bits=bits["mixed"])
+            words=words, design_bits=bits["design"], pose_bits=bits["pose"], mixed_bits=bits["mixed"],
+            multi_pose=multi)
 
 
 class Solver:
@@ -242,7 +246,7 @@ class Solver:
             self.stats.extra_evaluations += len(fresh)
             infeasible[fresh[cls == -1]] = True
             must_bisect[fresh[cls == 0]] = True
-        splittable = self.poses.splittable(t.pieces(w.piece)) & self._coarse(w)
+        axis, splittable = self._pose_axes(w)
         if len(fresh) and k:
             self._counterexamples(w, inside, splittable, must_bisect, infeasible)
         # All pairs of the block whose box is still in play, in one call over the piece table.
@@ -264,7 +268,7 @@ class Solver:
         # Pose bisection: both halves of each piece, with the constraints still undecided on it.
         split_idx = np.flatnonzero(to_split)
         self.stats.pose_bisections += len(split_idx)
-        halves = self.poses.split(t.pieces(w.piece[split_idx]))
+        halves = self.poses.split(t.pieces(w.piece[split_idx]), axis[split_idx])
         new, keep_halves = self._add_pieces(halves)
         keep_idx = np.flatnonzero(to_keep)
         half_owner = np.tile(w.owner[split_idx], 2)[keep_halves]
@@ -292,17 +296,32 @@ class Solver:
             out.append(self._bisect(rest.boxes(np.flatnonzero(bisect))))
         return out
 
-    def _coarse(self, w: Work) -> np.ndarray:
-        """Pairs whose pose piece is still coarse next to its design box: relative to their ranges,
-        wider than POSE_TO_DESIGN times the box's widest side. Refining a piece further than its design
-        box pays little (the design box's own width dominates the overestimation), so such pairs wait
-        for the design box to be bisected."""
-        if self.poses.n_params == 0:
-            return np.zeros(w.n_pairs, dtype=bool)
-        design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
+    def _pose_axes(self, w: Work) -> tuple[np.ndarray, np.ndarray]:
+        """For every pair, the pose parameter its piece would be cut along, and whether it is worth
+        cutting. Parameters occurring more than once in an undecided constraint come first: one that
+        occurs once cannot tighten the enclosure by bisection (the natural enclosure is already the
+        union over its values), it can only isolate a violation. A piece is cut while wider than
+        varpi, and while coarse next to its design box (relative to their ranges, wider than
+        POSE_TO_DESIGN times the box's widest side): refining further pays little, since the design
+        box's own width dominates the overestimation; such pairs wait for the box to be bisected."""
+        k = w.n_pairs
+        if self.poses.n_params == 0 or k == 0:
+            return np.zeros(k, dtype=np.int64), np.zeros(k, dtype=bool)
         t = self.table
-        pose = np.max((t.hi[:, w.piece] - t.lo[:, w.piece]) / self.poses.range[:, None], axis=0)
-        return pose > POSE_TO_DESIGN * design[w.owner]
+        lo, hi = t.lo[:, w.piece], t.hi[:, w.piece]
+        prefer = None
+        if self.poses.kind == "box":
+            prefer = np.zeros(lo.shape, dtype=bool)
+            for j in range(self.problem.multi_pose.shape[0]):  # a loop over constraints, not pairs
+                undecided = (w.mask[j // 64] >> np.uint64(j % 64)) & np.uint64(1) == 1
+                prefer |= undecided[None, :] & self.problem.multi_pose[j][:, None]
+        axis = self.poses.axes(Pieces(lo, hi, t.ids[w.piece]), prefer)
+        cols = np.arange(k)
+        width = hi[axis, cols] - lo[axis, cols]
+        wide = width > self.poses.varpi[axis]
+        design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
+        coarse = width / self.poses.range[axis] > POSE_TO_DESIGN * design[w.owner]
+        return axis, wide & coarse
 
     def _counterexamples(self, w: Work, inside: np.ndarray, splittable: np.ndarray,
                          must_bisect: np.ndarray, infeasible: np.ndarray) -> None:
