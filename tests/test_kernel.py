@@ -1,0 +1,169 @@
+"""The kernel: certified feasible boxes on cases whose exact feasible set is known by hand, soundness on
+the active wrist, volume accounting, resume and refine."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from generator import Architecture
+from kernel.paving import read_npz
+from kernel.session import Options, solve, write_results
+
+a, b, q, x, y, r, th = sp.symbols("a b q x y r theta")
+
+
+def volumes(outcome) -> dict:
+    v = outcome.meta["volumes"]
+    assert math.isclose(sum(v.values()), outcome.start_volume, rel_tol=1e-9), "nothing lost"
+    return v
+
+
+@pytest.fixture(scope="module")
+def quarter_disc(compile_strict):
+    """a^2 + b^2 + q <= 1 for every q in [0, 1/5]: exactly the quarter disc a^2 + b^2 <= 4/5."""
+    return compile_strict(Architecture(
+        name="quarter_disc", design={a: (0, 1), b: (0, 1)}, epsilon={a: 1, b: 1},
+        pose={q: (0, sp.Rational(1, 5))}, constraints={"inside": a**2 + b**2 + q <= 1}))
+
+
+def test_feasible_volume_converges_to_the_exact_one_from_below(quarter_disc):
+    exact = math.pi * 0.8 / 4
+    gaps = []
+    for k in (3, 4, 5, 6, 7):
+        v = volumes(solve(quarter_disc, Options(poses="box", eps_scale=2.0**-k)))
+        assert v["feasible"] <= exact
+        assert v["feasible"] + v["neglected"] >= exact, "every feasible design is feasible or neglected"
+        gaps.append(exact - v["feasible"])
+    # measured: 0.058, 0.029, 0.015, 0.0072, 0.0038 (halving with epsilon)
+    assert gaps[0] < 0.06 and gaps[-1] < 0.004
+    assert all(g2 < 0.6 * g1 for g1, g2 in zip(gaps, gaps[1:]))
+
+
+def test_workspace_shape_certifies_only_for_poses_inside_it(compile_strict):
+    """a (x + y) <= 1 for every (x, y) of the unit disc: a <= 1/sqrt(2). Over the whole square it would
+    be a <= 1/2: a feasible length above 1/2 shows the shape is used, below 1/sqrt(2) that its border
+    is handled soundly."""
+    module = compile_strict(Architecture(
+        name="disc_workspace", design={a: (0, 2)}, epsilon={a: 1}, pose={x: (-1, 1), y: (-1, 1)},
+        constraints={"reach": a * (x + y) <= 1, "disc": x**2 + y**2 <= 1}))
+    v = volumes(solve(module, Options(poses="box", eps_scale=2.0**-9, varpi=1 / 64)))
+    assert 0.67 < v["feasible"] <= 1 / math.sqrt(2)   # measured 0.6807
+    assert v["infeasible"] <= 2 - 1 / math.sqrt(2)
+
+
+@pytest.fixture(scope="module")
+def arc(compile_strict):
+    """r (cos t + sin t) <= 1: at the check points t = 0 and t = pi/2 it reads r <= 1; on the segment
+    between them (and on the whole box) r <= 1/sqrt(2)."""
+    return compile_strict(Architecture(
+        name="arc", design={r: (0, 2)}, epsilon={r: 1}, pose={th: (0, sp.pi / 2)},
+        constraints={"reach": r * (sp.cos(th) + sp.sin(th)) <= 1}, checkpoints=[{th: 0}, {th: sp.pi / 2}]))
+
+
+@pytest.mark.parametrize("poses, exact, reached", [("points", 1.0, 0.999), ("segments", 2**-0.5, 0.68),
+                                                   ("box", 2**-0.5, 0.64)])
+def test_pose_sets(arc, poses, exact, reached):
+    v = volumes(solve(arc, Options(poses=poses, eps_scale=2.0**-10)))
+    assert reached < v["feasible"] <= exact   # measured 0.9995, 0.6904, 0.6499
+    assert v["infeasible"] <= 2 - exact
+
+
+def _sample(lo, hi, n, rng):
+    pick = rng.integers(0, len(lo), size=n)
+    return lo[pick] + rng.uniform(size=(n, lo.shape[1])) * (hi[pick] - lo[pick])
+
+
+def _segment_poses(module, steps: int) -> np.ndarray:
+    pts = np.array([(np.array(c["lo"]) + np.array(c["hi"])) / 2 for c in module.meta["checkpoints"]])
+    lam = np.linspace(0, 1, steps)
+    return np.array([(1 - t) * pts[i] + t * pts[j] for i in range(len(pts)) for j in range(i + 1, len(pts))
+                     for t in lam])
+
+
+@pytest.fixture(scope="module")
+def wrist_segments(wrist):
+    return solve(wrist, Options(poses="segments", eps_scale=2.0))
+
+
+def test_soundness_on_check_segments(wrist, wrist_segments):
+    """Designs drawn inside feasible boxes satisfy every constraint at 60 poses of every check segment
+    (rigorous point evaluation: never violated; and double-precision values <= 0)."""
+    rng = np.random.default_rng(11)
+    flo, fhi = wrist_segments.solver.paving.boxes("feasible")
+    assert len(flo) > 100
+    poses = _segment_poses(wrist, 60)
+    for design in _sample(flo, fhi, 40, rng):
+        ev = wrist.evaluate(design, design, poses, poses)
+        assert not np.any(ev.pair == -1)
+        assert np.nanmax(wrist.point(design, poses)) <= 1e-9
+
+
+def test_soundness_on_check_points(wrist):
+    """At the paper's epsilon on the check points: designs inside feasible boxes satisfy every
+    constraint at every check point; designs inside infeasible boxes violate one at some check point."""
+    outcome = solve(wrist, Options(poses="points"))
+    volumes(outcome)
+    paving = outcome.solver.paving
+    rng = np.random.default_rng(12)
+    lo = np.array([c["lo"] for c in wrist.meta["checkpoints"]])
+    hi = np.array([c["hi"] for c in wrist.meta["checkpoints"]])
+    flo, fhi = paving.boxes("feasible")
+    ilo, ihi = paving.boxes("infeasible")
+    assert len(flo) > 1000 and len(ilo) > 1000   # measured 32607 and 4693
+    for design in _sample(flo, fhi, 200, rng):
+        assert np.all(wrist.evaluate(design, design, lo, hi).pair == 1)
+    for design in _sample(ilo, ihi, 200, rng):
+        g = np.nan_to_num(wrist.point(design, (lo + hi) / 2), nan=np.inf)
+        assert g.max() > 0
+
+
+def test_results_file_loads_with_plain_numpy(wrist_segments, tmp_path):
+    path = write_results(wrist_segments, tmp_path / "r.npz")
+    with np.load(path, allow_pickle=False) as data:
+        names = list(data["design_names"])
+        flo, fhi = data["feasible_lo"], data["feasible_hi"]
+        meta = __import__("json").loads(str(data["meta"]))
+    assert names == ["R", "r", "alpha", "beta", "l", "s"] and flo.shape[1] == 6 and np.all(flo <= fhi)
+    assert meta["architecture"] == "active_wrist" and meta["poses"]["kind"] == "segments"
+    assert meta["stats"]["boxes_tested"] > 0 and meta["ivdesign"] and len(meta["source_sha256"]) == 64
+    v = meta["volumes"]
+    assert math.isclose(np.prod(fhi - flo, axis=1).sum(), v["feasible"], rel_tol=1e-12)
+    assert math.isclose(sum(v.values()), meta["apb_volume"], rel_tol=1e-9)
+
+
+def _rows(paving, category):
+    lo, hi = paving.boxes(category)
+    both = np.hstack([lo, hi])
+    return both[np.lexsort(both.T[::-1])]
+
+
+def test_resume_gives_the_uninterrupted_paving(wrist, tmp_path):
+    whole = solve(wrist, Options(poses="segments", eps_scale=2.0))
+    ckpt = tmp_path / "c.npz"
+    first = solve(wrist, Options(poses="segments", eps_scale=2.0, max_boxes=3000, checkpoint=ckpt))
+    assert not first.complete and first.reason == "box limit" and ckpt.exists()
+    assert volumes(first)["pending"] > 0
+    second = solve(wrist, Options(resume=ckpt, checkpoint=ckpt))
+    assert second.complete and not ckpt.exists()
+    assert second.meta["counts"] == whole.meta["counts"]
+    assert second.meta["stats"]["boxes_tested"] == whole.meta["stats"]["boxes_tested"]
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(second.solver.paving, c), _rows(whole.solver.paving, c))
+        assert math.isclose(second.meta["volumes"][c], whole.meta["volumes"][c], rel_tol=1e-12)
+
+
+def test_refine_reprocesses_only_the_neglected_boxes(quarter_disc, tmp_path):
+    coarse = solve(quarter_disc, Options(poses="box", eps_scale=2.0**-4))
+    path = write_results(coarse, tmp_path / "coarse.npz")
+    fine = solve(quarter_disc, Options(poses="box", eps_scale=0.25, refine=path))
+    direct = solve(quarter_disc, Options(poses="box", eps_scale=2.0**-6))
+    vc, vf, vd = volumes(coarse), volumes(fine), volumes(direct)
+    assert vf["feasible"] > vc["feasible"] and vf["neglected"] < vc["neglected"]
+    assert math.isclose(vf["feasible"], vd["feasible"], rel_tol=1e-12)   # same boxes, fewer tests
+    assert fine.meta["stats"]["boxes_tested"] < direct.meta["stats"]["boxes_tested"]
+    assert fine.meta["epsilon"] == pytest.approx([2.0**-6, 2.0**-6])
+    _, meta = read_npz(path, "results")
+    assert meta["volumes"]["neglected"] == fine.meta["refined_from"]["neglected_volume"]

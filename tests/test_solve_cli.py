@@ -1,0 +1,98 @@
+"""`ivdesign solve` as a user runs it: summary, results file, bad options, interrupts and resume."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+
+from test_cli import assert_clean_error, ivdesign
+
+NO_POINTS = textwrap.dedent("""\
+    import sympy as sp
+    from generator import Architecture
+    a, q = sp.symbols("a q")
+    architecture = Architecture(name="nopoints", design={a: (1, 2)}, epsilon={a: 0.1}, pose={q: (-1, 1)},
+                                constraints={"c": a * q <= 1})
+    """)
+
+
+def load(path: Path):
+    with np.load(path, allow_pickle=False) as data:
+        return {k: data[k] for k in data.files}, json.loads(str(data["meta"]))
+
+
+def test_solve_prints_the_summary_and_writes_results(tmp_path):
+    result = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    out = result.stdout
+    for words in ("design boxes tested", "feasible", "neglected", "infeasible", "seconds",
+                  "results/active_wrist-points.npz"):
+        assert words in out
+    arrays, meta = load(tmp_path / "results" / "active_wrist-points.npz")
+    assert meta["complete"] and meta["eps_scale"] == 2.0
+    assert arrays["feasible_lo"].shape[1] == 6 and len(arrays["pending_lo"]) == 0
+    assert result.stderr == "", "no progress bar when stderr is not a terminal"
+    again = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", "-q",
+                     "--out", "x.npz", cwd=tmp_path)
+    assert again.returncode == 0 and again.stdout == "" and (tmp_path / "x.npz").is_file()
+
+
+def test_bad_solve_options(tmp_path):
+    (tmp_path / "nopoints.py").write_text(NO_POINTS)
+    assert_clean_error(ivdesign("solve", "nopoints.py", "--poses", "segments", cwd=tmp_path),
+                       "declares 0 check point", "--poses box")
+    assert_clean_error(ivdesign("solve", "nopoints.py", "--poses", "points", cwd=tmp_path), "no check points")
+    assert_clean_error(ivdesign("solve", "nopoints.py", "--eps-scale", "-1", cwd=tmp_path), "--eps-scale")
+    assert_clean_error(ivdesign("solve", "nopoints.py", "--varpi", "0", cwd=tmp_path), "--varpi")
+    assert_clean_error(ivdesign("solve", "nopoints.py", "--resume", "nothere.npz", cwd=tmp_path),
+                       "nothere.npz", "not found")
+    unknown = ivdesign("solve", "nopoints.py", "--poses", "cube", cwd=tmp_path)
+    assert unknown.returncode == 2 and "invalid choice: 'cube'" in unknown.stderr
+
+
+def test_stop_then_resume_from_the_command_line(tmp_path):
+    args = ("solve", "active_wrist", "--poses", "segments", "--eps-scale", "2", "-q")
+    whole = ivdesign(*args, "--out", "whole.npz", cwd=tmp_path)
+    assert whole.returncode == 0, whole.stderr
+    stopped = ivdesign(*args, "--out", "part.npz", "--max-boxes", "2000", cwd=tmp_path)
+    assert stopped.returncode == 0 and "--resume part.checkpoint.npz" in stopped.stderr
+    _, partial = load(tmp_path / "part.npz")
+    assert not partial["complete"] and partial["volumes"]["pending"] > 0
+    resumed = ivdesign("solve", "active_wrist", "-q", "--out", "part.npz", "--resume", "part.checkpoint.npz",
+                       cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    _, a = load(tmp_path / "whole.npz")
+    _, b = load(tmp_path / "part.npz")
+    assert a["counts"] == b["counts"] and a["volumes"] == b["volumes"]
+    assert a["stats"]["boxes_tested"] == b["stats"]["boxes_tested"]
+    assert not (tmp_path / "part.checkpoint.npz").exists()
+
+
+def test_sigterm_writes_a_checkpoint_and_exits_cleanly(tmp_path):
+    """The run is signalled once its first periodic checkpoint exists (after 1 s of a run of several)."""
+    cmd = [sys.executable, "-m", "ivdesign", "solve", "active_wrist", "--poses", "segments", "-q",
+           "--out", "run.npz", "--checkpoint-every", "1"]
+    proc = subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=dict(os.environ))
+    checkpoint = tmp_path / "run.checkpoint.npz"
+    deadline = time.time() + 120
+    while not checkpoint.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert "Traceback" not in err
+    assert proc.returncode == 130 and "stopped (interrupted)" in err
+    assert (tmp_path / "run.checkpoint.npz").is_file()
+    resumed = ivdesign("solve", "active_wrist", "-q", "--out", "run.npz", "--resume", "run.checkpoint.npz",
+                       cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    _, meta = load(tmp_path / "run.npz")
+    assert meta["complete"]
+    assert abs(sum(meta["volumes"].values()) - meta["apb_volume"]) <= 1e-9 * meta["apb_volume"]
