@@ -1,0 +1,134 @@
+"""The other bundled mechanisms: a Gough-Stewart platform and a planar 3-RPR, checked against
+independent numpy geometry, and solved soundly."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from generator import load_architecture
+from kernel.session import Options, solve
+
+
+def _sample(lo, hi, n, rng):
+    pick = rng.integers(0, len(lo), size=n)
+    return lo[pick] + rng.uniform(size=(n, lo.shape[1])) * (hi[pick] - lo[pick])
+
+
+def _rot(a, b, c):
+    ca, sa, cb, sb, cc, sc = np.cos(a), np.sin(a), np.cos(b), np.sin(b), np.cos(c), np.sin(c)
+    rx = np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]])
+    ry = np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+    rz = np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def stewart_legs(design, pose) -> np.ndarray:
+    """Leg lengths of the Gough-Stewart platform, from its geometry (not from the architecture file)."""
+    R, r, alpha, beta, _, _ = design
+    x, y, z, p1, p2, p3 = pose
+    rot = _rot(p1, p2, p3)
+    out = []
+    for i in range(6):
+        k, sign = i // 2, (-1 if i % 2 == 0 else 1)
+        theta = 2 * math.pi * k / 3 + sign * alpha
+        psi = 2 * math.pi * k / 3 + sign * (math.pi / 3 - beta)
+        a = np.array([R * math.cos(theta), R * math.sin(theta), 0])
+        b = np.array([r * math.cos(psi), r * math.sin(psi), 0])
+        out.append(np.linalg.norm(np.array([x, y, z]) + rot @ b - a))
+    return np.array(out)
+
+
+def rpr_legs(design, pose) -> np.ndarray:
+    R, r, _, _ = design
+    x, y, phi = pose
+    out = []
+    for i in range(3):
+        ang = 2 * math.pi * i / 3
+        a = np.array([R * math.cos(ang), R * math.sin(ang)])
+        b = np.array([r * math.cos(ang + phi), r * math.sin(ang + phi)])
+        out.append(np.linalg.norm(np.array([x, y]) + b - a))
+    return np.array(out)
+
+
+@pytest.fixture(scope="module")
+def stewart(compile_strict):
+    return compile_strict(load_architecture("gough_stewart"))
+
+
+@pytest.fixture(scope="module")
+def rpr(compile_strict):
+    return compile_strict(load_architecture("planar_3rpr"))
+
+
+def _random(meta_params, n, rng):
+    lo = np.array([p["lo"] for p in meta_params])
+    hi = np.array([p["hi"] for p in meta_params])
+    return lo + rng.uniform(size=(n, len(lo))) * (hi - lo)
+
+
+def test_stewart_legs_match_the_geometry(stewart):
+    """g of leg i: L - rho_i (min) and rho_i - (L + s) (max), with rho_i the distance between joints."""
+    rng = np.random.default_rng(1)
+    designs = _random(stewart.meta["design"], 50, rng)
+    poses = _random(stewart.meta["pose"], 50, rng)
+    g = stewart.point(designs, poses)
+    for d, q, row in zip(designs, poses, g):
+        legs = stewart_legs(d, q)
+        assert np.allclose(d[4] - row[0::2], legs, rtol=1e-12)
+        assert np.allclose(row[1::2] + d[4] + d[5], legs, rtol=1e-12)
+        ev = stewart.evaluate(d, d, q, q)
+        assert np.all(ev.lo[0, 0::2] <= d[4] - legs + 1e-9) and np.all(d[4] - legs - 1e-9 <= ev.hi[0, 0::2])
+    home = stewart_legs(designs[0], [0, 0, 500, 0, 0, 0])
+    assert np.allclose(home, home[0]), "all legs are equal at the symmetric home pose"
+
+
+def test_stewart_solve_is_sound(stewart):
+    """Designs of feasible boxes keep every leg within [L, L + s] at every check point (geometry);
+    designs of infeasible boxes violate that at some check point."""
+    outcome = solve(stewart, Options(poses="points", eps_scale=2.0))
+    v = outcome.meta["volumes"]
+    assert math.isclose(sum(v.values()), outcome.start_volume, rel_tol=1e-9)
+    paving = outcome.solver.paving
+    flo, fhi = paving.boxes("feasible")
+    ilo, ihi = paving.boxes("infeasible")
+    assert len(flo) > 100 and len(ilo) > 100
+    points = np.array([(np.array(c["lo"]) + np.array(c["hi"])) / 2 for c in stewart.meta["checkpoints"]])
+    rng = np.random.default_rng(2)
+    for d in _sample(flo, fhi, 100, rng):
+        legs = np.array([stewart_legs(d, p) for p in points])
+        assert legs.min() >= d[4] - 1e-9 and legs.max() <= d[4] + d[5] + 1e-9
+    for d in _sample(ilo, ihi, 100, rng):
+        legs = np.array([stewart_legs(d, p) for p in points])
+        assert legs.min() < d[4] or legs.max() > d[4] + d[5]
+
+
+def test_rpr_legs_and_home_pose(rpr):
+    rng = np.random.default_rng(3)
+    designs = _random(rpr.meta["design"], 50, rng)
+    poses = _random(rpr.meta["pose"], 50, rng)
+    g = rpr.point(designs, poses)
+    for d, q, row in zip(designs, poses, g):
+        assert np.allclose(d[2] - row[0:6:2], rpr_legs(d, q), rtol=1e-12)
+    d = designs[0]
+    assert np.allclose(rpr_legs(d, [0, 0, 0]), d[0] - d[1])
+    assert [c["kind"] for c in rpr.meta["constraints"]][-1] == "pose"
+
+
+def test_rpr_solve_over_the_disc_workspace_is_sound(rpr):
+    """On the whole workspace (a disc of centres, cut from its box by a pose-only constraint): designs
+    of feasible boxes keep every leg within [L, L + s] at 2000 random poses of the disc; the feasible
+    volume is below the one certified at the check points alone (more poses, fewer designs)."""
+    outcome = solve(rpr, Options(poses="box", eps_scale=2.0))
+    assert math.isclose(sum(outcome.meta["volumes"].values()), outcome.start_volume, rel_tol=1e-9)
+    at_points = solve(rpr, Options(poses="points", eps_scale=2.0))
+    assert outcome.meta["volumes"]["feasible"] < at_points.meta["volumes"]["feasible"]
+    flo, fhi = outcome.solver.paving.boxes("feasible")
+    assert len(flo) > 50
+    rng = np.random.default_rng(4)
+    poses = _random(rpr.meta["pose"], 6000, rng)
+    poses = poses[poses[:, 0] ** 2 + poses[:, 1] ** 2 <= 1600][:2000]
+    for d in _sample(flo, fhi, 30, rng):
+        legs = np.array([rpr_legs(d, p) for p in poses])
+        assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9
