@@ -12,9 +12,12 @@ values computed by mpmath at 80 digits on the exact double inputs:
     +, -, *, /, sqrt and integer powers are correctly rounded in mpmath, and 80 digits hold a double
     exactly, so for these a reference value lies between the two doubles around the exact value and
     the comparison with a double bound is exact; transcendental values are 80-digit accurate.
-  - tightness: for boxes of ordinary magnitude inside the domain, each bound is within 64 ulps of the
-    exact range (or within the runtime's documented absolute margin), so a primitive returning the
-    whole line would fail.
+  - tightness: for finite boxes inside the domain, each bound is within 64 ulps of the exact range (or
+    within the runtime's documented absolute margin, 2^-1060 for the C library and 2^-70 for sin and
+    cos), so a primitive returning the whole line would fail. Not checked: x^r outside 1e-3 <= |x| <= 1e3
+    (the enclosure of r costs |log x| ulps of r), trigonometry beyond 2^40 and tan next to a pole,
+    composites with a cancelling subtraction; sin and cos may count an extremum within |x| 2^-49 of the
+    box (the rounding of x / pi), which the check allows for.
   - domains and status: an argument wholly outside the domain is violated (-1) with NaN bounds, one
     partly outside is never satisfied; status 1 only when every sampled value satisfies g <= 0 (g < 0
     when strict) and hi <= 0; status -1 only when every sampled value where g is defined violates it.
@@ -82,6 +85,12 @@ CONSTRAINTS = {
     "asin": (sympy.asin(X), ["asin"]),
     "acos": (sympy.acos(X), ["acos"]),
     "atan": (sympy.atan(X), ["atan"]),
+    # f(x) - C with C above f's whole range: the status then depends only on the domain flag
+    "asin_m2": (sympy.asin(X) - 2, ["asin", "sub"]),
+    "acos_m4": (sympy.acos(X) - 4, ["acos", "sub"]),
+    "log_m800": (sympy.log(X) - 800, ["log", "sub"]),
+    "sqrt_m1e200": (sympy.sqrt(X) - sympy.Integer(10) ** 200, ["sqrt", "sub"]),
+    "pow_1_3_m1e110": (X ** sympy.Rational(1, 3) - sympy.Integer(10) ** 110, ["powr", "sub"]),
 }
 POWERS = {"cube": 3, "pow4": 4, "pow5": 5}
 
@@ -296,6 +305,10 @@ def _pow_pi(p):
     return mp.power(p, mp.pi) if p > 0 else (mpf(0) if p == 0 else None)
 
 
+def _shift(v, c):
+    return None if v is None else v - c
+
+
 def _pow_m3_2(p):
     return 1 / mp.sqrt(p) ** 3 if p > 0 else None
 
@@ -321,6 +334,7 @@ class Prim:
     extremum_test: bool = False  # sin, cos: an extremum near the box may be counted in (see _check_one)
 
 
+_SINCOS = dict(extremum_test=True, tight=_tight_trig, slack=TRIG_SLACK)
 PRIMS = {p.name: p for p in [
     Prim("add", lambda p, q: p + q, arity=2),
     Prim("sub", lambda p, q: p - q, arity=2),
@@ -345,19 +359,28 @@ PRIMS = {p.name: p for p in [
     Prim("exp", mp.exp, slack=LIBM_SLACK),
     Prim("exp_m1", lambda p: mp.exp(p) - 1, tight=_never),  # composite: for the status checks
     Prim("log", _log, domain=_dom_pos, extra=_edge_pos, slack=LIBM_SLACK),
-    Prim("sin", mp.sin, extremum_test=True, attained=_attained_sin, tight=_tight_trig, slack=TRIG_SLACK),
-    Prim("cos", mp.cos, extremum_test=True, slot=1, attained=_attained_cos, tight=_tight_trig, slack=TRIG_SLACK),
-    Prim("sincos_sin", mp.sin, extremum_test=True, slot=2, attained=_attained_sin, tight=_tight_trig, slack=TRIG_SLACK),
-    Prim("sincos_cos", mp.cos, extremum_test=True, slot=2, attained=_attained_cos, tight=_tight_trig, slack=TRIG_SLACK),
+    Prim("sin", mp.sin, attained=_attained_sin, **_SINCOS),
+    Prim("cos", mp.cos, slot=1, attained=_attained_cos, **_SINCOS),
+    Prim("sincos_sin", mp.sin, slot=2, attained=_attained_sin, **_SINCOS),
+    Prim("sincos_cos", mp.cos, slot=2, attained=_attained_cos, **_SINCOS),
     Prim("tan", mp.tan, domain=_dom_tan, extra=_tan_poles, tight=_tight_tan, slack=LIBM_SLACK),
     Prim("asin", _asin, domain=_dom_unit, extra=_edge_unit, slack=LIBM_SLACK),
     Prim("acos", _acos, domain=_dom_unit, extra=_edge_unit, slack=LIBM_SLACK),
     Prim("atan", mp.atan, slack=LIBM_SLACK),
+    # composites for the status checks (a subtraction may cancel: no tightness check)
+    Prim("asin_m2", lambda p: _shift(_asin(p), 2), domain=_dom_unit, extra=_edge_unit, tight=_never),
+    Prim("acos_m4", lambda p: _shift(_acos(p), 4), domain=_dom_unit, extra=_edge_unit, tight=_never),
+    Prim("log_m800", lambda p: _shift(_log(p), 800), domain=_dom_pos, extra=_edge_pos, tight=_never),
+    Prim("sqrt_m1e200", lambda p: _shift(_sqrt(p), mpf(10) ** 200), domain=_dom_sqrt, extra=_edge_sqrt,
+         tight=_never),
+    Prim("pow_1_3_m1e110", lambda p: _shift(_pow_1_3(p), mpf(10) ** 110), domain=_dom_sqrt, extra=_edge_sqrt,
+         tight=_never),
 ]}
 BINARY = [n for n, p in PRIMS.items() if p.arity == 2]
 UNARY = [n for n, p in PRIMS.items() if p.arity == 1]
 TRIG = ["sin", "cos", "sincos_sin", "sincos_cos", "tan"]
-DOMAIN = ["inv", "sqrt", "pow_1_3", "pow_4_3", "pow_m2_3", "pow_pi", "pow_m3_2", "log", "tan", "asin", "acos"]
+DOMAIN = ["inv", "sqrt", "pow_1_3", "pow_4_3", "pow_m2_3", "pow_pi", "pow_m3_2", "log", "tan", "asin", "acos",
+          "asin_m2", "acos_m4", "log_m800", "sqrt_m1e200", "pow_1_3_m1e110"]
 
 
 # -- evaluation and checking ----------------------------------------------------------------------
@@ -504,15 +527,17 @@ def boxes(draw, elements=ORDINARY) -> Box:
     return Box(a, b, draw(FRACTIONS))
 
 
-def batch(strategy, size: int = 16):
-    return st.lists(strategy, min_size=1, max_size=size)
+def batch(strategy, size: int = 24):
+    return st.lists(strategy, min_size=4, max_size=size)
 
 
 # -- the generated code -------------------------------------------------------------------------
 def test_each_constraint_calls_its_primitive(arch):
     """The generated C computes each constraint with the runtime primitive it is meant to test."""
     gen = generate(arch)
-    ops = [op for g in gen.plan.shared for op in g.ops] + [op for g in gen.plan.own if g for op in g.ops]
+    parts = [getattr(gen.plan, side, None) for side in ("design", "pose")]  # per-side precomputation
+    ops = [op for part in parts if part is not None for op in part.ops]
+    ops += [op for g in gen.plan.shared for op in g.ops] + [op for g in gen.plan.own if g for op in g.ops]
     producer = {t: op for op in ops for t in op.targets}
     for out in gen.plan.outputs:
         seen, stack, funcs = set(), [out.root], []
@@ -543,7 +568,7 @@ def test_unary_ordinary_boxes(module, xs):
     check(module, UNARY, xs, tight=True)
 
 
-@settings(max_examples=120)
+@settings(max_examples=150)
 @given(batch(boxes(WITH_INF)))
 def test_unary_extreme_boxes(module, xs):
     """Every one-argument primitive encloses its exact range on subnormal, tiny, huge and infinite boxes."""
@@ -558,7 +583,7 @@ def test_binary_ordinary_boxes(module, pairs):
     check(module, BINARY, xs, ys, tight=True)
 
 
-@settings(max_examples=150)
+@settings(max_examples=200)
 @given(batch(st.tuples(boxes(WITH_INF), boxes(WITH_INF))))
 def test_binary_extreme_boxes(module, pairs):
     """+, -, *, /, min, max enclose their exact range with subnormal, huge and infinite end points
@@ -572,11 +597,13 @@ def test_binary_extreme_boxes(module, pairs):
 def near_half_pi_multiples(draw) -> Box:
     """Boxes with an end point within a few ulps of k pi/2: small k, the kernel's |x| <= 1024 and the
     C library's 1024 < |x| <= 2^40."""
-    k = draw(st.one_of(st.integers(-8, 8), st.integers(-700, 700), st.integers(-(2**39), 2**39),
+    k = draw(st.one_of(st.integers(-8, 8), st.integers(-700, 700),
+                       st.integers(0, 38).flatmap(lambda e: st.integers(2**e, 2 ** (e + 1))),
+                       st.integers(0, 38).flatmap(lambda e: st.integers(-(2 ** (e + 1)), -(2**e))),
                        st.sampled_from([651, 652, 653, 2**20 - 1, 2**20, 2**30, 7 * 10**11])))
     with mp.workdps(40):
         c = float(k * mp.pi / 2)
-    c = _step(c, draw(st.integers(-4, 4)))
+    c = _step(c, draw(st.one_of(st.sampled_from([0, 0, -1, 1]), st.integers(-4, 4))))
     kind = draw(st.sampled_from(["point", "ulps", "right", "left", "around"]))
     width = st.one_of(st.sampled_from([1e-12, 1e-6, 0.01, 0.5, 1.5, 3.0, 3.2, 6.3]), st.floats(0, 7))
     if kind == "point":
@@ -600,12 +627,45 @@ def test_trig_near_multiples_of_half_pi(module, xs):
     check(module, TRIG, xs, tight=True)
 
 
+def _sweep_boxes() -> list[Box]:
+    """For every k in -700..700 (both sides of the kernel limit 1024): the doubles around k pi/2 as points
+    and as a two-ulp box; for k of every magnitude up to 2^39: boxes whose end point is the double
+    just below or just above k pi/2, so that the extremum or pole lies inside by less than one ulp."""
+    out = []
+    rng = np.random.default_rng(20240611)
+    with mp.workdps(60):
+        for k in range(-700, 701):
+            c = float(k * mp.pi / 2)
+            out += [Box(_step(c, n), _step(c, n)) for n in (-1, 0, 1)] + [Box(_step(c, -1), _step(c, 1))]
+        for e in range(8, 39):
+            for k in rng.integers(2**e, 2 ** (e + 1), size=12).tolist():
+                k *= int(rng.choice([-1, 1]))
+                exact = k * mp.pi / 2
+                c = float(exact)
+                below = c if c < exact else _step(c, -1)
+                above = _step(below, 1)
+                w = float(rng.uniform(0.01, 1.5))
+                out += [Box(below, below + w), Box(above - w, above), Box(below, above)]
+    return out
+
+
+SWEEP = _sweep_boxes()
+
+
+def test_trig_sweep_of_half_pi_multiples(module):
+    """sin, cos, sincos and tan at and around every k pi/2 for |k| <= 700, and with an extremum or pole
+    less than one ulp inside an end of the box for k up to 2^39: sound and within 64 ulps (or 2^-60)."""
+    for i in range(0, len(SWEEP), 2048):
+        check(module, TRIG, SWEEP[i:i + 2048], tight=True)
+
+
 @st.composite
 def huge_trig_boxes(draw) -> Box:
+    """Boxes with an end point beyond +-2^40 (or infinite), wide or a single point."""
     a = draw(st.one_of(st.floats(2**40, 1e300), st.floats(-1e300, -(2**40)), st.sampled_from([INF, -INF]),
                        st.floats(-10, 10)))
-    b = draw(st.one_of(st.floats(2**40, 1e300, exclude_min=True), st.floats(-1e300, -(2**40), exclude_max=True),
-                       st.sampled_from([INF, -INF])))
+    b = draw(st.one_of(st.floats(2**40, 1e300, exclude_min=True),
+                       st.floats(-1e300, -(2**40), exclude_max=True), st.sampled_from([INF, -INF])))
     a, b = sorted([a, b])
     if a == INF:
         a = DBL_MAX
