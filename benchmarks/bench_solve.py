@@ -1,0 +1,73 @@
+"""The paper's example solved by ivdesign: active wrist, paper's epsilon, on the 28 check segments, on
+the 8 check points and on the whole 6-D workspace box; and a pure-Python implementation of the paper's
+loops over mpmath intervals (benchmarks/reference.py) beside ivdesign at a coarser epsilon.
+
+Prints, for each run: design boxes tested, pair evaluations, feasible / neglected / infeasible volume
+and share of the allowed box, seconds (one core). Figures, not a timed test: run `make bench`.
+
+    python benchmarks/bench_solve.py [--skip-box] [--skip-reference]
+"""
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+
+from generator import compile_architecture, load_architecture  # noqa: E402
+from kernel.session import Options, solve  # noqa: E402
+
+
+def show(label: str, meta: dict, seconds: float) -> None:
+    v, total = meta["volumes"], meta["apb_volume"]
+    st = meta["stats"]
+    print(f"{label}: {st['boxes_tested']:,} design boxes tested, {st['pair_evaluations']:,} pair evaluations, "
+          f"{seconds:.2f} s")
+    print("    " + ", ".join(f"{c} {v[c]:.5g} ({v[c] / total:.1%})" for c in ("feasible", "neglected", "infeasible")))
+
+
+def whole_command(poses: str) -> float:
+    """Seconds for `ivdesign solve active_wrist --poses ...` as a user runs it (module cached)."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "ivdesign", "solve", "active_wrist", "--poses", poses, "-q",
+                    "--out", "/tmp/ivdesign-bench.npz"], check=True)
+    return time.perf_counter() - start
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--skip-box", action="store_true", help="skip the whole-workspace run (about 30 s)")
+    ap.add_argument("--skip-reference", action="store_true", help="skip the pure-Python run (minutes)")
+    args = ap.parse_args()
+    arch = load_architecture("active_wrist")
+    module = compile_architecture(arch)
+    print("active wrist, paper's epsilon (R, r 10; alpha, beta 2.8 deg; l, s 100), one core")
+    for poses in ("segments", "points") + (() if args.skip_box else ("box",)):
+        outcome = solve(module, Options(poses=poses))
+        show(f"  {poses:8s}", outcome.meta, outcome.seconds)
+    for poses in ("points", "segments"):
+        print(f"  whole command `ivdesign solve active_wrist --poses {poses}`: {whole_command(poses):.2f} s")
+    if args.skip_reference:
+        return
+    import reference
+
+    scale, varpi = 3.0, 0.25
+    print(f"pure-Python paper loops (mpmath.iv) vs ivdesign: check segments, epsilon x {scale:g}, varpi {varpi:g}")
+    ours = solve(module, Options(poses="segments", eps_scale=scale, varpi=varpi))
+    show("  ivdesign ", ours.meta, ours.seconds)
+    ref = reference.solve(arch, eps_scale=scale, varpi=varpi)
+    total = ours.meta["apb_volume"]
+    print(f"  reference: {ref['boxes_tested']:,} design boxes tested, {ref['pair_evaluations']:,} pair "
+          f"evaluations, {ref['seconds']:.2f} s")
+    print("    " + ", ".join(f"{c} {ref['volumes'][c]:.5g} ({ref['volumes'][c] / total:.1%})"
+                             for c in ("feasible", "neglected", "infeasible")))
+    print(f"  time ratio reference / ivdesign: {ref['seconds'] / ours.seconds:,.0f}; feasible volume "
+          f"ivdesign / reference: {ours.meta['volumes']['feasible'] / max(ref['volumes']['feasible'], 1e-300):.3f}")
+
+
+if __name__ == "__main__":
+    main()
