@@ -247,16 +247,20 @@ class Solver:
             infeasible[fresh[cls == -1]] = True
             must_bisect[fresh[cls == 0]] = True
         axis, splittable = self._pose_axes(w)
-        if len(fresh) and k:
+        if len(fresh) and k and splittable.any():
             self._counterexamples(w, inside, splittable, must_bisect, infeasible)
         # All pairs of the block whose box is still in play, in one call over the piece table.
-        live = np.flatnonzero(~infeasible[w.owner])
-        cls = np.ones(k, dtype=np.int8)
-        und = np.zeros((self.problem.words, k), dtype=np.uint64)
-        if len(live):
-            cls[live], und[:, live] = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(live), w.owner[live],
-                                                 w.piece[live], w.mask[:, live], (t.qt, t.qf))
-            self.stats.pair_evaluations += len(live)
+        if infeasible.any():
+            live = np.flatnonzero(~infeasible[w.owner])
+            cls = np.ones(k, dtype=np.int8)
+            und = np.zeros((self.problem.words, k), dtype=np.uint64)
+            if len(live):
+                cls[live], und[:, live] = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(live), w.owner[live],
+                                                     w.piece[live], w.mask[:, live], (t.qt, t.qf))
+        else:
+            live = w.owner
+            cls, und = self._eval(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask, (t.qt, t.qf))
+        self.stats.pair_evaluations += len(live)
         violated = (cls == -1) & inside
         infeasible[w.owner[violated]] = True
         border_violated = (cls == -1) & ~inside  # proves nothing: keep every constraint undecided
@@ -276,8 +280,9 @@ class Solver:
         owner = np.concatenate([w.owner[keep_idx], half_owner])
         piece = np.concatenate([w.piece[keep_idx], new])
         mask = np.concatenate([new_mask[:, keep_idx], half_mask], axis=1)
-        order = np.argsort(owner, kind="stable")
-        owner, piece, mask = owner[order], piece[order], mask[:, order]
+        if len(split_idx):  # the halves were appended: put every pair back in owner order
+            order = np.argsort(owner, kind="stable")
+            owner, piece, mask = owner[order], piece[order], mask[:, order]
         # Design boxes.
         count = np.bincount(owner, minlength=m)
         feasible = ~infeasible & ~must_bisect & (count == 0)
