@@ -12,20 +12,23 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet -e '.[test]'
 	touch $(STAMP)
 
-# The main job: generate and compile the active wrist, then evaluate its constraints on one box pair.
+# The main job: generate and compile the paper's active wrist, evaluate its constraints on one box pair,
+# then find its feasible design boxes on the 28 check segments at the paper's epsilon (about 10 s).
 demo: $(STAMP)
 	$(BIN)/ivdesign gen active_wrist
 	$(BIN)/ivdesign eval active_wrist \
 	    --design 'R=540:550,r=130:135,alpha=10deg:11deg,beta=10deg:11deg,l=600:620,s=1400:1420' \
 	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
+	$(BIN)/ivdesign solve active_wrist --poses segments
 
 # The test suite (a few minutes).
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-# Printed figures, not timed tests.
+# Printed figures, not timed tests (the pure-Python reference run takes about 15 minutes).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/bench_evaluator.py
+	$(BIN)/python benchmarks/bench_solve.py
 
 clean:
 	rm -rf build results .pytest_cache .hypothesis
