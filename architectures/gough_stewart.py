@@ -37,6 +37,8 @@ for i in range(6):
     rho = sp.sqrt(d.dot(d))
     constraints[f"leg{i}_min"] = rho >= L
     constraints[f"leg{i}_max"] = rho <= L + s
+# A linear actuator's stroke cannot exceed its retracted length (a constraint on design parameters alone).
+constraints["actuator"] = s <= L
 
 deg = sp.pi / 180
 architecture = Architecture(

@@ -24,7 +24,8 @@ for i in range(3):
     rho = sp.sqrt(d.dot(d))
     constraints[f"leg{i}_min"] = rho >= L
     constraints[f"leg{i}_max"] = rho <= L + s
-constraints["disc"] = x**2 + y**2 <= 40**2   # the workspace shape
+constraints["disc"] = x**2 + y**2 <= 40**2   # the workspace shape (pose parameters alone)
+constraints["actuator"] = s <= L              # stroke within the retracted length (design alone)
 
 architecture = Architecture(
     name="planar_3rpr",

@@ -75,6 +75,23 @@ def main() -> None:
           f"{interval_reuse / point:.2f} (enclosures, reused arrays), {interval_full / point:.2f} (new arrays)")
     print("  pairs: " + ", ".join(f"{k} {v:.1%}" for k, v in share.items()))
 
+    # The design part (operations on design parameters alone) is computed once per run of consecutive
+    # pairs sharing a design box, the pose part once per pose box when precomputed (the kernel's case).
+    per = 8
+    nd = n // per
+    di = np.repeat(np.arange(nd, dtype=np.int64), per)
+    qi = np.tile(np.arange(per, dtype=np.int64), nd)
+    dlo, dhi = np.ascontiguousarray(plo[:, :nd]), np.ascontiguousarray(phi[:, :nd])
+    q8lo, q8hi = np.ascontiguousarray(qlo[:, :per]), np.ascontiguousarray(qhi[:, :per])
+    part = module.pose_part(q8lo, q8hi)
+    shared = best_of(lambda: module.evaluate_soa(dlo, dhi, q8lo, q8hi, n=nd * per, design_index=di, pose_index=qi,
+                                                 enclosures=False, status=False), args.repeat)
+    both = best_of(lambda: module.evaluate_soa(dlo, dhi, q8lo, q8hi, n=nd * per, design_index=di, pose_index=qi,
+                                               enclosures=False, status=False, pose_part=part), args.repeat)
+    print(f"  {per} pose boxes per design box, classification: {ns(shared):.1f} ns/pair "
+          f"(design part once per box), {ns(both):.1f} ns/pair (and pose part precomputed), "
+          f"vs {ns(interval_cls):.1f} ns/pair with every pair its own boxes")
+
 
 if __name__ == "__main__":
     main()

@@ -20,6 +20,7 @@ sys.path.insert(0, str(HERE))
 
 from generator import compile_architecture, load_architecture  # noqa: E402
 from kernel.session import Options, solve  # noqa: E402
+from kernel.solver import Features  # noqa: E402
 
 
 def show(label: str, meta: dict, seconds: float) -> None:
@@ -38,6 +39,38 @@ def whole_command(poses: str) -> float:
     return time.perf_counter() - start
 
 
+def best(module, options: Options, repeat: int = 2):
+    runs = [solve(module, options) for _ in range(repeat)]
+    return min(runs, key=lambda o: o.seconds)
+
+
+def ablations(wrist) -> None:
+    """Each speed-up beyond the paper, switched off on a problem where it matters (best of two runs)."""
+    modules = {"active_wrist": wrist}
+    for name in ("planar_3rpr", "gough_stewart"):
+        modules[name] = compile_architecture(load_architecture(name))
+    cases = [
+        ("large batches (32768 pairs a C call) vs 256", "active_wrist", "segments",
+         dict(batch_pairs=256), {}),
+        ("halves inherit undecided pairs only", "active_wrist", "points", {}, dict(inherit=False)),
+        ("halves inherit undecided pairs only", "active_wrist", "segments", {}, dict(inherit=False)),
+        ("counterexample test at new box midpoints", "planar_3rpr", "segments", {}, dict(counterexamples=False)),
+        ("design-only constraints once per box", "gough_stewart", "points", {}, dict(design_once=False)),
+        ("design-only constraints once per box", "planar_3rpr", "points", {}, dict(design_once=False)),
+        ("scan on for violations after an undecided pair", "active_wrist", "points", {}, dict(scan_on=False)),
+    ]
+    print("speed-ups beyond the paper, each switched off (paper's epsilon; best of two runs):")
+    for title, arch, poses, opts, off in cases:
+        on = best(modules[arch], Options(poses=poses))
+        without = best(modules[arch], Options(poses=poses, features=Features(**off), **opts))
+        print(f"  {title} ({arch}, {poses}):")
+        for label, o in (("on ", on), ("off", without)):
+            st, v, t = o.meta["stats"], o.meta["volumes"], o.meta["apb_volume"]
+            print(f"    {label}: {st['boxes_tested']:,} boxes, {st['pair_evaluations'] + st['extra_evaluations']:,} "
+                  f"evaluations, feasible {v['feasible'] / t:.1%}, neglected {v['neglected'] / t:.1%}, "
+                  f"infeasible {v['infeasible'] / t:.1%}, {o.seconds:.2f} s")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--skip-box", action="store_true", help="skip the whole-workspace run (about 30 s)")
@@ -51,6 +84,7 @@ def main() -> None:
         show(f"  {poses:8s}", outcome.meta, outcome.seconds)
     for poses in ("points", "segments"):
         print(f"  whole command `ivdesign solve active_wrist --poses {poses}`: {whole_command(poses):.2f} s")
+    ablations(module)
     if args.skip_reference:
         return
     import reference

@@ -23,7 +23,7 @@ from generator import __version__
 from .errors import SolveError
 from .paving import CLASSIFIED, read_npz, write_npz
 from .poses import POSE_SETS, PoseSet
-from .solver import Problem, Solver, Stats, Work
+from .solver import Features, Problem, Solver, Stats, Work
 
 VOLUME_TOLERANCE = 1e-9
 CHECKPOINT_KIND = "ivdesign checkpoint"
@@ -42,6 +42,8 @@ class Options:
     resume: Path | None = None
     refine: Path | None = None
     source: dict = field(default_factory=dict)  # architecture file, name, sha256 (for meta)
+    features: Features = field(default_factory=Features)  # switched off only to measure them
+    batch_pairs: int | None = None
 
     def check(self) -> None:
         if self.poses not in POSE_SETS:
@@ -164,7 +166,8 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         options.varpi = saved["poses"]["varpi_fraction"] if options.poses != "points" else None
     problem = Problem.from_module(module, options.eps_scale)
     poses = PoseSet(options.poses, module.meta, options.varpi)
-    solver = Solver(module, problem, poses)
+    solver = Solver(module, problem, poses, **({"batch_pairs": options.batch_pairs} if options.batch_pairs else {}),
+                    features=options.features)
     meta = _problem_meta(module, options, poses, problem)
     apb_volume = float(np.prod(problem.design_hi - problem.design_lo))
     start_volume = apb_volume

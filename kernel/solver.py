@@ -13,7 +13,8 @@ round evaluates every pending pair of a block of design boxes in one call of the
   with the constraints still undecided on each;
 - a box whose pairs are all proved is feasible.
 
-Beyond the paper: constraints on design parameters alone are evaluated once per design box; constraints
+Beyond the paper: constraints on design parameters alone are evaluated once per design box (one extra
+pair, evaluated with the box's other pairs so that the module computes the box's design part once); constraints
 on pose parameters alone (a workspace shape) once per pose piece, which is skipped when wholly outside
 and handled on the border (a violation there proves nothing); and a cheap counterexample test (the box's
 midpoint at a few poses of its pieces) bisects a design box early. Every decision about a design box
@@ -97,6 +98,15 @@ class Work:
                     self.fresh[keep], owner[sel], self.piece[sel], np.ascontiguousarray(self.mask[:, sel]))
 
 
+@dataclass(frozen=True)
+class Features:
+    """The speed-ups beyond the paper, each of which can be switched off to measure it (benchmarks)."""
+
+    inherit: bool = True          # halves inherit only the undecided pairs and constraints
+    counterexamples: bool = True  # midpoint test of each new design box
+    scan_on: bool = True          # a violation on any pair rejects the box, even after an undecided one
+
+
 @dataclass
 class Stats:
     boxes_tested: int = 0        # design boxes evaluated (each once, when created)
@@ -148,10 +158,12 @@ class Problem:
 class Solver:
     """Classifies design boxes into feasible, neglected and infeasible ones (see the module doc)."""
 
-    def __init__(self, module, problem: Problem, poses: PoseSet, batch_pairs: int = BATCH_PAIRS):
+    def __init__(self, module, problem: Problem, poses: PoseSet, batch_pairs: int = BATCH_PAIRS,
+                 features: Features = Features()):
         self.module = module
         self.problem = problem
         self.poses = poses
+        self.features = features
         self.batch_pairs = batch_pairs
         self.table = PieceTable(poses, module)
         self.paving = Paving(module.n_design)
@@ -160,6 +172,10 @@ class Solver:
         self.workspace_lo = np.ascontiguousarray(poses.q_lo[:, None])
         self.workspace_hi = np.ascontiguousarray(poses.q_hi[:, None])
         self.has_design = bool(problem.design_bits.any())
+        self.pair_bits = problem.mixed_bits
+        # the pose piece the design-only constraints are evaluated with (any pose would do)
+        self.workspace_piece = int(self.table.add(Pieces(*self._workspace_params(), np.zeros(1, np.int64)),
+                                                  np.ones(1, dtype=bool))[0]) if self.has_design else -1
         self.has_shape = bool(problem.pose_bits.any())
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
@@ -167,13 +183,17 @@ class Solver:
     # -- the pending work -----------------------------------------------------------------------
     def start(self, lo: np.ndarray, hi: np.ndarray) -> None:
         """Pending work: design boxes (n_design, m), each with every piece of the pose set."""
-        m = lo.shape[1]
-        base, _ = self._add_pieces(self.poses.initial())
-        k = len(base)
-        mask = np.repeat(self.problem.mixed_bits[:, None], m * k, axis=1)
-        self.stack.append(Work(np.ascontiguousarray(lo, dtype=np.float64), np.ascontiguousarray(hi, dtype=np.float64),
-                               np.ones(m, dtype=bool), np.repeat(np.arange(m, dtype=np.int64), k),
-                               np.tile(base, m), mask))
+        self.stack.append(self._fresh_work(np.ascontiguousarray(lo, dtype=np.float64),
+                                           np.ascontiguousarray(hi, dtype=np.float64)))
+
+    def _fresh_work(self, lo: np.ndarray, hi: np.ndarray) -> Work:
+        """Design boxes with every piece of the pose set and every constraint undecided."""
+        if not hasattr(self, "_base"):
+            self._base, _ = self._add_pieces(self.poses.initial())
+        m, k = lo.shape[1], len(self._base)
+        mask = np.repeat(self.pair_bits[:, None], m * k, axis=1)
+        return Work(lo, hi, np.ones(m, dtype=bool), np.repeat(np.arange(m, dtype=np.int64), k),
+                    np.tile(self._base, m), mask)
 
     def pending_volume(self) -> float:
         return math.fsum(w.volume() for w in self.stack)
@@ -206,14 +226,22 @@ class Solver:
         keep = cls != -1
         return self.table.add(pieces.take(keep), (cls == 1)[keep]), keep
 
+    def _workspace_params(self) -> tuple[np.ndarray, np.ndarray]:
+        """Pose-set parameters of some piece (its pose box is what design-only evaluations read)."""
+        base = self.poses.initial()
+        return base.lo[:, :1].copy(), base.hi[:, :1].copy()
+
     def _compact(self) -> None:
         """Drop the pieces no pending pair refers to, when they are most of the table."""
-        live = np.unique(np.concatenate([w.piece for w in self.stack])) if self.stack else np.empty(0, np.int64)
+        keep = [np.array([self.workspace_piece])] if self.has_design else []
+        live = np.unique(np.concatenate([w.piece for w in self.stack] + keep)) if self.stack else np.empty(0, np.int64)
         if self.table.size < 4096 or len(live) * 2 > self.table.size:
             return
         remap = self.table.compact(live)
         for w in self.stack:
             w.piece = remap[w.piece]
+        if self.has_design:
+            self.workspace_piece = int(remap[self.workspace_piece])
 
     # -- one round ----------------------------------------------------------------------------------
     def step(self) -> None:
@@ -238,36 +266,43 @@ class Solver:
         must_bisect = np.zeros(m, dtype=bool)
         fresh = np.flatnonzero(w.fresh)
         self.stats.boxes_tested += len(fresh)
-        if len(fresh) and self.has_design:
-            mask = np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1)
-            cls, _ = self._eval(np.ascontiguousarray(w.lo[:, fresh]), np.ascontiguousarray(w.hi[:, fresh]),
-                                self.workspace_lo, self.workspace_hi, len(fresh), None,
-                                np.zeros(len(fresh), dtype=np.int64), mask)
-            self.stats.extra_evaluations += len(fresh)
-            infeasible[fresh[cls == -1]] = True
-            must_bisect[fresh[cls == 0]] = True
         axis, splittable = self._pose_axes(w)
-        if len(fresh) and k and splittable.any():
-            self._counterexamples(w, inside, splittable, must_bisect, infeasible)
-        # All pairs of the block whose box is still in play, in one call over the piece table.
-        if infeasible.any():
-            live = np.flatnonzero(~infeasible[w.owner])
-            cls = np.ones(k, dtype=np.int8)
-            und = np.zeros((self.problem.words, k), dtype=np.uint64)
-            if len(live):
-                cls[live], und[:, live] = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(live), w.owner[live],
-                                                     w.piece[live], w.mask[:, live], (t.qt, t.qf))
+        # All pairs of the block in one call over the piece table; each new design box also gets one
+        # pair for its design-only constraints, placed before its other pairs so that the module's
+        # design part (computed once per run of pairs sharing a design box) serves both.
+        if self.has_design and len(fresh):
+            owner = np.concatenate([fresh, w.owner])
+            order = np.argsort(2 * owner + np.concatenate([np.zeros(len(fresh), np.int64), np.ones(k, np.int64)]),
+                               kind="stable")
+            piece = np.concatenate([np.full(len(fresh), self.workspace_piece), w.piece])[order]
+            mask = np.concatenate([np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1), w.mask],
+                                  axis=1)[:, order]
+            c, u = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask, (t.qt, t.qf))
+            back = np.empty_like(order)
+            back[order] = np.arange(len(order))
+            design_cls = c[back[:len(fresh)]]
+            cls, und = c[back[len(fresh):]], u[:, back[len(fresh):]]
+            infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
+            must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
+            self.stats.extra_evaluations += len(fresh)
         else:
-            live = w.owner
             cls, und = self._eval(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask, (t.qt, t.qf))
-        self.stats.pair_evaluations += len(live)
+        self.stats.pair_evaluations += k
         violated = (cls == -1) & inside
+        if not self.features.scan_on:  # the paper's loop 2 stops at the first narrow undecided pair
+            blocking = (cls == 0) & ~splittable
+            first = np.full(m, k)
+            np.minimum.at(first, w.owner[blocking], np.flatnonzero(blocking))
+            violated &= np.arange(k) < first[w.owner]
         infeasible[w.owner[violated]] = True
         border_violated = (cls == -1) & ~inside  # proves nothing: keep every constraint undecided
         undecided = ((cls == 0) | border_violated) & ~infeasible[w.owner]
         new_mask = np.where(border_violated[None, :], w.mask, und)
         must_bisect[w.owner[undecided & ~splittable]] = True
         to_split = undecided & splittable & ~must_bisect[w.owner]
+        if to_split.any() and self.features.counterexamples:
+            self._counterexamples(w, to_split & inside & w.fresh[w.owner], new_mask, must_bisect)
+            to_split &= ~must_bisect[w.owner]
         to_keep = undecided & ~to_split
         # Pose bisection: both halves of each piece, with the constraints still undecided on it.
         split_idx = np.flatnonzero(to_split)
@@ -328,20 +363,17 @@ class Solver:
         coarse = width / self.poses.range[axis] > POSE_TO_DESIGN * design[w.owner]
         return axis, wide & coarse
 
-    def _counterexamples(self, w: Work, inside: np.ndarray, splittable: np.ndarray,
-                         must_bisect: np.ndarray, infeasible: np.ndarray) -> None:
-        """Midpoint of each new design box at up to COUNTEREXAMPLE_POSES poses of its pieces (inside the
-        workspace and still to be bisected in pose): a violation proves the box is not wholly
-        feasible, so it is bisected now instead of refining its pose pieces."""
-        starts = np.searchsorted(w.owner, w.owner, side="left")
-        rank = np.arange(w.n_pairs) - starts
-        sel = np.flatnonzero(w.fresh[w.owner] & inside & splittable & (rank < COUNTEREXAMPLE_POSES)
-                             & ~infeasible[w.owner] & ~must_bisect[w.owner])
-        if not len(sel):
-            return
+    def _counterexamples(self, w: Work, candidates: np.ndarray, mask: np.ndarray,
+                         must_bisect: np.ndarray) -> None:
+        """Before pose pieces of a new design box are bisected: its midpoint at the centres of up to
+        COUNTEREXAMPLE_POSES of them (inside the workspace). A violation proves the box is not wholly
+        feasible, so it is bisected now instead of exploring its pose pieces further."""
+        sel = np.flatnonzero(candidates)
+        first = np.searchsorted(w.owner[sel], w.owner[sel], side="left")
+        sel = sel[np.arange(len(sel)) - first < COUNTEREXAMPLE_POSES]
         mid = np.ascontiguousarray((w.lo + w.hi) / 2)
         centre = self.table.centre
-        cls, _ = self._eval(mid, mid, centre, centre, len(sel), w.owner[sel], w.piece[sel], w.mask[:, sel])
+        cls, _ = self._eval(mid, mid, centre, centre, len(sel), w.owner[sel], w.piece[sel], mask[:, sel])
         self.stats.extra_evaluations += len(sel)
         hit = np.unique(w.owner[sel[cls == -1]])
         self.stats.counterexamples += len(hit)
@@ -359,6 +391,8 @@ class Solver:
         hi = np.repeat(w.hi, 2, axis=1)
         hi[axis, 2 * cols] = mid       # lower half
         lo[axis, 2 * cols + 1] = mid   # upper half
+        if not self.features.inherit:  # as in the paper: each half starts again from the whole pose set
+            return self._fresh_work(lo, hi)
         owner = np.concatenate([2 * w.owner, 2 * w.owner + 1])
         order = np.argsort(owner, kind="stable")
         both = np.concatenate([np.arange(w.n_pairs)] * 2)[order]

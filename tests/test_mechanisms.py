@@ -76,10 +76,11 @@ def test_stewart_legs_match_the_geometry(stewart):
     g = stewart.point(designs, poses)
     for d, q, row in zip(designs, poses, g):
         legs = stewart_legs(d, q)
-        assert np.allclose(d[4] - row[0::2], legs, rtol=1e-12)
-        assert np.allclose(row[1::2] + d[4] + d[5], legs, rtol=1e-12)
+        assert np.allclose(d[4] - row[0:12:2], legs, rtol=1e-12)
+        assert np.allclose(row[1:12:2] + d[4] + d[5], legs, rtol=1e-12)
+        assert row[12] == d[5] - d[4]  # the actuator: s <= L
         ev = stewart.evaluate(d, d, q, q)
-        assert np.all(ev.lo[0, 0::2] <= d[4] - legs + 1e-9) and np.all(d[4] - legs - 1e-9 <= ev.hi[0, 0::2])
+        assert np.all(ev.lo[0, 0:12:2] <= d[4] - legs + 1e-9) and np.all(d[4] - legs - 1e-9 <= ev.hi[0, 0:12:2])
     home = stewart_legs(designs[0], [0, 0, 500, 0, 0, 0])
     assert np.allclose(home, home[0]), "all legs are equal at the symmetric home pose"
 
@@ -98,10 +99,10 @@ def test_stewart_solve_is_sound(stewart):
     rng = np.random.default_rng(2)
     for d in _sample(flo, fhi, 100, rng):
         legs = np.array([stewart_legs(d, p) for p in points])
-        assert legs.min() >= d[4] - 1e-9 and legs.max() <= d[4] + d[5] + 1e-9
+        assert legs.min() >= d[4] - 1e-9 and legs.max() <= d[4] + d[5] + 1e-9 and d[5] <= d[4]
     for d in _sample(ilo, ihi, 100, rng):
         legs = np.array([stewart_legs(d, p) for p in points])
-        assert legs.min() < d[4] or legs.max() > d[4] + d[5]
+        assert legs.min() < d[4] or legs.max() > d[4] + d[5] or d[5] > d[4]
 
 
 def test_rpr_legs_and_home_pose(rpr):
@@ -113,16 +114,17 @@ def test_rpr_legs_and_home_pose(rpr):
         assert np.allclose(d[2] - row[0:6:2], rpr_legs(d, q), rtol=1e-12)
     d = designs[0]
     assert np.allclose(rpr_legs(d, [0, 0, 0]), d[0] - d[1])
-    assert [c["kind"] for c in rpr.meta["constraints"]][-1] == "pose"
+    kinds = {c["name"]: c["kind"] for c in rpr.meta["constraints"]}
+    assert kinds["disc"] == "pose" and kinds["actuator"] == "design" and kinds["leg0_min"] == "mixed"
 
 
 def test_rpr_solve_over_the_disc_workspace_is_sound(rpr):
     """On the whole workspace (a disc of centres, cut from its box by a pose-only constraint): designs
     of feasible boxes keep every leg within [L, L + s] at 2000 random poses of the disc; the feasible
     volume is below the one certified at the check points alone (more poses, fewer designs)."""
-    outcome = solve(rpr, Options(poses="box", eps_scale=2.0))
+    outcome = solve(rpr, Options(poses="box", eps_scale=1.5))
     assert math.isclose(sum(outcome.meta["volumes"].values()), outcome.start_volume, rel_tol=1e-9)
-    at_points = solve(rpr, Options(poses="points", eps_scale=2.0))
+    at_points = solve(rpr, Options(poses="points", eps_scale=1.5))
     assert outcome.meta["volumes"]["feasible"] < at_points.meta["volumes"]["feasible"]
     flo, fhi = outcome.solver.paving.boxes("feasible")
     assert len(flo) > 50
@@ -131,4 +133,4 @@ def test_rpr_solve_over_the_disc_workspace_is_sound(rpr):
     poses = poses[poses[:, 0] ** 2 + poses[:, 1] ** 2 <= 1600][:2000]
     for d in _sample(flo, fhi, 30, rng):
         legs = np.array([rpr_legs(d, p) for p in poses])
-        assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9
+        assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9 and d[3] <= d[2]
