@@ -18,7 +18,7 @@ class Progress:
         if self.enabled:
             from tqdm import tqdm
 
-            self.bar = tqdm(total=100.0, unit="%", file=sys.stderr, delay=self.min_seconds, leave=False,
+            self.bar = tqdm(total=100.0, unit="%", file=sys.stderr, delay=self.min_seconds, leave=False, nrows=50,
                             bar_format="{l_bar}{bar}| {n:.1f}/100% volume [{elapsed}<{remaining}{postfix}]")
         return self
 
@@ -31,7 +31,9 @@ class Progress:
                                                                                  "infeasible")) or 1.0
         done = 100.0 * (1.0 - pending / self._start_volume)
         self.bar.n = max(0.0, min(100.0, done))
-        self.bar.set_postfix_str(f"{solver.stats.boxes_tested:,} boxes", refresh=False)
+        elapsed = max(self.bar.format_dict["elapsed"], 1e-9)
+        boxes = solver.stats.boxes_tested
+        self.bar.set_postfix_str(f"{boxes:,} boxes, {boxes / elapsed:,.0f} boxes/s", refresh=False)
         self.bar.refresh()
 
     def __exit__(self, *exc):
