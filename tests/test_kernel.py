@@ -167,3 +167,39 @@ def test_refine_reprocesses_only_the_neglected_boxes(quarter_disc, tmp_path):
     assert fine.meta["epsilon"] == pytest.approx([2.0**-6, 2.0**-6])
     _, meta = read_npz(path, "results")
     assert meta["volumes"]["neglected"] == fine.meta["refined_from"]["neglected_volume"]
+
+
+def test_kernel_and_cached_solve_never_import_sympy(tmp_path, wrist):
+    """The kernel sees compiled modules and numpy arrays only; `ivdesign solve` on a cached module
+    starts without paying for sympy."""
+    import subprocess
+    import sys
+
+    script = ("import sys; from ivdesign.cli import main; "
+              "code = main(['solve', 'active_wrist', '--poses', 'points', '--eps-scale', '4', '-q', "
+              "'--out', 'r.npz']); print(code, 'sympy' in sys.modules)")
+    subprocess.run([sys.executable, "-m", "ivdesign", "gen", "active_wrist", "-q"], cwd=tmp_path, check=True)
+    out = subprocess.run([sys.executable, "-c", script], cwd=tmp_path, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == ["0", "False"]
+    bare = subprocess.run([sys.executable, "-c", "import sys, kernel.session, kernel.solver, kernel.poses; "
+                           "print('sympy' in sys.modules)"], capture_output=True, text=True, check=True)
+    assert bare.stdout.strip() == "False"
+
+
+def test_results_are_written_atomically(tmp_path, monkeypatch):
+    """A write that fails half-way leaves the previous file as it was and no temporary file behind."""
+    from kernel import paving
+
+    path = tmp_path / "r.npz"
+    paving.write_npz(path, {"x": np.arange(3)}, {"n": 1})
+    before = path.read_bytes()
+
+    def broken(handle, **arrays):
+        handle.write(b"half a file")
+        raise OSError("disk full")
+
+    monkeypatch.setattr(paving.np, "savez", broken)
+    with pytest.raises(OSError):
+        paving.write_npz(path, {"x": np.arange(5)}, {"n": 2})
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["r.npz"]
