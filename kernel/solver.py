@@ -6,20 +6,26 @@ round evaluates every pending pair of a block of design boxes in one call of the
 - a pair proved satisfied is dropped (what is proved for a box holds for its halves);
 - a pair proved violated, on a piece inside the workspace, makes its design box infeasible, even when
   other pairs of the box are undecided (the paper stops at the first undecided pose box; scanning on
-  proves more volume infeasible);
-- an undecided pair is bisected in pose while its piece is wider than varpi; once a narrow piece stays
-  undecided, the design box is bisected (along its widest parameter relative to epsilon) unless every
-  width is below epsilon, when it is neglected; both halves inherit only the pairs still undecided,
-  with the constraints still undecided on each;
+  proves several times more volume infeasible);
+- an undecided pair is bisected in pose while its piece is wider than varpi (and not finer than its
+  design box, relative to their ranges); once a narrow piece stays undecided, the design box is bisected
+  along its widest parameter relative to epsilon, unless every width is below epsilon, when it is
+  neglected; both halves inherit only the pairs still undecided, with the constraints still undecided
+  on each;
 - a box whose pairs are all proved is feasible.
 
-Beyond the paper: constraints on design parameters alone are evaluated once per design box (one extra
-pair, evaluated with the box's other pairs so that the module computes the box's design part once); constraints
-on pose parameters alone (a workspace shape) once per pose piece, which is skipped when wholly outside
-and handled on the border (a violation there proves nothing); and a cheap counterexample test (the box's
-midpoint at a few poses of its pieces) bisects a design box early. Every decision about a design box
-depends only on that box, so the paving does not depend on how boxes are batched: an interrupted and
-resumed run gives the same result.
+Beyond the paper:
+- constraints on design parameters alone are evaluated once per design box: one extra pair, next to
+  the box's other pairs, so that the module computes the box's design part once for all of them;
+- constraints on pose parameters alone (a workspace shape) are evaluated once per pose piece; a piece
+  wholly outside is dropped, one on the border is certified only when the whole piece is satisfied (a
+  violation there proves nothing, the violating poses may lie outside);
+- pose parameters occurring more than once in an undecided constraint are bisected first: bisecting one
+  that occurs once cannot tighten the natural enclosure, only isolate a violation;
+- a counterexample test (the midpoint of a new design box at a few poses of its pieces) bisects the box
+  before its pose pieces are refined.
+Every decision about a design box depends only on that box, so the paving does not depend on how boxes
+are batched: an interrupted and resumed run gives the same result.
 """
 from __future__ import annotations
 
@@ -36,7 +42,7 @@ from .table import PieceTable
 
 BATCH_PAIRS = 32768       # pairs evaluated per round (one C call); a round never splits a design box
 COUNTEREXAMPLE_POSES = 8  # poses tried at the midpoint of each new design box
-POSE_TO_DESIGN = 1.0
+POSE_TO_DESIGN = 1.0      # pose pieces are refined down to this fraction of their design box (relative)
 
 
 @dataclass
