@@ -55,11 +55,10 @@ def ablations(wrist) -> None:
         ("halves inherit undecided pairs only", "active_wrist", "points", {}, dict(inherit=False)),
         ("halves inherit undecided pairs only", "active_wrist", "segments", {}, dict(inherit=False)),
         ("counterexample test at new box midpoints", "planar_3rpr", "segments", {}, dict(counterexamples=False)),
-        ("design-only constraints once per box", "gough_stewart", "points", {}, dict(design_once=False)),
-        ("design-only constraints once per box", "planar_3rpr", "points", {}, dict(design_once=False)),
         ("scan on for violations after an undecided pair", "active_wrist", "points", {}, dict(scan_on=False)),
     ]
-    print("speed-ups beyond the paper, each switched off (paper's epsilon; best of two runs):")
+    print("speed-ups beyond the paper, each switched off (paper's epsilon; best of two runs; design-only")
+    print("constraints once per design box: see bench_evaluator.py, the design part shared by a box's pairs):")
     for title, arch, poses, opts, off in cases:
         on = best(modules[arch], Options(poses=poses))
         without = best(modules[arch], Options(poses=poses, features=Features(**off), **opts))
