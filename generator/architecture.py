@@ -80,7 +80,8 @@ class Architecture:
     """
 
     def __init__(self, *, name: str, design: Mapping, epsilon: Mapping, pose: Mapping,
-                 constraints: Mapping, checkpoints=None, description: str = ""):
+                 constraints: Mapping, checkpoints=None, forms: Mapping | None = None,
+                 description: str = ""):
         self.name = _check_name(name)
         self.description = str(description)
         self.design = _parameters(design, _KIND_DESIGN)
@@ -89,6 +90,7 @@ class Architecture:
         self.design = _with_epsilon(self.design, epsilon)
         self.constraints = _constraints(constraints, self.design, self.pose)
         self.checkpoints = _checkpoints(checkpoints, self.pose)
+        self.forms = _forms(forms, self.constraints, self.design, self.pose)
         # Set by the loader: where the architecture came from.
         self.file: str | None = None
         self.source_sha256: str | None = None
@@ -280,6 +282,43 @@ def _constraints(constraints: Any, design: list[Parameter], pose: list[Parameter
         uses_pose = bool(symbols & pose_syms)
         kind = _KIND_MIXED if uses_design and uses_pose else (_KIND_DESIGN if uses_design else _KIND_POSE)
         out.append(Constraint(name, relation, g, strict, kind))
+    return out
+
+
+def _forms(forms: Any, constraints: list[Constraint], design: list[Parameter],
+           pose: list[Parameter]) -> dict[str, dict[str, sympy.Expr]]:
+    """Alternative ways of writing constraints: {constraint name: {form name: relation or expression}},
+    each written like its constraint (the same relation, or an expression meaning expr <= 0). They are
+    checked for equivalence when used (generator.forms)."""
+    if forms is None:
+        return {}
+    if not isinstance(forms, Mapping):
+        raise ArchitectureError("must be a dict {'constraint name': {'form name': relation}}", item="forms")
+    by_name = {c.name: c for c in constraints}
+    known = {p.symbol for p in design + pose}
+    out: dict[str, dict[str, sympy.Expr]] = {}
+    for cname, alternatives in forms.items():
+        if cname not in by_name:
+            raise ArchitectureError(f"'{cname}' is not a constraint of this architecture", item="forms")
+        if not isinstance(alternatives, Mapping):
+            raise ArchitectureError("must be a dict {'form name': relation}", item=f"forms of '{cname}'")
+        out[cname] = {}
+        for fname, relation in alternatives.items():
+            item = f"form '{fname}' of constraint '{cname}'"
+            if not isinstance(fname, str) or not fname.strip() or fname in ("natural", "centered", "best",
+                                                                               "monotone"):
+                raise ArchitectureError("form names are non-empty strings other than natural, centered, "
+                                        "monotone and best", item=item)
+            g, strict = _normal_form(cname, relation)
+            if strict != by_name[cname].strict:
+                raise ArchitectureError("must be strict exactly when its constraint is", item=item)
+            for sym in sorted(g.free_symbols - known, key=lambda s: s.name):
+                raise ArchitectureError(f"uses symbol '{sym.name}', which is neither a design nor a pose "
+                                        "parameter", item=item)
+            bad = find_unsupported(g)
+            if bad is not None:
+                raise ArchitectureError(f"{bad[1]}: {bad[0]}", item=item)
+            out[cname][fname] = g
     return out
 
 

@@ -132,7 +132,8 @@ def build(generated: Generated, *, cache_dir: str | os.PathLike | None = None,
     start = time.perf_counter()
     module, hit = _obtain(spec, cache)
     if generated.source_sha256:
-        write_index(cache, generated.source_sha256, extra_cflags, spec.entry_name, spec.module_name, spec.key)
+        write_index(cache, generated.source_sha256, extra_cflags, spec.entry_name, spec.module_name, spec.key,
+                    generated.plan.selection)
     return module.with_build_info(cache_hit=hit, seconds=time.perf_counter() - start)
 
 
@@ -189,6 +190,6 @@ def write_sources(generated: Generated, folder: str | os.PathLike) -> list[Path]
 
 
 def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
-                         extra_cflags: list[str] | tuple[str, ...] = ()) -> CompiledModule:
-    """Generate the C for an Architecture and return its compiled module (cached)."""
-    return build(generate(arch), cache_dir=cache_dir, extra_cflags=extra_cflags)
+                         extra_cflags: list[str] | tuple[str, ...] = (), form: str = "natural") -> CompiledModule:
+    """Generate the C for an Architecture (its constraints in `form`) and return its compiled module."""
+    return build(generate(arch, form), cache_dir=cache_dir, extra_cflags=extra_cflags)

@@ -54,20 +54,21 @@ def _templates_digest() -> str:
     return h.hexdigest()
 
 
-def index_key(source_sha256: str, extra_cflags=()) -> str:
-    """The index key of an architecture source with this toolchain and these flags."""
+def index_key(source_sha256: str, extra_cflags=(), form: str = "natural") -> str:
+    """The index key of an architecture source in a form, with this toolchain and these flags."""
     import cffi
 
     cc = find_compiler()
-    parts = [__version__, source_sha256, _templates_digest(), cc, compiler_identity(cc),
+    parts = [__version__, source_sha256, form, _templates_digest(), cc, compiler_identity(cc),
              user_cflags(), list(extra_cflags), sysconfig.get_config_var("SOABI") or "", cffi.__version__]
     return hashlib.sha256(json.dumps(parts).encode()).hexdigest()
 
 
-def write_index(cache: Path, source_sha256: str, extra_cflags, entry: str, module_name: str, key: str) -> None:
+def write_index(cache: Path, source_sha256: str, extra_cflags, entry: str, module_name: str, key: str,
+                form: str = "natural") -> None:
     folder = cache / "index"
     folder.mkdir(parents=True, exist_ok=True)
-    path = folder / f"{index_key(source_sha256, extra_cflags)[:32]}.json"
+    path = folder / f"{index_key(source_sha256, extra_cflags, form)[:32]}.json"
     tmp = folder / f".{path.name}.{os.getpid()}.tmp"
     tmp.write_text(json.dumps({"entry": entry, "module": module_name, "key": key,
                                "source_sha256": source_sha256}) + "\n")
@@ -75,18 +76,18 @@ def write_index(cache: Path, source_sha256: str, extra_cflags, entry: str, modul
 
 
 def find_cached(source_sha256: str, *, cache_dir: str | os.PathLike | None = None,
-                extra_cflags=()) -> CompiledModule | None:
+                extra_cflags=(), form: str = "natural") -> CompiledModule | None:
     """The compiled module of an architecture source, from the index, without generating anything;
     None when there is none (or it does not load)."""
     check_flags(user_cflags(), "IVDESIGN_CFLAGS")
     check_flags(extra_cflags, "extra compiler flags")
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    path = cache / "index" / f"{index_key(source_sha256, extra_cflags)[:32]}.json"
+    path = cache / "index" / f"{index_key(source_sha256, extra_cflags, form)[:32]}.json"
     try:
         record = json.loads(path.read_text())
         module = load_module(cache / record["entry"], record["module"], record["key"])
     except (OSError, ValueError, KeyError, BuildError):
         return None
-    if module.meta.get("source_sha256") != source_sha256:
+    if module.meta.get("source_sha256") != source_sha256 or module.meta.get("form", "natural") != form:
         return None
     return module.with_build_info(cache_hit=True, seconds=0.0)

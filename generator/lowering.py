@@ -132,18 +132,20 @@ def find_unsupported(expr: sympy.Basic) -> tuple[sympy.Basic, str] | None:
 class Lowerer:
     """Builds a `Program` from sympy expressions; `lower(expr)` returns the operand holding its value."""
 
-    def __init__(self, inputs: dict[sympy.Symbol, str], sincos_args: set[sympy.Expr] | None = None):
+    def __init__(self, inputs: dict[sympy.Symbol, str], sincos_args: set[sympy.Expr] | None = None,
+                 prefix: str = ""):
         self.program = Program(inputs=dict(inputs))
         self._memo: dict[sympy.Expr, str] = {}
         self._constants: dict[tuple[float, float], Constant] = {}
         self._sincos = sincos_args or set()
         self._temps = 0
         self._flags = 0
+        self._prefix = prefix  # names of temporaries, flags and constants: a second program beside another
         self.context = ""  # the constraint(s) being lowered, for error messages
 
     # operands ------------------------------------------------------------------------------
     def _temp(self) -> str:
-        name = f"t{self._temps}"
+        name = f"{self._prefix}t{self._temps}"
         self._temps += 1
         return name
 
@@ -151,7 +153,7 @@ class Lowerer:
         target = self._temp()
         flag = None
         if func in DOMAIN_FUNCS:
-            flag = f"d{self._flags}"
+            flag = f"{self._prefix}d{self._flags}"
             self._flags += 1
         self.program.ops.append(Op((target,), func, tuple(args), power, flag))
         return target
@@ -160,7 +162,7 @@ class Lowerer:
         lo, hi = enclose(value)
         key = (lo, hi)
         if key not in self._constants:
-            const = Constant(f"K{len(self._constants)}", lo, hi, nearest(value), str(value))
+            const = Constant(f"{self._prefix}K{len(self._constants)}", lo, hi, nearest(value), str(value))
             self._constants[key] = const
             self.program.constants.append(const)
         return self._constants[key].name

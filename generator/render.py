@@ -99,7 +99,8 @@ def _environment() -> jinja2.Environment:
         autoescape=False,
     )
     env.filters.update(c_double=c_double, c_comment=_c_comment, declarations=_declarations,
-                       guard=_guard, iv_statement=_iv_statement)
+                       guard=_guard, iv_statement=_iv_statement,
+                       form_name=lambda bits: {1: "centred", 2: "monotonicity", 3: "centred and monotonicity"}[bits])
     return env
 
 
@@ -119,6 +120,7 @@ def metadata(arch: Architecture, plan_: Plan) -> dict:
                          "occurrences": {s.name: int(c.g.count(s)) for s in arch.design_symbols + arch.pose_symbols}}
                         for o, c in zip(plan_.outputs, arch.constraints)],
         "operations": plan_.n_ops,
+        "form": plan_.selection,
     }
 
 
@@ -127,10 +129,13 @@ def _c_string_chunks(text: str, width: int = 96) -> list[str]:
     return ["".join(escape.get(ch, ch) for ch in text[i:i + width]) for i in range(0, len(text), width)]
 
 
-def generate(arch: Architecture) -> Generated:
-    """The C sources for `arch` (raises UnsupportedExpressionError for an unprintable expression)."""
+def generate(arch: Architecture, form: str = "natural") -> Generated:
+    """The C sources for `arch`, its constraints written in `form` (see forms.selection); raises
+    UnsupportedExpressionError for an unprintable expression."""
+    from .forms import selection
+
     start = time.perf_counter()
-    plan_ = plan(arch)
+    plan_ = plan(arch, selection(arch, form))
     env = _environment()
     point = _PointNames(plan_)
     env.filters.update(pt_statement=point.statement, pt_operand=point.operand)

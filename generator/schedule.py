@@ -75,6 +75,8 @@ class Plan:
     outputs: tuple[Output, ...]
     flags: tuple[str, ...]
     temps: tuple[str, ...]
+    selection: str = "natural"
+    gradient: "GradientPlan | None" = None
 
     @property
     def n_ops(self) -> int:
@@ -109,37 +111,66 @@ def _cse_symbols(taken: set[str]):
     return sympy.numbered_symbols(prefix)
 
 
-def plan(arch: Architecture) -> Plan:
+@dataclass(frozen=True)
+class Selection:
+    """What a module computes for each constraint: the expression of g (the constraint as written, or
+    one of its forms), the original's domain guards (evaluated beside a form so that it keeps the
+    constraint's domain), and which derivative-based refinements are generated ("centered",
+    "monotone", "best" = both, or None)."""
+
+    name: str
+    gs: tuple[sympy.Expr, ...]
+    guards: tuple[tuple[sympy.Expr, ...], ...]
+    derivatives: str | None = None
+
+
+def natural(arch: Architecture) -> Selection:
+    return Selection("natural", tuple(c.g for c in arch.constraints), tuple(() for _ in arch.constraints))
+
+
+def _lower_all(exprs_by_owner: list[list[sympy.Expr]], inputs: dict, taken: set[str], prefix: str,
+               labels: list[str]):
+    """Lower lists of expressions (one list per owner) with shared subexpressions: (program, roots)."""
+    flat = [e for exprs in exprs_by_owner for e in exprs]
+    replacements, reduced = sympy.cse(flat, symbols=_cse_symbols(taken), order="canonical")
+    lowerer = Lowerer(inputs, sincos_arguments([e for _, e in replacements] + list(reduced)), prefix=prefix)
+    for symbol, expr in replacements:
+        lowerer.context = "a sub-expression shared by constraints"
+        lowerer.alias(symbol, lowerer.lower(expr))
+    roots, k = [], 0
+    for label, exprs in zip(labels, exprs_by_owner):
+        lowerer.context = label
+        roots.append([lowerer.lower(e) for e in reduced[k:k + len(exprs)]])
+        k += len(exprs)
+    return lowerer.program, roots
+
+
+def plan(arch: Architecture, selection: Selection | None = None) -> Plan:
     """Lower and schedule every constraint of `arch` (raises UnsupportedExpressionError)."""
-    gs = [c.g for c in arch.constraints]
-    for c in arch.constraints:
-        bad = find_unsupported(c.g)
+    selection = selection or natural(arch)
+    for c, g in zip(arch.constraints, selection.gs):
+        bad = find_unsupported(g)
         if bad is not None:
             raise UnsupportedExpressionError(f"{bad[1]}: {bad[0]}", item=f"constraint '{c.name}'")
     design_c = _c_names(arch.design_names, "p_")
     pose_c = _c_names(arch.pose_names, "q_")
     inputs = dict(zip(arch.design_symbols, design_c)) | dict(zip(arch.pose_symbols, pose_c))
     taken = set(arch.design_names) | set(arch.pose_names)
-    replacements, reduced = sympy.cse(gs, symbols=_cse_symbols(taken), order="canonical")
-    lowerer = Lowerer(inputs, sincos_arguments([e for _, e in replacements] + list(reduced)))
-    for symbol, expr in replacements:
-        lowerer.context = "a sub-expression shared by constraints"
-        lowerer.alias(symbol, lowerer.lower(expr))
-    roots = []
-    for c, expr in zip(arch.constraints, reduced):
-        lowerer.context = f"constraint '{c.name}'"
-        roots.append(lowerer.lower(expr))
-    program = lowerer.program
-    return _schedule(arch, program.ops, program.constants, roots, design_c, pose_c)
+    labels = [f"constraint '{c.name}'" for c in arch.constraints]
+    program, roots = _lower_all([[g, *guards] for g, guards in zip(selection.gs, selection.guards)],
+                                inputs, taken, "", labels)
+    gradient = None
+    if selection.derivatives:
+        gradient = _gradient_plan(arch, selection, inputs, taken, labels)
+    return _schedule(arch, selection, program.ops, program.constants, roots, design_c, pose_c, gradient)
 
 
-def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], roots: list[str],
-              design_c: list[str], pose_c: list[str]) -> Plan:
-    producer = {t: i for i, op in enumerate(ops) for t in op.targets}
+def _closure(ops: list[Op], producer: dict[str, int], owner_roots: list[list[str]]):
+    """For every operation, the owners (constraints) needing it; for every owner, its domain flags."""
     users: list[set[int]] = [set() for _ in ops]
     flags_of: list[list[str]] = []
-    for j, root in enumerate(roots):
-        stack, seen = [root], set()
+    for j, roots in enumerate(owner_roots):
+        stack, seen = list(roots), set()
         while stack:
             operand = stack.pop()
             i = producer.get(operand)
@@ -149,17 +180,11 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
             users[i].add(j)
             stack.extend(ops[i].args)
         flags_of.append([ops[i].flag for i in sorted(seen) if ops[i].flag is not None])
-    # Operations on one side's parameters alone (design or pose): computed once per box of that side.
-    side: list[str] = []
-    for op in ops:  # in program order: arguments come first
-        side.append(_side(op, producer, side, set(design_c), set(pose_c)))
-    # An operation's users include those of every operation reading it, so ordering by decreasing
-    # number of users (stable within equal sets) keeps every operation after its arguments.
-    order = sorted(range(len(ops)), key=lambda i: (-len(users[i]), sorted(users[i]), i))
-    order = [i for i in order if users[i] and side[i] == "mixed"]  # unused operations are dropped
-    read = {a for i in order for a in ops[i].args} | set(roots)
-    design_ops = [op for i, op in enumerate(ops) if side[i] == "design" and users[i]]
-    pose_ops = [op for i, op in enumerate(ops) if side[i] == "pose" and users[i]]
+    return users, flags_of
+
+
+def _grouped(ops: list[Op], order: list[int], users: list[set[int]]) -> list[Group]:
+    """Consecutive operations with the same users, in the given order."""
     groups: list[Group] = []
     for i in order:
         key = tuple(sorted(users[i]))
@@ -167,6 +192,87 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
             groups[-1] = Group(key, groups[-1].ops + (ops[i],))
         else:
             groups.append(Group(key, (ops[i],)))
+    return groups
+
+
+def _by_users(users: list[set[int]], keep) -> list[int]:
+    """Operations ordered by decreasing number of users (stable): an operation's users include those
+    of every operation reading it, so every operation comes after its arguments."""
+    order = sorted(range(len(users)), key=lambda i: (-len(users[i]), sorted(users[i]), i))
+    return [i for i in order if users[i] and keep(i)]
+
+
+@dataclass(frozen=True)
+class GradientPlan:
+    """The interval gradient of every constraint, for the derivative-based forms."""
+
+    constants: tuple[Constant, ...]
+    shared: tuple[Group, ...]
+    own: tuple[Group | None, ...]
+    outputs: tuple[tuple[int, int, str], ...]   # (constraint, variable, operand) of nonzero derivatives
+    flags: tuple[tuple[str, ...], ...]          # per constraint: the domain flags of its derivatives
+    all_flags: tuple[str, ...]
+    temps: tuple[str, ...]
+    form_bits: int                              # 1 centred, 2 monotone
+    reads: frozenset[str]                       # operands read (inputs among them)
+
+
+def _gradient_plan(arch: Architecture, selection: Selection, inputs: dict, taken: set[str],
+                   labels: list[str]) -> GradientPlan:
+    variables = arch.design_symbols + arch.pose_symbols
+    derivs, where = [], []
+    for j, g in enumerate(selection.gs):
+        row, pos = [], []
+        if g.has(sympy.Abs, sympy.Min, sympy.Max):
+            derivs.append(row)  # not differentiable everywhere: natural form only
+            where.append(pos)
+            continue
+        for v, sym in enumerate(variables):
+            if g.has(sym):
+                d = sympy.diff(g, sym)
+                if d != 0 and find_unsupported(d) is None:
+                    row.append(d)
+                    pos.append(v)
+        derivs.append(row)
+        where.append(pos)
+    program, roots = _lower_all(derivs, inputs, taken, "g", labels)
+    ops = program.ops
+    producer = {t: i for i, op in enumerate(ops) for t in op.targets}
+    users, flags_of = _closure(ops, producer, roots)
+    groups = _grouped(ops, _by_users(users, lambda i: True), users)
+    _check_order(groups, producer, set())
+    own: list[Group | None] = [None] * len(roots)
+    shared = []
+    for grp in groups:
+        if len(grp.users) == 1:
+            own[grp.users[0]] = grp
+        else:
+            shared.append(grp)
+    outputs = tuple((j, v, r) for j, (vs, rs) in enumerate(zip(where, roots)) for v, r in zip(vs, rs))
+    used = [op for grp in groups for op in grp.ops]
+    bits = {"centered": 1, "monotone": 2, "best": 3}[selection.derivatives]
+    return GradientPlan(tuple(program.constants), tuple(shared), tuple(own), outputs,
+                        tuple(tuple(f) for f in flags_of),
+                        tuple(op.flag for op in used if op.flag is not None),
+                        tuple(t for op in used for t in op.targets), bits,
+                        frozenset(a for op in used for a in op.args) | frozenset(r for _, _, r in outputs))
+
+
+def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants: list[Constant],
+              owner_roots: list[list[str]], design_c: list[str], pose_c: list[str],
+              gradient: GradientPlan | None) -> Plan:
+    producer = {t: i for i, op in enumerate(ops) for t in op.targets}
+    users, flags_of = _closure(ops, producer, owner_roots)
+    roots = [r[0] for r in owner_roots]  # g itself; the rest are the domain guards
+    # Operations on one side's parameters alone (design or pose): computed once per box of that side.
+    side: list[str] = []
+    for op in ops:  # in program order: arguments come first
+        side.append(_side(op, producer, side, set(design_c), set(pose_c)))
+    order = _by_users(users, lambda i: side[i] == "mixed")  # unused operations are dropped
+    read = {a for i in order for a in ops[i].args} | set(roots)
+    design_ops = [op for i, op in enumerate(ops) if side[i] == "design" and users[i]]
+    pose_ops = [op for i, op in enumerate(ops) if side[i] == "pose" and users[i]]
+    groups = _grouped(ops, order, users)
     _check_order(groups, producer, {t for op in design_ops + pose_ops for t in op.targets})
     own: list[Group | None] = [None] * len(roots)
     shared = []
@@ -176,8 +282,8 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
         else:
             shared.append(g)
     outputs = tuple(
-        Output(j, c.name, c.text, str(c.g), c.kind, c.strict, roots[j], tuple(flags_of[j]))
-        for j, c in enumerate(arch.constraints))
+        Output(j, c.name, c.text, str(g), c.kind, c.strict, roots[j], tuple(flags_of[j]))
+        for j, (c, g) in enumerate(zip(arch.constraints, selection.gs)))
     used = [ops[i] for i in order]
     return Plan(
         design_inputs=tuple(zip(design_c, arch.design_names)),
@@ -191,6 +297,8 @@ def _schedule(arch: Architecture, ops: list[Op], constants: list[Constant], root
         outputs=outputs,
         flags=tuple(op.flag for op in used if op.flag is not None),
         temps=tuple(t for op in used for t in op.targets),
+        selection=selection.name,
+        gradient=gradient,
     )
 
 

@@ -187,7 +187,8 @@ def _solve_module(args: argparse.Namespace):
 
     path = resolve(args.file)
     cflags = args.cflags.split() if args.cflags else []
-    module = find_cached(source_digest(path), cache_dir=args.cache_dir, extra_cflags=cflags)
+    form = getattr(args, "form", "natural")
+    module = find_cached(source_digest(path), cache_dir=args.cache_dir, extra_cflags=cflags, form=form)
     if module is not None:
         return path, module, "compiled module reused from the cache (no code generated)"
     from generator import generate, load_architecture
@@ -195,7 +196,7 @@ def _solve_module(args: argparse.Namespace):
 
     start = time.perf_counter()
     arch = load_architecture(args.file)
-    module = build(generate(arch), cache_dir=args.cache_dir, extra_cflags=cflags)
+    module = build(generate(arch, form), cache_dir=args.cache_dir, extra_cflags=cflags)
     how = "found in the cache" if module.cache_hit else "compiled"
     return path, module, f"code generated and module {how} ({time.perf_counter() - start:.1f} s)"
 
@@ -228,7 +229,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if not args.quiet:
         total = m["apb_volume"]
         pose_text = PoseSet(m["poses"]["kind"], module.meta, None).describe_text()
-        print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}")
+        print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}, form {module.meta['form']}")
         print(f"  module               {how}")
         st = m["stats"]
         print(f"  design boxes tested  {st['boxes_tested']:,} ({st['pair_evaluations']:,} box-pair evaluations)")
@@ -298,6 +299,10 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the pose set (default: box)")
     p.add_argument("--eps-scale", type=float, default=1.0, metavar="K",
                    help="multiply every epsilon of the architecture by K (default 1)")
+    p.add_argument("--form", default="natural", metavar="FORM",
+                   help="how the constraints are enclosed: natural (as written, the default), centered "
+                        "(mean-value form), monotone (monotonicity), best (all of them intersected), a "
+                        "rewrite such as rationalized (see `ivdesign forms`), or REWRITE+best")
     p.add_argument("--varpi", type=float, default=None, metavar="F",
                    help="pose threshold as a fraction of each pose range (default 1/8 for box, 1/32 for "
                         "segments)")

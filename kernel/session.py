@@ -133,6 +133,7 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
         "source_sha256": meta["source_sha256"],
         "source": options.source,
         "module_key": module.key,
+        "form": module.meta.get("form", "natural"),
         "design_names": [p["name"] for p in meta["design"]],
         "apb_lo": [p["lo"] for p in meta["design"]],
         "apb_hi": [p["hi"] for p in meta["design"]],
@@ -174,6 +175,9 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
     elapsed_before = 0.0
     if options.resume is not None:
         _check_same_problem(saved, meta, options.resume, "checkpoint")
+        if saved.get("form", "natural") != meta["form"]:
+            raise SolveError(f"{options.resume}: this checkpoint was made with --form {saved.get('form')}; "
+                             f"resume it with the same form")
         _restore(solver, arrays)
         solver.stats = Stats(**saved["stats"])
         elapsed_before = saved["seconds"]

@@ -1,0 +1,248 @@
+"""Rewritten forms of a constraint: the same function, written so that natural interval evaluation
+overestimates less (section 3.1 of the paper: x^2 + x vs (x + 1/2)^2 - 1/4).
+
+A form is accepted only if it is equivalent to the constraint: their difference simplifies to zero, or,
+when sympy cannot decide, agrees to 30 digits at random points (then only numerically, with a
+warning). A form keeps the constraint's domain: the generator evaluates the original's
+domain-restricted sub-expressions (square roots, logarithms, divisions, ...) beside the form, so a
+form never reports as defined what the constraint leaves undefined.
+"""
+from __future__ import annotations
+
+import random
+from dataclasses import dataclass
+
+import mpmath
+import sympy
+
+from .errors import ArchitectureError
+
+# A rewrite that grows the expression beyond this many times its operation count is not offered.
+MAX_GROWTH = 8
+
+
+@dataclass(frozen=True)
+class Form:
+    """One way of writing a constraint's g."""
+
+    name: str
+    g: sympy.Expr
+    equivalence: str  # "symbolic", "numerical" or "identical"
+
+
+def domain_guards(g: sympy.Expr) -> list[sympy.Expr]:
+    """The sub-expressions of g whose argument may leave the real domain (in a canonical order)."""
+    guards = []
+    for node in sympy.preorder_traversal(g):
+        if not node.free_symbols:
+            continue
+        if isinstance(node, (sympy.log, sympy.asin, sympy.acos, sympy.tan)):
+            guards.append(node)
+        elif isinstance(node, sympy.Pow) and node.exp.is_number and (
+                node.exp.is_negative or not node.exp.is_integer):
+            guards.append(node)
+    unique = list(dict.fromkeys(guards))
+    return sorted(unique, key=sympy.default_sort_key)
+
+
+def _rationalize(expr: sympy.Expr) -> sympy.Expr:
+    """c sqrt(a) - c sqrt(b) -> c (a - b) / (sqrt(a) + sqrt(b)) in every sum, bottom up: when a and b
+    share large terms (both grow with a leg length, say), a - b cancels them exactly."""
+    if not expr.args:
+        return expr
+    expr = expr.func(*[_rationalize(a) for a in expr.args])
+    if not isinstance(expr, sympy.Add):
+        return expr
+    roots = []
+    for term in expr.args:
+        coeff, rest = term.as_coeff_Mul()
+        if isinstance(rest, sympy.Pow) and rest.exp == sympy.Rational(1, 2):
+            roots.append((term, coeff, rest.base))
+    plus = [r for r in roots if r[1] > 0]
+    minus = [r for r in roots if r[1] < 0]
+    terms = list(expr.args)
+    for tp, cp, a in plus:
+        for tm, cm, b in minus:
+            if cp == -cm and tp in terms and tm in terms:
+                difference = a - b  # like terms cancel (sympy adds them up), nothing is multiplied out
+                if sympy.count_ops(difference) < sympy.count_ops(a) + sympy.count_ops(b):
+                    terms.remove(tp)
+                    terms.remove(tm)
+                    terms.append(cp * difference / (sympy.sqrt(a) + sympy.sqrt(b)))
+                    break
+    return sympy.Add(*terms)
+
+
+REWRITES = {
+    "expanded": "multiplied out",
+    "factored": "factored (sympy.factor)",
+    "collected": "expanded, then collected in each parameter",
+    "trig-expanded": "trigonometric functions of sums expanded (sympy.expand_trig)",
+    "trig-contracted": "trigonometric products contracted (sympy.trigsimp)",
+    "rationalized": "sqrt(a) - sqrt(b) written (a - b) / (sqrt(a) + sqrt(b)), terms of a - b cancelled",
+    "horner-<p>": "Horner's scheme in parameter p",
+}
+DERIVATIVE_FORMS = ("centered", "monotone", "best")
+
+
+def _rewrites(g: sympy.Expr, symbols: list[sympy.Symbol]) -> dict[str, sympy.Expr]:
+    """Generated rewrites of g by name ('natural' is g as written; its common subexpressions are shared
+    in the generated code anyway, which does not change a natural enclosure)."""
+    out = {"natural": g}
+    tries = {
+        "expanded": lambda: sympy.expand(g),
+        "factored": lambda: sympy.factor(g),
+        "collected": lambda: sympy.collect(sympy.expand(g), symbols),
+        "trig-expanded": lambda: sympy.expand_trig(g),
+        "trig-contracted": lambda: sympy.trigsimp(g),
+        "rationalized": lambda: _rationalize(g),
+    }
+    for v in symbols:
+        if g.has(v):
+            tries[f"horner-{v.name}"] = (lambda v=v: sympy.horner(g, wrt=v))
+    size = max(1, sympy.count_ops(g))
+    for name, make in tries.items():
+        try:
+            form = make()
+        except (sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed, NotImplementedError,
+                TypeError, ValueError, RecursionError):
+            continue
+        if form is None or form == g or sympy.count_ops(form) > MAX_GROWTH * size:
+            continue
+        out[name] = form
+    return out
+
+
+def equivalence(g: sympy.Expr, form: sympy.Expr, symbols: list[sympy.Symbol], ranges: dict,
+                samples: int = 60) -> str:
+    """'identical', 'symbolic' or 'numerical'; raises ValueError when the form is not equivalent."""
+    if form == g:
+        return "identical"
+    difference = g - form
+    for simplify in (sympy.expand, sympy.cancel):  # cheap decisions first; simplify() can take minutes
+        try:
+            if simplify(difference) == 0:
+                return "symbolic"
+        except (TypeError, ValueError, RecursionError, sympy.PolynomialError):
+            pass
+    if sympy.count_ops(difference) < 60:
+        try:
+            if sympy.simplify(difference) == 0:
+                return "symbolic"
+        except (TypeError, ValueError, RecursionError):
+            pass
+    rng = random.Random(20050101)
+    f1 = sympy.lambdify(symbols, g, modules="mpmath")
+    f2 = sympy.lambdify(symbols, form, modules="mpmath")
+    checked = 0
+    with mpmath.workdps(40):
+        for _ in range(samples * 4):
+            point = [mpmath.mpf(lo) + (mpmath.mpf(hi) - mpmath.mpf(lo)) * mpmath.mpf(rng.random())
+                     for lo, hi in (ranges[s] for s in symbols)]
+            try:
+                a, b = f1(*point), f2(*point)
+            except (ValueError, ZeroDivisionError):
+                continue
+            if isinstance(a, mpmath.mpc) or isinstance(b, mpmath.mpc):
+                continue  # outside the domain: the guards decide there
+            if abs(a - b) > mpmath.mpf(10) ** -30 * (1 + abs(a)):
+                raise ValueError(f"differs at {[float(p) for p in point]}: {float(a)!r} vs {float(b)!r}")
+            checked += 1
+            if checked >= samples:
+                return "numerical"
+    if checked == 0:
+        raise ValueError("could not be compared at any point of the box (undefined everywhere sampled)")
+    return "numerical"
+
+
+def candidate_forms(arch, constraint) -> list[Form]:
+    """Every accepted form of a constraint: generated rewrites and the file's own alternatives."""
+    symbols = [s for s in arch.design_symbols + arch.pose_symbols if constraint.g.has(s)]
+    ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
+    forms = []
+    for name, g in _rewrites(constraint.g, symbols).items():
+        try:
+            forms.append(Form(name, g, equivalence(constraint.g, g, symbols, ranges)))
+        except ValueError:
+            continue  # a rewrite of ours that is not equivalent (a branch of sqrt, say) is dropped
+    for name, g in arch.forms.get(constraint.name, {}).items():
+        try:
+            forms.append(Form(name, g, equivalence(constraint.g, g, symbols, ranges)))
+        except ValueError as exc:
+            raise ArchitectureError(f"is not equivalent to the constraint: {exc}",
+                                    item=f"form '{name}' of constraint '{constraint.name}'") from None
+    return forms
+
+
+def form_of(arch, constraint, name: str) -> Form | None:
+    """The form `name` of a constraint: the file's own alternative, or a generated rewrite; None when
+    the constraint has no such form (or the rewrite changes nothing)."""
+    if name in arch.forms.get(constraint.name, {}):
+        return user_form(arch, constraint, name)
+    symbols = [s for s in arch.design_symbols + arch.pose_symbols if constraint.g.has(s)]
+    maker = {
+        "expanded": lambda g: sympy.expand(g),
+        "factored": lambda g: sympy.factor(g),
+        "collected": lambda g: sympy.collect(sympy.expand(g), symbols),
+        "trig-expanded": lambda g: sympy.expand_trig(g),
+        "trig-contracted": lambda g: sympy.trigsimp(g),
+        "rationalized": _rationalize,
+    }.get(name)
+    if maker is None and name.startswith("horner-"):
+        sym = next((s for s in symbols if s.name == name[len("horner-"):]), None)
+        maker = None if sym is None else (lambda g: sympy.horner(g, wrt=sym))
+    if maker is None:
+        return None
+    try:
+        g = maker(constraint.g)
+    except (sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError):
+        return None
+    if g == constraint.g:
+        return None
+    ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
+    try:
+        return Form(name, g, equivalence(constraint.g, g, symbols, ranges))
+    except ValueError:
+        return None
+
+
+def selection(arch, spec: str = "natural"):
+    """What to generate for a form specification: 'natural', 'centered', 'monotone', 'best', a form name
+    (the file's alternatives, or a generated rewrite such as 'rationalized'), or NAME+DERIVATIVE
+    (a form, refined by derivatives). A constraint without the named form keeps its natural form."""
+    from .schedule import Selection
+
+    base, _, deriv = spec.partition("+")
+    if base in DERIVATIVE_FORMS and not deriv:
+        base, deriv = "natural", base
+    if deriv and deriv not in DERIVATIVE_FORMS:
+        raise ArchitectureError(f"unknown derivative form {deriv!r} (choose from {', '.join(DERIVATIVE_FORMS)})",
+                                item=f"form '{spec}'")
+    known_user = {n for forms in arch.forms.values() for n in forms}
+    if base != "natural" and base not in known_user and base not in REWRITES and not base.startswith("horner-"):
+        raise ArchitectureError(f"unknown form {base!r}: neither natural, centered, monotone, best, a "
+                                f"generated rewrite ({', '.join(REWRITES)}) nor one of the file's forms "
+                                f"({', '.join(sorted(known_user)) or 'none'})", item=f"form '{spec}'")
+    gs, guards = [], []
+    for c in arch.constraints:
+        form = None if base == "natural" else form_of(arch, c, base)
+        if form is None:
+            gs.append(c.g)
+            guards.append(())
+        else:
+            gs.append(form.g)
+            guards.append(tuple(domain_guards(c.g)))
+    return Selection(spec, tuple(gs), tuple(guards), deriv or None)
+
+
+def user_form(arch, constraint, name: str) -> Form:
+    """The file's alternative `name` of a constraint, checked for equivalence."""
+    g = arch.forms[constraint.name][name]
+    symbols = [s for s in arch.design_symbols + arch.pose_symbols if constraint.g.has(s) or g.has(s)]
+    ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
+    try:
+        how = equivalence(constraint.g, g, symbols, ranges)
+    except ValueError as exc:
+        raise ArchitectureError(f"is not equivalent to the constraint: {exc}",
+                                item=f"form '{name}' of constraint '{constraint.name}'") from None
+    return Form(name, g, how)
