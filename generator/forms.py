@@ -10,15 +10,41 @@ form never reports as defined what the constraint leaves undefined.
 from __future__ import annotations
 
 import random
+import signal
+import threading
 from dataclasses import dataclass
 
 import mpmath
 import sympy
+from sympy.simplify.fu import TR8, TR10i
 
 from .errors import ArchitectureError
 
-# A rewrite that grows the expression beyond this many times its operation count is not offered.
+# A rewrite that grows the expression beyond this many times its operation count is not offered, nor
+# one that takes longer than REWRITE_SECONDS (some sympy simplifications take minutes on a robot).
 MAX_GROWTH = 8
+REWRITE_SECONDS = 3.0
+
+
+class _TooSlow(Exception):
+    pass
+
+
+def _timed(fn, seconds: float = REWRITE_SECONDS):
+    """fn(), or _TooSlow after `seconds` (in the main thread; elsewhere without a limit)."""
+    if threading.current_thread() is not threading.main_thread():
+        return fn()
+
+    def alarm(signum, frame):
+        raise _TooSlow()
+
+    old = signal.signal(signal.SIGALRM, alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        return fn()
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, old)
 
 
 @dataclass(frozen=True)
@@ -78,7 +104,8 @@ REWRITES = {
     "factored": "factored (sympy.factor)",
     "collected": "expanded, then collected in each parameter",
     "trig-expanded": "trigonometric functions of sums expanded (sympy.expand_trig)",
-    "trig-contracted": "trigonometric products contracted (sympy.trigsimp)",
+    "trig-contracted": "sums of products of sines and cosines contracted (fu's TR10i)",
+    "trig-product-to-sum": "products of sines and cosines written as sums (fu's TR8)",
     "rationalized": "sqrt(a) - sqrt(b) written (a - b) / (sqrt(a) + sqrt(b)), terms of a - b cancelled",
     "horner-<p>": "Horner's scheme in parameter p",
 }
@@ -94,7 +121,8 @@ def _rewrites(g: sympy.Expr, symbols: list[sympy.Symbol]) -> dict[str, sympy.Exp
         "factored": lambda: sympy.factor(g),
         "collected": lambda: sympy.collect(sympy.expand(g), symbols),
         "trig-expanded": lambda: sympy.expand_trig(g),
-        "trig-contracted": lambda: sympy.trigsimp(g),
+        "trig-contracted": lambda: TR10i(g),
+        "trig-product-to-sum": lambda: TR8(g),
         "rationalized": lambda: _rationalize(g),
     }
     for v in symbols:
@@ -103,9 +131,9 @@ def _rewrites(g: sympy.Expr, symbols: list[sympy.Symbol]) -> dict[str, sympy.Exp
     size = max(1, sympy.count_ops(g))
     for name, make in tries.items():
         try:
-            form = make()
-        except (sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed, NotImplementedError,
-                TypeError, ValueError, RecursionError):
+            form = _timed(make)
+        except (_TooSlow, sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed,
+                NotImplementedError, TypeError, ValueError, RecursionError):
             continue
         if form is None or form == g or sympy.count_ops(form) > MAX_GROWTH * size:
             continue
@@ -185,7 +213,8 @@ def form_of(arch, constraint, name: str) -> Form | None:
         "factored": lambda g: sympy.factor(g),
         "collected": lambda g: sympy.collect(sympy.expand(g), symbols),
         "trig-expanded": lambda g: sympy.expand_trig(g),
-        "trig-contracted": lambda g: sympy.trigsimp(g),
+        "trig-contracted": lambda g: TR10i(g),
+        "trig-product-to-sum": lambda g: TR8(g),
         "rationalized": _rationalize,
     }.get(name)
     if maker is None and name.startswith("horner-"):
@@ -194,8 +223,8 @@ def form_of(arch, constraint, name: str) -> Form | None:
     if maker is None:
         return None
     try:
-        g = maker(constraint.g)
-    except (sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError):
+        g = _timed(lambda: maker(constraint.g))
+    except (_TooSlow, sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError):
         return None
     if g == constraint.g:
         return None

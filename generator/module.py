@@ -98,7 +98,8 @@ class CompiledModule:
                      n: int, design_index: np.ndarray | None = None, pose_index: np.ndarray | None = None,
                      mask: np.ndarray | None = None, enclosures: bool = True,
                      status: bool = True, out: Evaluation | None = None,
-                     pose_part: tuple[np.ndarray, np.ndarray] | None = None) -> Evaluation:
+                     pose_part: tuple[np.ndarray, np.ndarray] | None = None,
+                     refine_all: bool = False) -> Evaluation:
         """The kernel's entry: boxes already in C layout, (n_params, n_boxes) C-contiguous float64;
         indexes int64 (n,); mask uint64 (words, n). Arrays are used as given (no checks, no copies).
         `out`, an Evaluation of the same n returned earlier, has its arrays filled again instead of
@@ -123,7 +124,7 @@ class CompiledModule:
             self._ptr("int64_t *", design_index), self._ptr("int64_t *", pose_index),
             self._ptr("uint64_t *", mask),
             self._ptr("double *", pose_part[0] if pose_part else None),
-            self._ptr("unsigned *", pose_part[1] if pose_part else None),
+            self._ptr("unsigned *", pose_part[1] if pose_part else None), int(refine_all),
             self._ptr("double *", lo), self._ptr("double *", hi), self._ptr("int8_t *", st),
             self._ptr("int8_t *", cls), self._ptr("uint64_t *", und))
         empty = np.empty((n, 0))
@@ -155,7 +156,7 @@ class CompiledModule:
         soa = [np.ascontiguousarray(a.T) for a in (dlo, dhi, qlo, qhi)]
         return n, soa, di, qi
 
-    def evaluate(self, design_lo, design_hi, pose_lo, pose_hi, *, mask=None) -> Evaluation:
+    def evaluate(self, design_lo, design_hi, pose_lo, pose_hi, *, mask=None, refine_all: bool = False) -> Evaluation:
         """Enclosures and status of every constraint over n (design box, pose box) pairs.
 
         Boxes are rows: design_lo, design_hi of shape (n, n_design) and pose_lo, pose_hi of shape
@@ -165,7 +166,8 @@ class CompiledModule:
         """
         n, (plo, phi, qlo, qhi), di, qi = self._pairs(design_lo, design_hi, pose_lo, pose_hi)
         bits = None if mask is None else self.pack_mask(mask, n)
-        return self.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=di, pose_index=qi, mask=bits)
+        return self.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=di, pose_index=qi, mask=bits,
+                                 refine_all=refine_all)
 
     def pack_mask(self, mask, n: int) -> np.ndarray:
         """A boolean (n, n_constraints) array as the C mask: (words, n) uint64."""

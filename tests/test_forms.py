@@ -1,0 +1,202 @@
+"""Rewritten forms and derivative-based forms: equivalent, sound, as tight as promised."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import mpmath
+import numpy as np
+import pytest
+import sympy as sp
+
+from generator import Architecture, compile_architecture
+from generator.errors import ArchitectureError
+from generator.forms import candidate_forms, selection
+from generator.tightness import measure
+
+x, y = sp.symbols("x y")
+
+
+def paper_arch():
+    """Section 3.1: x^2 + x on [-1, 1], and the file's own alternative (x + 1/2)^2 - 1/4."""
+    return Architecture(name="paper_forms", design={x: (-1, 1)}, epsilon={x: 0.01}, pose={},
+                        constraints={"f": x**2 + x},
+                        forms={"f": {"square": (x + sp.Rational(1, 2))**2 - sp.Rational(1, 4)}})
+
+
+def test_the_papers_alternative_is_measured_exact():
+    table = measure(paper_arch(), sizes=(1.0, 0.25), boxes=10, samples=500)
+    rows = {r.form: r for r in table["f"]}
+    assert rows["square"].median[0] == pytest.approx(1.0, abs=1e-6)   # [-1/4, 2]: the exact range
+    assert rows["natural"].median[0] == pytest.approx(3 / 2.25, rel=1e-6)   # [-1, 2] over [-1/4, 2]
+    assert rows["best"].median[0] <= rows["natural"].median[0] + 1e-12
+
+
+def test_a_form_that_is_not_equivalent_is_refused():
+    arch = Architecture(name="wrong", design={x: (-1, 1)}, epsilon={x: 0.01}, pose={},
+                        constraints={"f": x**2 + x}, forms={"f": {"typo": (x + sp.Rational(1, 3))**2}})
+    with pytest.raises(ArchitectureError, match=r"form 'typo' of constraint 'f': is not equivalent"):
+        selection(arch, "typo")
+    with pytest.raises(ArchitectureError, match="unknown form 'nosuch'"):
+        selection(arch, "nosuch")
+
+
+def test_generated_rewrites_are_equivalent(wrist_arch):
+    """Every rewrite offered for the wrist's three kinds of constraint agrees with it to 30 digits at
+    random points of APB x workspace (where it is defined)."""
+    rng = np.random.default_rng(5)
+    params = wrist_arch.design + wrist_arch.pose
+    syms = [p.symbol for p in params]
+    for name in ("rho0_min", "rho0_max", "leg0_assembly"):
+        c = wrist_arch.constraint(name)
+        forms = candidate_forms(wrist_arch, c)
+        assert {"natural", "expanded", "trig-expanded"} <= {f.name for f in forms}
+        g0 = sp.lambdify(syms, c.g, "mpmath")
+        for f in forms:
+            g1 = sp.lambdify(syms, f.g, "mpmath")
+            with mpmath.workdps(50):
+                for _ in range(10):
+                    pt = [mpmath.mpf(p.lo + rng.uniform() * (p.hi - p.lo)) for p in params]
+                    a, b = g0(*pt), g1(*pt)
+                    if isinstance(a, mpmath.mpc):
+                        continue
+                    assert abs(a - b) <= mpmath.mpf(10) ** -30 * (1 + abs(a)), (name, f.name)
+
+
+@pytest.fixture(scope="module")
+def wrist_forms(wrist_arch, compile_strict):
+    from generator.build import build
+    from generator.render import generate
+    from conftest import STRICT_CFLAGS
+
+    return {f: build(generate(wrist_arch, f), extra_cflags=STRICT_CFLAGS)
+            for f in ("natural", "rationalized", "centered", "monotone", "best", "rationalized+best")}
+
+
+@pytest.mark.parametrize("form", ["rationalized", "centered", "monotone", "best", "rationalized+best"])
+def test_every_form_encloses_the_true_range(wrist_arch, wrist_forms, form):
+    """Random sub-boxes of APB x workspace at several sizes, 300 points each at 40 digits: every value
+    lies in the form's enclosure (refined for every constraint, not only undecided ones)."""
+    module = wrist_forms[form]
+    a = wrist_arch
+    params = a.design + a.pose
+    lo0 = np.array([p.lo for p in params])
+    hi0 = np.array([p.hi for p in params])
+    f = sp.lambdify(a.design_symbols + a.pose_symbols, [c.g for c in a.constraints], "mpmath", cse=True)
+    rng = np.random.default_rng(len(form))
+    for rel in (0.25, 1 / 16, 1 / 256):
+        w = (hi0 - lo0) * rel
+        lo = lo0 + rng.uniform(size=12) * (hi0 - lo0 - w)
+        hi = lo + w
+        ev = module.evaluate(lo[:6], hi[:6], lo[6:], hi[6:], refine_all=True)
+        pts = lo + rng.uniform(size=(300, 12)) * w
+        with mpmath.workdps(40):
+            for p in pts:
+                for j, v in enumerate(f(*[mpmath.mpf(float(t)) for t in p])):
+                    if isinstance(v, mpmath.mpc):
+                        continue
+                    assert mpmath.mpf(ev.lo[0, j]) <= v <= mpmath.mpf(ev.hi[0, j]), (form, rel, j)
+
+
+def test_best_is_never_wider_than_natural_or_centered(wrist_forms):
+    rng = np.random.default_rng(9)
+    meta = wrist_forms["natural"].meta
+    lo0 = np.array([p["lo"] for p in meta["design"] + meta["pose"]])
+    hi0 = np.array([p["hi"] for p in meta["design"] + meta["pose"]])
+    w = (hi0 - lo0) * 10.0 ** rng.uniform(-3, -0.5, size=(200, 12))
+    lo = lo0 + rng.uniform(size=(200, 12)) * (hi0 - lo0 - w)
+    hi = lo + w
+    widths = {}
+    for form in ("natural", "centered", "best"):
+        ev = wrist_forms[form].evaluate(lo[:, :6], hi[:, :6], lo[:, 6:], hi[:, 6:], refine_all=True)
+        widths[form] = ev.hi - ev.lo
+    ok = np.isfinite(widths["natural"])
+    assert np.all(widths["best"][ok] <= widths["natural"][ok])
+    assert np.all(widths["best"][ok] <= widths["centered"][ok])
+    assert np.mean(widths["best"][ok] < widths["natural"][ok]) > 0.5   # and usually tighter
+
+
+def _excess(module, centre, sizes, exact):
+    out = []
+    for h in sizes:
+        ev = module.evaluate(np.array([centre - h]), np.array([centre + h]), np.array([0.3]), np.array([0.3 + h]),
+                             refine_all=True)
+        out.append((ev.hi[0, 0] - ev.lo[0, 0]) - exact(h))
+    return np.array(out)
+
+
+def test_centered_excess_width_shrinks_quadratically(compile_strict):
+    """g = x (1 - x) y + sin(x y): halving the box halves the natural form's excess width (linear) and
+    quarters the centred form's (quadratic)."""
+    g = x * (1 - x) * y + sp.sin(x * y)
+    arch = Architecture(name="smooth", design={x: (-2, 2)}, epsilon={x: 0.1}, pose={y: (0, 1)},
+                        constraints={"g": g})
+    nat = compile_strict(arch)
+    cen = compile_architecture(arch, form="centered")
+    c = 0.7
+
+    f = sp.lambdify((x, y), g, "numpy")
+
+    def exact(h):  # the range of g over [c - h, c + h] x [0.3, 0.3 + h], by dense evaluation
+        v = f(np.linspace(c - h, c + h, 801)[:, None], np.linspace(0.3, 0.3 + h, 201)[None, :])
+        return v.max() - v.min()
+
+    sizes = [0.08, 0.04, 0.02, 0.01]
+    en, ec = _excess(nat, c, sizes, exact), _excess(cen, c, sizes, exact)
+    nat_rate = en[:-1] / en[1:]
+    cen_rate = ec[:-1] / ec[1:]
+    assert np.all((1.8 < nat_rate) & (nat_rate < 2.3))   # measured 2.15, 2.07, 2.03
+    assert np.all(cen_rate > 3.6)                        # measured 4.13, 4.07, 4.03
+    assert ec[-1] < en[-1] / 10
+
+
+def test_monotonicity_gives_the_exact_range(compile_strict):
+    """x^2 - 2x on [2, 3] is increasing: its range is exactly [0, 3]; natural evaluation gives [-2, 5]."""
+    arch = Architecture(name="mono", design={x: (2, 3)}, epsilon={x: 0.1}, pose={}, constraints={"g": x**2 - 2 * x})
+    nat = compile_strict(arch)
+    mono = compile_architecture(arch, form="monotone")
+    e_nat = nat.evaluate(np.array([2.0]), np.array([3.0]), np.empty(0), np.empty(0))
+    e_mono = mono.evaluate(np.array([2.0]), np.array([3.0]), np.empty(0), np.empty(0), refine_all=True)
+    assert (e_nat.lo[0, 0], e_nat.hi[0, 0]) == (-2.0, 5.0)
+    assert e_mono.lo[0, 0] <= 0 and e_mono.lo[0, 0] > -1e-12
+    assert e_mono.hi[0, 0] >= 3 and e_mono.hi[0, 0] < 3 + 1e-12
+
+
+def test_a_form_keeps_the_constraints_domain():
+    """log(x) + log(y) is undefined when x < 0; its equivalent form log(x y) is not: the module of the
+    form still reports the constraint undefined (violated) there, never satisfied."""
+    arch = Architecture(name="domain", design={x: (-1, 2), y: (-1, 2)}, epsilon={x: 0.1, y: 0.1}, pose={},
+                        constraints={"g": sp.log(x) + sp.log(y) - 1},
+                        forms={"g": {"product": sp.log(x * y) - 1}})
+    module = compile_architecture(arch, form="product")
+    assert "log" in module.meta["constraints"][0]["g"]
+    ev = module.evaluate(np.array([-1.0, -1.0]), np.array([-0.5, -0.5]), np.empty(0), np.empty(0))
+    assert ev.status[0, 0] == -1 and math.isnan(ev.lo[0, 0])
+    ev = module.evaluate(np.array([0.5, -1.0]), np.array([1.0, 1.0]), np.empty(0), np.empty(0))
+    assert ev.status[0, 0] != 1
+
+
+def test_forms_command_prints_the_table_and_plots(tmp_path):
+    (tmp_path / "paper.py").write_text(
+        "import sympy as sp\nfrom generator import Architecture\nx = sp.Symbol('x')\n"
+        "architecture = Architecture(name='paper', design={x: (-1, 1)}, epsilon={x: 0.01}, pose={},\n"
+        "    constraints={'f': x**2 + x}, forms={'f': {'square': (x + sp.Rational(1, 2))**2 - sp.Rational(1, 4)}})\n")
+    out = subprocess.run([sys.executable, "-m", "ivdesign", "forms", "paper.py", "--boxes", "6", "--plot", "plots",
+                          "-q"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    assert "constraint f: overestimation ratio" in out.stdout
+    lines = [ln for ln in out.stdout.splitlines() if ln.strip().startswith(("square", "natural"))]
+    assert lines[0].split()[0] == "square", "the tightest form comes first"
+    png = tmp_path / "plots" / "forms-f.png"
+    assert png.is_file() and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10000
+
+
+def test_solve_with_a_form_records_it(tmp_path):
+    out = subprocess.run([sys.executable, "-m", "ivdesign", "solve", "active_wrist", "--poses", "points",
+                          "--eps-scale", "2", "--form", "rationalized", "-q", "--out", "r.npz"],
+                         cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    with np.load(tmp_path / "r.npz") as r:
+        meta = __import__("json").loads(str(r["meta"]))
+    assert meta["form"] == "rationalized" and meta["complete"]
