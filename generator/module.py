@@ -29,6 +29,8 @@ class Evaluation:
     status      -1 violated, 0 undecided, 1 satisfied, 2 not evaluated
     pair        (n,): -1 some constraint violated, 1 all evaluated constraints satisfied, 0 otherwise
     undecided   (n, words) uint64: bit j set when constraint j was evaluated and left undecided
+    monotone    (n,) uint64 or None: bit k set when every refined constraint is monotone in pose
+                parameter k over the pair (modules with derivative-based forms)
     """
 
     lo: np.ndarray
@@ -36,6 +38,7 @@ class Evaluation:
     status: np.ndarray
     pair: np.ndarray
     undecided: np.ndarray
+    monotone: np.ndarray | None = None
 
 
 def _as_boxes(a, width: int, what: str) -> np.ndarray:
@@ -99,7 +102,7 @@ class CompiledModule:
                      mask: np.ndarray | None = None, enclosures: bool = True,
                      status: bool = True, out: Evaluation | None = None,
                      pose_part: tuple[np.ndarray, np.ndarray] | None = None,
-                     refine_all: bool = False) -> Evaluation:
+                     refine_all: bool = False, monotone: bool = False) -> Evaluation:
         """The kernel's entry: boxes already in C layout, (n_params, n_boxes) C-contiguous float64;
         indexes int64 (n,); mask uint64 (words, n). Arrays are used as given (no checks, no copies).
         `out`, an Evaluation of the same n returned earlier, has its arrays filled again instead of
@@ -117,6 +120,7 @@ class CompiledModule:
         st = buffer(out.status if out else None, (nc, n), np.int8, status)
         cls = out.pair if out is not None and out.pair.shape == (n,) else np.empty(n, dtype=np.int8)
         und = buffer(out.undecided if out else None, (self.words, n), np.uint64)
+        mono = np.empty(n, dtype=np.uint64) if monotone else None
         self.lib.ivd_eval(
             n,
             self._ptr("double *", plo), self._ptr("double *", phi), plo.shape[1] if plo.ndim == 2 else 0,
@@ -126,10 +130,10 @@ class CompiledModule:
             self._ptr("double *", pose_part[0] if pose_part else None),
             self._ptr("unsigned *", pose_part[1] if pose_part else None), int(refine_all),
             self._ptr("double *", lo), self._ptr("double *", hi), self._ptr("int8_t *", st),
-            self._ptr("int8_t *", cls), self._ptr("uint64_t *", und))
+            self._ptr("int8_t *", cls), self._ptr("uint64_t *", und), self._ptr("uint64_t *", mono))
         empty = np.empty((n, 0))
         return Evaluation(lo.T if lo is not None else empty, hi.T if hi is not None else empty,
-                          st.T if st is not None else np.empty((n, 0), dtype=np.int8), cls, und.T)
+                          st.T if st is not None else np.empty((n, 0), dtype=np.int8), cls, und.T, mono)
 
     def pose_part(self, qlo: np.ndarray, qhi: np.ndarray, n: int | None = None,
                   out: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:

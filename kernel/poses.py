@@ -157,11 +157,14 @@ class PoseSet:
             return np.zeros(len(pieces), dtype=bool)
         return np.any(pieces.hi - pieces.lo > self.varpi[:, None], axis=0)
 
-    def axes(self, pieces: Pieces, prefer: np.ndarray | None = None) -> np.ndarray:
+    def axes(self, pieces: Pieces, prefer: np.ndarray | None = None,
+             allowed: np.ndarray | None = None) -> np.ndarray:
         """The parameter each piece would be cut along: the widest relative to varpi among those still
-        wider than varpi, taking first those marked in `prefer` (n_params, n)."""
+        wider than varpi (and `allowed`, (n_params, n)), taking first those marked in `prefer`."""
         ratio = (pieces.hi - pieces.lo) / self.varpi[:, None]
         score = np.where(ratio > 1, ratio, -np.inf)
+        if allowed is not None:
+            score = np.where(allowed, score, -np.inf)
         if prefer is not None:
             score = score + np.where(prefer & (ratio > 1), 1e300, 0.0)
         return np.argmax(score, axis=0)

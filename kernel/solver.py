@@ -179,6 +179,9 @@ class Solver:
         self.workspace_hi = np.ascontiguousarray(poses.q_hi[:, None])
         self.has_design = bool(problem.design_bits.any())
         self.pair_bits = problem.mixed_bits
+        # with derivative-based forms the module says in which pose parameters a pair is monotone
+        form = module.meta.get("form", "natural")
+        self.use_monotone = poses.kind == "box" and any(d in form for d in ("monotone", "best"))
         # the pose piece the design-only constraints are evaluated with (any pose would do)
         self.workspace_piece = int(self.table.add(Pieces(*self._workspace_params(), np.zeros(1, np.int64)),
                                                   np.ones(1, dtype=bool))[0]) if self.has_design else -1
@@ -211,10 +214,13 @@ class Solver:
         return not self.stack
 
     # -- evaluations ------------------------------------------------------------------------------
-    def _eval(self, plo, phi, qlo, qhi, n, design_index, pose_index, mask, pose_part=None):
+    def _eval(self, plo, phi, qlo, qhi, n, design_index, pose_index, mask, pose_part=None, monotone=None):
         ev = self.module.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=design_index,
                                       pose_index=pose_index, mask=np.ascontiguousarray(mask),
-                                      enclosures=False, status=False, pose_part=pose_part)
+                                      enclosures=False, status=False, pose_part=pose_part,
+                                      monotone=bool(monotone))
+        if monotone is not None:
+            return ev.pair, ev.undecided.T, ev.monotone
         return ev.pair, ev.undecided.T
 
     def _add_pieces(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
@@ -272,7 +278,6 @@ class Solver:
         must_bisect = np.zeros(m, dtype=bool)
         fresh = np.flatnonzero(w.fresh)
         self.stats.boxes_tested += len(fresh)
-        axis, splittable = self._pose_axes(w)
         # All pairs of the block in one call over the piece table; each new design box also gets one
         # pair for its design-only constraints, placed before its other pairs so that the module's
         # design part (computed once per run of pairs sharing a design box) serves both.
@@ -283,17 +288,21 @@ class Solver:
             piece = np.concatenate([np.full(len(fresh), self.workspace_piece), w.piece])[order]
             mask = np.concatenate([np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1), w.mask],
                                   axis=1)[:, order]
-            c, u = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask, (t.qt, t.qf))
+            c, u, mo = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask, (t.qt, t.qf),
+                                  monotone=self.use_monotone)
             back = np.empty_like(order)
             back[order] = np.arange(len(order))
             design_cls = c[back[:len(fresh)]]
             cls, und = c[back[len(fresh):]], u[:, back[len(fresh):]]
+            monotone = None if mo is None else mo[back[len(fresh):]]
             infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
             must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
             self.stats.extra_evaluations += len(fresh)
         else:
-            cls, und = self._eval(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask, (t.qt, t.qf))
+            cls, und, monotone = self._eval(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask, (t.qt, t.qf),
+                                            monotone=self.use_monotone)
         self.stats.pair_evaluations += k
+        axis, splittable = self._pose_axes(w, monotone)
         violated = (cls == -1) & inside
         if not self.features.scan_on:  # the paper's loop 2 stops at the first narrow undecided pair
             blocking = (cls == 0) & ~splittable
@@ -342,14 +351,16 @@ class Solver:
             out.append(self._bisect(rest.boxes(np.flatnonzero(bisect))))
         return out
 
-    def _pose_axes(self, w: Work) -> tuple[np.ndarray, np.ndarray]:
+    def _pose_axes(self, w: Work, monotone: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """For every pair, the pose parameter its piece would be cut along, and whether it is worth
         cutting. Parameters occurring more than once in an undecided constraint come first: one that
         occurs once cannot tighten the enclosure by bisection (the natural enclosure is already the
         union over its values), it can only isolate a violation. A piece is cut while wider than
         varpi, and while coarse next to its design box (relative to their ranges, wider than
         POSE_TO_DESIGN times the box's widest side): refining further pays little, since the design
-        box's own width dominates the overestimation; such pairs wait for the box to be bisected."""
+        box's own width dominates the overestimation; such pairs wait for the box to be bisected. A pose
+        parameter in which every undecided constraint is monotone over the pair (`monotone` bits, from
+        derivative-based forms) is not bisected at all: the extremes lie on its faces."""
         k = w.n_pairs
         if self.poses.n_params == 0 or k == 0:
             return np.zeros(k, dtype=np.int64), np.zeros(k, dtype=bool)
@@ -361,10 +372,16 @@ class Solver:
             for j in range(self.problem.multi_pose.shape[0]):  # a loop over constraints, not pairs
                 undecided = (w.mask[j // 64] >> np.uint64(j % 64)) & np.uint64(1) == 1
                 prefer |= undecided[None, :] & self.problem.multi_pose[j][:, None]
-        axis = self.poses.axes(Pieces(lo, hi, t.ids[w.piece]), prefer)
+        allowed = None
+        if monotone is not None:  # (a piece on the workspace border is still cut, to separate its outside)
+            bits = (monotone[None, :] >> np.arange(lo.shape[0], dtype=np.uint64)[:, None]) & np.uint64(1)
+            allowed = (bits == 0) | ~t.inside[w.piece][None, :]
+        axis = self.poses.axes(Pieces(lo, hi, t.ids[w.piece]), prefer, allowed)
         cols = np.arange(k)
         width = hi[axis, cols] - lo[axis, cols]
         wide = width > self.poses.varpi[axis]
+        if allowed is not None:
+            wide &= allowed[axis, cols]
         design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
         coarse = width / self.poses.range[axis] > POSE_TO_DESIGN * design[w.owner]
         return axis, wide & coarse
