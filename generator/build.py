@@ -167,7 +167,10 @@ def _obtain(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
             raise
         (scratch / "build.json").write_text(json.dumps(
             {"key": spec.key, "cc": list(spec.cc), "cflags": list(spec.cflags),
-             "ivdesign": __version__, "cffi": cffi.__version__}, indent=1) + "\n")
+             "ivdesign": __version__, "cffi": cffi.__version__,
+             # what another machine needs to build the same module (see Recipe)
+             "name": spec.generated.name, "files": sorted(spec.generated.files), "cdef": spec.generated.cdef},
+            indent=1) + "\n")
         os.replace(scratch, entry)
         return load_module(entry, spec.module_name, spec.key), False
 

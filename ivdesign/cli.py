@@ -209,6 +209,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     path, module, how = _solve_module(args)
     name = module.meta["name"]
+    if args.dask and args.scheduler:
+        raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
     if args.resume and args.poses is not None:
         raise UsageError("--poses cannot be changed on --resume: the checkpoint carries its pose set")
     poses = args.poses or "box"
@@ -216,6 +218,9 @@ def cmd_solve(args: argparse.Namespace) -> int:
     checkpoint = Path(args.checkpoint) if args.checkpoint else out.with_name(
         out.name[:-4] + ".checkpoint.npz" if out.name.endswith(".npz") else out.name + ".checkpoint.npz")
     options = Options(poses=poses, eps_scale=args.eps_scale, varpi=args.varpi, time_limit=args.time_limit,
+                      jobs=args.jobs if args.jobs is not None else (
+                          (os.cpu_count() or 2) if args.dask == "local" else 1),
+                      scheduler="local" if args.dask == "local" else args.scheduler,
                       max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
                       resume=Path(args.resume) if args.resume else None,
                       refine=Path(args.refine) if args.refine else None,
@@ -231,6 +236,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
         pose_text = PoseSet(m["poses"]["kind"], module.meta, None).describe_text()
         print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}, form {module.meta['form']}")
         print(f"  module               {how}")
+        if m["engine"] != "serial":
+            print(f"  ran on               {m['engine']}")
         st = m["stats"]
         print(f"  design boxes tested  {st['boxes_tested']:,} ({st['pair_evaluations']:,} box-pair evaluations)")
         for c in ("feasible", "neglected", "infeasible", "pending"):
@@ -330,6 +337,15 @@ def build_parser() -> argparse.ArgumentParser:
                         "segments)")
     p.add_argument("--out", metavar="FILE", default=None,
                    help="results file (default results/<name>-<poses>.npz)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help=f"processes to use (default 1; this machine has {os.cpu_count()} cores); the paving "
+                        "is the same whatever N; with --dask local, the number of workers (default: "
+                        "the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: none, no "
+                        "network); its workers need ivdesign installed")
+    p.add_argument("--dask", choices=["local"], default=None,
+                   help="'local': start a Dask cluster of local worker processes for this run")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="stop after S seconds, saving the pending work")
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",

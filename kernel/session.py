@@ -44,6 +44,8 @@ class Options:
     source: dict = field(default_factory=dict)  # architecture file, name, sha256 (for meta)
     features: Features = field(default_factory=Features)  # switched off only to measure them
     batch_pairs: int | None = None
+    jobs: int = 1
+    scheduler: str | None = None  # a Dask scheduler's address, or "local" for a local Dask cluster
 
     def check(self) -> None:
         if self.poses not in POSE_SETS:
@@ -56,6 +58,10 @@ class Options:
             raise SolveError(f"--time-limit must be > 0 seconds, not {self.time_limit}")
         if self.max_boxes is not None and self.max_boxes < 1:
             raise SolveError(f"--max-boxes must be >= 1, not {self.max_boxes}")
+        if not (isinstance(self.jobs, int) and self.jobs >= 1):
+            raise SolveError(f"--jobs must be a whole number >= 1, not {self.jobs}")
+        if self.scheduler is not None and self.scheduler != "local" and "://" not in self.scheduler:
+            raise SolveError(f"--scheduler wants an address such as tcp://HOST:PORT, not {self.scheduler!r}")
         if not self.checkpoint_every > 0:
             raise SolveError(f"--checkpoint-every must be > 0 seconds, not {self.checkpoint_every}")
         if self.resume is not None and self.refine is not None:
@@ -96,10 +102,14 @@ class _Signals:
 
 
 def _work_arrays(solver: Solver) -> dict[str, np.ndarray]:
-    """The pending work as flat arrays (no pickle): boxes, pairs (global owners), block sizes."""
-    if solver.stack:
-        work = Work.concat(list(solver.stack))
-        sizes = np.array([w.n_boxes for w in solver.stack], dtype=np.int64)
+    """The pending work as flat arrays (no pickle): boxes, pairs (global owners), block sizes. Work held
+    by worker processes is included as it was handed out (it is done again after a resume)."""
+    from .parallel import adopt
+
+    blocks = list(solver.stack) + [adopt(solver, t) for t in solver.outside]
+    if blocks:
+        work = Work.concat(blocks)
+        sizes = np.array([w.n_boxes for w in blocks], dtype=np.int64)
     else:
         n = solver.module.n_design
         work = Work(np.empty((n, 0)), np.empty((n, 0)), np.empty(0, bool), np.empty(0, np.int64),
@@ -144,7 +154,30 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
         "ivdesign": __version__,
         "python": sys.version.split()[0],
         "numpy": np.__version__,
+        "jobs": options.jobs,
+        "engine": engine_name(options),
     }
+
+
+def make_engine(options: Options):
+    """Where the work runs: None (this process), local processes, or a Dask cluster."""
+    if options.scheduler is not None:
+        from .cluster import Dask
+
+        return Dask(None if options.scheduler == "local" else options.scheduler, options.jobs)
+    if options.jobs > 1:
+        from .parallel import Processes
+
+        return Processes(options.jobs)
+    return None
+
+
+def engine_name(options: Options) -> str:
+    if options.scheduler == "local":
+        return f"dask local cluster, {options.jobs} workers"
+    if options.scheduler is not None:
+        return f"dask {options.scheduler}"
+    return f"{options.jobs} processes" if options.jobs > 1 else "serial"
 
 
 def _check_same_problem(found: dict, expected: dict, path: Path, what: str) -> None:
@@ -233,7 +266,13 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
                 last_checkpoint = time.perf_counter()
             return False
 
-        complete = solver.run(stop=stop, on_round=progress)
+        engine = make_engine(options)
+        if engine is not None:
+            from .parallel import run_parallel
+
+            complete = run_parallel(solver, engine, stop=stop, on_round=progress)
+        else:
+            complete = solver.run(stop=stop, on_round=progress)
     seconds = elapsed_before + time.perf_counter() - start
     if not complete:
         checkpoint(reason)

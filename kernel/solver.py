@@ -174,6 +174,7 @@ class Solver:
         self.table = PieceTable(poses, module)
         self.paving = Paving(module.n_design)
         self.stack: list[Work] = []
+        self.outside: list = []  # pending work held elsewhere (parallel.Task: queued or on a worker)
         self.stats = Stats()
         self.workspace_lo = np.ascontiguousarray(poses.q_lo[:, None])
         self.workspace_hi = np.ascontiguousarray(poses.q_hi[:, None])
@@ -205,10 +206,10 @@ class Solver:
                     np.tile(self._base, m), mask)
 
     def pending_volume(self) -> float:
-        return math.fsum(w.volume() for w in self.stack)
+        return math.fsum([w.volume() for w in self.stack] + [t.work.volume() for t in self.outside])
 
     def pending_boxes(self) -> int:
-        return sum(w.n_boxes for w in self.stack)
+        return sum(w.n_boxes for w in self.stack) + sum(t.work.n_boxes for t in self.outside)
 
     def done(self) -> bool:
         return not self.stack

@@ -203,3 +203,55 @@ def test_results_are_written_atomically(tmp_path, monkeypatch):
         paving.write_npz(path, {"x": np.arange(5)}, {"n": 2})
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["r.npz"]
+
+
+def test_two_processes_give_the_serial_paving(wrist):
+    serial = solve(wrist, Options(poses="segments", eps_scale=2.0))
+    both = solve(wrist, Options(poses="segments", eps_scale=2.0, jobs=2))
+    assert both.meta["counts"] == serial.meta["counts"]
+    assert both.meta["stats"]["boxes_tested"] == serial.meta["stats"]["boxes_tested"]
+    for c in ("feasible", "neglected", "infeasible"):
+        assert math.isclose(both.meta["volumes"][c], serial.meta["volumes"][c], rel_tol=1e-9)
+        assert np.array_equal(_rows(both.solver.paving, c), _rows(serial.solver.paving, c))
+
+
+def _dying_slice(setup, task, seconds):
+    """The first slice of a run kills its worker process (module level: tasks are pickled by name)."""
+    import os
+
+    from kernel.parallel import _real_solve_slice
+
+    flag = os.path.join(os.environ["IVDESIGN_CACHE_DIR"], "kill-once")
+    if not os.path.exists(flag):
+        open(flag, "w").close()
+        os._exit(1)
+    return _real_solve_slice(setup, task, seconds)
+
+
+def test_a_worker_that_dies_loses_no_box(wrist, monkeypatch):
+    """The first slice kills its worker process: its task goes back to the queue and a new pool takes
+    over; the paving is the serial one."""
+    import os
+
+    from kernel import parallel
+
+    serial = solve(wrist, Options(poses="points", eps_scale=2.0))
+    flag = os.path.join(os.environ["IVDESIGN_CACHE_DIR"], "kill-once")
+    if os.path.exists(flag):
+        os.remove(flag)
+    monkeypatch.setattr(parallel, "_real_solve_slice", parallel._solve_slice, raising=False)
+    monkeypatch.setattr(parallel, "_solve_slice", _dying_slice)
+    both = solve(wrist, Options(poses="points", eps_scale=2.0, jobs=2))
+    assert os.path.exists(flag)
+    assert both.meta["counts"] == serial.meta["counts"]
+    assert math.isclose(both.meta["volumes"]["feasible"], serial.meta["volumes"]["feasible"], rel_tol=1e-9)
+
+
+def test_parallel_run_stops_and_resumes_to_the_same_paving(wrist, tmp_path):
+    whole = solve(wrist, Options(poses="segments", eps_scale=2.0))
+    ckpt = tmp_path / "c.npz"
+    first = solve(wrist, Options(poses="segments", eps_scale=2.0, jobs=2, max_boxes=2000, checkpoint=ckpt))
+    assert not first.complete and ckpt.exists()
+    assert math.isclose(sum(first.meta["volumes"].values()), first.start_volume, rel_tol=1e-9)
+    second = solve(wrist, Options(resume=ckpt, checkpoint=ckpt, jobs=2))
+    assert second.complete and second.meta["counts"] == whole.meta["counts"]

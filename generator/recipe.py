@@ -1,0 +1,64 @@
+"""How a process obtains a module it was not given: cluster workers (kernel/parallel.py) get a Recipe
+with the module's key, and load it from a shared cache or build it once into their own. Importing this
+needs neither sympy nor the generator unless a worker has to build.
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from .cache import default_cache_dir
+from .errors import BuildError
+from .module import CompiledModule, load_module
+
+
+@dataclass(frozen=True)
+class Recipe:
+    """How another process obtains a module by its key: loaded from the folder it was built in (a
+    shared cache), else built once into its own cache from the generated sources carried here (the
+    same sources, compiler command and flags give the same key). Plain strings: it travels to
+    cluster workers."""
+
+    key: str
+    module_name: str
+    folder: str
+    name: str = ""
+    files: tuple[tuple[str, str], ...] = ()
+    cdef: str = ""
+    cc: tuple[str, ...] = ()
+    cflags: tuple[str, ...] = ()
+
+
+def recipe_of(module: CompiledModule) -> Recipe:
+    folder = module.path.parent
+    name = module.path.name.split(".")[0]
+    try:
+        info = json.loads((folder / "build.json").read_text())
+        files = tuple((f, (folder / f).read_text()) for f in info["files"])
+        return Recipe(module.key, name, str(folder), info["name"], files, info["cdef"], tuple(info["cc"]),
+                      tuple(info["cflags"]))
+    except (OSError, KeyError, ValueError):  # an entry from before recipes: a shared cache only
+        return Recipe(module.key, name, str(folder))
+
+
+def obtain(recipe: Recipe, *, cache_dir: str | os.PathLike | None = None) -> CompiledModule:
+    """The module of a recipe (see Recipe); BuildError if neither way works."""
+    try:
+        return load_module(recipe.folder, recipe.module_name, recipe.key)
+    except BuildError as exc:
+        if not recipe.files:
+            raise BuildError(f"{exc}; and the recipe carries no sources to build it here (the cache entry "
+                             f"{recipe.folder} predates this version: run `ivdesign gen` with a fresh "
+                             f"IVDESIGN_CACHE_DIR)") from None
+    from .build import BuildSpec, _obtain  # only now: building needs the generator (and sympy)
+    from .render import Generated
+
+    generated = Generated(recipe.name, dict(recipe.files), recipe.cdef, plan=None, seconds=0.0)
+    spec = BuildSpec(generated, recipe.cc, recipe.cflags, recipe.key)
+    if spec.module_name != recipe.module_name:
+        raise BuildError(f"recipe for {recipe.module_name} does not match its key")
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    module, _ = _obtain(spec, cache)
+    return module

@@ -1,0 +1,242 @@
+"""All cores: the frontier of design boxes split across local processes.
+
+Every decision about a design box depends only on that box (see solver.py), so any split of the pending
+work gives the same paving. The parent runs a few rounds until the frontier is wide, then hands blocks
+of design boxes (with the pose pieces they refer to: a task is self-contained) to worker processes.
+A worker solves its block for a slice of time and returns the boxes it classified and what is left,
+which goes back to the queue: the cores stay busy to the end and the parent can stop, checkpoint or
+resume between slices. Tasks travel between our own processes only (multiprocessing pickles them).
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing
+import os
+import signal
+import threading
+import time
+from collections import deque
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+
+import numpy as np
+
+from generator.recipe import Recipe, obtain, recipe_of
+
+from .paving import CLASSIFIED
+from .poses import Pieces, PoseSet
+from .solver import Features, Problem, Solver, Stats, Work
+
+SLICE_SECONDS = 3.0     # a worker returns to the queue after this long
+TASKS_PER_JOB = 8       # the frontier is handed out in this many tasks per process
+BOXES_PER_TASK = 16     # after the parent has widened it to this many design boxes per task
+
+
+@dataclass
+class Task:
+    """A block of pending work with the pose pieces it refers to (renumbered from 0)."""
+
+    work: Work
+    piece_lo: np.ndarray
+    piece_hi: np.ndarray
+    piece_ids: np.ndarray
+    piece_inside: np.ndarray
+
+    @property
+    def n_boxes(self) -> int:
+        return self.work.n_boxes
+
+
+def export(solver: Solver, work: Work) -> Task:
+    used, local = np.unique(work.piece, return_inverse=True)
+    t = solver.table
+    w = Work(work.lo, work.hi, work.fresh, work.owner, local.astype(np.int64), work.mask)
+    return Task(w, t.lo[:, used].copy(), t.hi[:, used].copy(), t.ids[used].copy(), t.inside[used].copy())
+
+
+def adopt(solver: Solver, task: Task) -> Work:
+    """The task's work, its pieces added to this solver's table."""
+    index = solver.table.add(Pieces(task.piece_lo, task.piece_hi, task.piece_ids), task.piece_inside)
+    w = task.work
+    return Work(w.lo, w.hi, w.fresh, w.owner, index[w.piece], w.mask)
+
+
+# -- the worker side ------------------------------------------------------------------------------
+# One solving context per module key and process (a Dask worker serves several runs).
+_contexts: dict = {}
+_contexts_lock = threading.Lock()
+
+
+@dataclass(frozen=True)
+class Setup:
+    """What a worker needs besides the task: how to obtain the module, and the problem's settings."""
+
+    recipe: Recipe
+    kind: str
+    varpi: float | None
+    epsilon: tuple
+    features: Features
+    batch_pairs: int
+
+
+def _context_for(setup: Setup) -> dict:
+    with _contexts_lock:
+        ctx = _contexts.get(setup)
+        if ctx is None:
+            module = obtain(setup.recipe)
+            problem = Problem.from_module(module)
+            problem.epsilon = np.asarray(setup.epsilon)
+            ctx = dict(module=module, problem=problem, poses=PoseSet(setup.kind, module.meta, setup.varpi))
+            _contexts[setup] = ctx
+        return ctx
+
+
+def _init_process(setup: Setup) -> None:
+    # a forked worker inherits the parent's graceful-stop handlers: the parent stops the run (between
+    # slices), a worker ignores Ctrl-C (sent to the whole process group) and dies on SIGTERM, which is
+    # how a broken pool ends its other workers
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _context_for(setup)
+
+
+def _solve_slice(setup: Setup, task: Task, seconds: float):
+    ctx = _context_for(setup)
+    solver = Solver(ctx["module"], ctx["problem"], ctx["poses"], batch_pairs=setup.batch_pairs,
+                    features=setup.features)
+    solver.stack.append(adopt(solver, task))
+    deadline = time.perf_counter() + seconds
+    solver.run(stop=lambda: time.perf_counter() >= deadline)
+    boxes = {c: solver.paving.boxes(c) for c in CLASSIFIED}
+    left = []
+    if solver.stack:  # what is left, in two tasks so that an idle process can take half
+        whole = Work.concat(list(solver.stack))
+        half = max(1, whole.n_boxes // 2)
+        for part in (np.arange(0, half), np.arange(half, whole.n_boxes)):
+            if len(part):
+                left.append(export(solver, whole.boxes(part)))
+    return boxes, solver.stats, left
+
+
+def _slice_by_name(setup: Setup, task: Task, seconds: float):
+    """The slice, looked up when it runs (a test may replace `_solve_slice` in the workers)."""
+    return globals()["_solve_slice"](setup, task, seconds)
+
+
+# -- where the slices run -------------------------------------------------------------------------
+class Processes:
+    """A pool of local processes. If one dies the pool is broken: every task in flight goes back."""
+
+    description = "processes"
+
+    def __init__(self, jobs: int):
+        self.jobs = jobs
+        self.pool = None
+        self.setup = None
+
+    def start(self, setup: Setup) -> None:
+        self.setup = setup
+        self.pool = ProcessPoolExecutor(max_workers=self.jobs, mp_context=_context(), initializer=_init_process,
+                                        initargs=(setup,))
+
+    @property
+    def slots(self) -> int:
+        return 2 * self.jobs
+
+    def submit(self, task: Task, seconds: float):
+        return self.pool.submit(_slice_by_name, self.setup, task, seconds)
+
+    def wait(self, futures):
+        done, _ = wait(futures, return_when=FIRST_COMPLETED)
+        return done
+
+    def lost(self, exc: BaseException) -> str | None:
+        """None if `exc` is an error of ours; "task" if only that task is lost; "all" if every one in flight."""
+        return "all" if isinstance(exc, BrokenProcessPool) else None
+
+    def recover(self) -> None:
+        self.pool.shutdown(wait=False, cancel_futures=True)
+        self.start(self.setup)
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _context():
+    # fork starts workers in milliseconds and they inherit the loaded module; elsewhere, spawn
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods and os.name == "posix" else "spawn")
+
+
+# -- the parent side ------------------------------------------------------------------------------
+def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
+    """Like Solver.run, with the slices run by `engine` (Processes, or cluster.Dask); the solver's stack,
+    paving and stats are updated. A task whose worker died goes back to the queue."""
+    start = time.perf_counter()
+    setup = Setup(recipe_of(solver.module), solver.poses.kind,
+                  solver.poses.varpi_fraction if solver.poses.kind != "points" else None,
+                  tuple(float(e) for e in solver.problem.epsilon), solver.features, solver.batch_pairs)
+    engine.start(setup)
+    n_tasks = TASKS_PER_JOB * engine.slots
+    while solver.stack and sum(w.n_boxes for w in solver.stack) < BOXES_PER_TASK * n_tasks:
+        if stop is not None and stop():
+            engine.close()
+            return False
+        solver.step()
+    pending: deque[Task] = deque()
+    whole = Work.concat(list(solver.stack)) if solver.stack else None
+    solver.stack.clear()
+    if whole is not None:
+        size = max(1, math.ceil(whole.n_boxes / n_tasks))
+        for a in range(0, whole.n_boxes, size):
+            pending.append(export(solver, whole.boxes(np.arange(a, min(a + size, whole.n_boxes)))))
+    complete = True
+    inflight: dict = {}
+    try:
+        while pending or inflight:
+            stopping = stop is not None and stop()
+            while pending and not stopping and len(inflight) < engine.slots:
+                task = pending.popleft()
+                inflight[engine.submit(task, SLICE_SECONDS)] = task
+            if not inflight:
+                break
+            lost_all = False
+            for future in engine.wait(list(inflight)):
+                task = inflight.pop(future)
+                try:
+                    boxes, stats, left = future.result()
+                except Exception as exc:  # noqa: BLE001 - a lost worker is told from our own errors
+                    how = engine.lost(exc)
+                    if how is None:
+                        raise
+                    pending.appendleft(task)
+                    lost_all = lost_all or how == "all"
+                    continue
+                for c in CLASSIFIED:
+                    solver.paving.add_rows(c, *boxes[c])
+                _add_stats(solver.stats, stats)
+                pending.extend(left)
+            if lost_all:
+                pending.extendleft(inflight.values())
+                inflight.clear()
+                engine.recover()
+            solver.outside = list(pending) + list(inflight.values())
+            if on_round is not None:
+                on_round(solver)
+            if stopping and not inflight:
+                complete = not pending
+                break
+    finally:
+        engine.close()
+    solver.outside = []
+    solver.stack = [adopt(solver, t) for t in pending]
+    solver.stats.seconds += time.perf_counter() - start
+    return complete and not solver.stack
+
+
+def _add_stats(total: Stats, part: Stats) -> None:
+    for name, value in part.as_dict().items():
+        if name != "seconds":
+            setattr(total, name, getattr(total, name) + value)
