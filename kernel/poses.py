@@ -17,6 +17,8 @@ from itertools import combinations
 
 import numpy as np
 
+from .arrays import argmax_rows
+
 from .errors import SolveError
 
 POSE_SETS = ("box", "points", "segments")
@@ -167,7 +169,9 @@ class PoseSet:
             score = np.where(allowed, score, -np.inf)
         if prefer is not None:
             score = score + np.where(prefer & (ratio > 1), 1e300, 0.0)
-        return np.argmax(score, axis=0)
+        if score.shape[0] == 1:
+            return np.zeros(score.shape[1], dtype=np.int64)
+        return argmax_rows(score)
 
     def split(self, pieces: Pieces, axis: np.ndarray | None = None) -> Pieces:
         """Both halves of every piece, cut at the middle of parameter `axis` (default: the widest

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SolveError
+from .arrays import argmax_rows
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
 from .table import PieceTable
@@ -99,9 +100,10 @@ class Work:
         new_index = np.full(self.n_boxes, -1, dtype=np.int64)
         new_index[keep] = np.arange(len(keep))
         owner = new_index[self.owner]
-        sel = owner >= 0
-        return Work(np.ascontiguousarray(self.lo[:, keep]), np.ascontiguousarray(self.hi[:, keep]),
-                    self.fresh[keep], owner[sel], self.piece[sel], np.ascontiguousarray(self.mask[:, sel]))
+        sel = np.flatnonzero(owner >= 0)
+        # np.take along the last axis: many times faster than fancy or boolean indexing there
+        return Work(np.take(self.lo, keep, axis=1), np.take(self.hi, keep, axis=1), self.fresh[keep],
+                    owner.take(sel), self.piece.take(sel), np.take(self.mask, sel, axis=1))
 
 
 @dataclass(frozen=True)
@@ -287,14 +289,14 @@ class Solver:
             order = np.argsort(2 * owner + np.concatenate([np.zeros(len(fresh), np.int64), np.ones(k, np.int64)]),
                                kind="stable")
             piece = np.concatenate([np.full(len(fresh), self.workspace_piece), w.piece])[order]
-            mask = np.concatenate([np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1), w.mask],
-                                  axis=1)[:, order]
+            mask = np.take(np.concatenate([np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1),
+                                           w.mask], axis=1), order, axis=1)
             c, u, mo = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask, (t.qt, t.qf),
                                   monotone=self.use_monotone)
             back = np.empty_like(order)
             back[order] = np.arange(len(order))
             design_cls = c[back[:len(fresh)]]
-            cls, und = c[back[len(fresh):]], u[:, back[len(fresh):]]
+            cls, und = c[back[len(fresh):]], np.take(u, back[len(fresh):], axis=1)
             monotone = None if mo is None else mo[back[len(fresh):]]
             infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
             must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
@@ -327,13 +329,13 @@ class Solver:
         new, keep_halves = self._add_pieces(halves)
         keep_idx = np.flatnonzero(to_keep)
         half_owner = np.tile(w.owner[split_idx], 2)[keep_halves]
-        half_mask = np.tile(new_mask[:, split_idx], 2)[:, keep_halves]
+        half_mask = np.take(np.tile(np.take(new_mask, split_idx, axis=1), 2), keep_halves, axis=1)
         owner = np.concatenate([w.owner[keep_idx], half_owner])
         piece = np.concatenate([w.piece[keep_idx], new])
-        mask = np.concatenate([new_mask[:, keep_idx], half_mask], axis=1)
+        mask = np.concatenate([np.take(new_mask, keep_idx, axis=1), half_mask], axis=1)
         if len(split_idx):  # the halves were appended: put every pair back in owner order
             order = np.argsort(owner, kind="stable")
-            owner, piece, mask = owner[order], piece[order], mask[:, order]
+            owner, piece, mask = owner[order], piece[order], np.take(mask, order, axis=1)
         # Design boxes.
         count = np.bincount(owner, minlength=m)
         feasible = ~infeasible & ~must_bisect & (count == 0)
@@ -343,7 +345,9 @@ class Solver:
         bisect &= ~narrow
         remaining = ~infeasible & ~must_bisect & (count > 0)
         for category, sel in (("feasible", feasible), ("neglected", neglected), ("infeasible", infeasible)):
-            self.paving.add(category, w.lo[:, sel], w.hi[:, sel])
+            if sel.any():
+                idx = np.flatnonzero(sel)
+                self.paving.add(category, np.take(w.lo, idx, axis=1), np.take(w.hi, idx, axis=1))
         rest = Work(w.lo, w.hi, np.zeros(m, dtype=bool), owner, piece, np.ascontiguousarray(mask))
         out = []
         if remaining.any():
@@ -366,7 +370,7 @@ class Solver:
         if self.poses.n_params == 0 or k == 0:
             return np.zeros(k, dtype=np.int64), np.zeros(k, dtype=bool)
         t = self.table
-        lo, hi = t.lo[:, w.piece], t.hi[:, w.piece]
+        lo, hi = np.take(t.lo, w.piece, axis=1), np.take(t.hi, w.piece, axis=1)
         prefer = None
         if self.poses.kind == "box":
             prefer = np.zeros(lo.shape, dtype=bool)
@@ -378,11 +382,14 @@ class Solver:
             bits = (monotone[None, :] >> np.arange(lo.shape[0], dtype=np.uint64)[:, None]) & np.uint64(1)
             allowed = (bits == 0) | ~t.inside[w.piece][None, :]
         axis = self.poses.axes(Pieces(lo, hi, t.ids[w.piece]), prefer, allowed)
-        cols = np.arange(k)
-        width = hi[axis, cols] - lo[axis, cols]
+        if lo.shape[0] == 1:
+            width = hi[0] - lo[0]
+        else:
+            at = axis * k + np.arange(k)
+            width = hi.ravel().take(at) - lo.ravel().take(at)
         wide = width > self.poses.varpi[axis]
         if allowed is not None:
-            wide &= allowed[axis, cols]
+            wide &= allowed[axis, np.arange(k)]
         design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
         coarse = width / self.poses.range[axis] > POSE_TO_DESIGN * design[w.owner]
         return axis, wide & coarse
@@ -409,7 +416,7 @@ class Solver:
         m = w.n_boxes
         self.stats.design_bisections += m
         cols = np.arange(m)
-        axis = np.argmax((w.hi - w.lo) / self.problem.epsilon[:, None], axis=0)
+        axis = argmax_rows((w.hi - w.lo) / self.problem.epsilon[:, None])
         mid = (w.lo[axis, cols] + w.hi[axis, cols]) / 2
         lo = np.repeat(w.lo, 2, axis=1)
         hi = np.repeat(w.hi, 2, axis=1)
@@ -417,11 +424,17 @@ class Solver:
         lo[axis, 2 * cols + 1] = mid   # upper half
         if not self.features.inherit:  # as in the paper: each half starts again from the whole pose set
             return self._fresh_work(lo, hi)
-        owner = np.concatenate([2 * w.owner, 2 * w.owner + 1])
-        order = np.argsort(owner, kind="stable")
-        both = np.concatenate([np.arange(w.n_pairs)] * 2)[order]
-        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner[order], w.piece[both],
-                    np.ascontiguousarray(w.mask[:, both]))
+        # pairs stay grouped by owner: box o's pairs j become those of half 2o (at start[o] + j) and
+        # then those of half 2o + 1 (count[o] further on)
+        count = np.bincount(w.owner, minlength=m)
+        start = np.cumsum(count) - count
+        at = np.arange(w.n_pairs) + start[w.owner]
+        dest = np.concatenate([at, at + count[w.owner]])
+        both = np.empty(2 * w.n_pairs, dtype=np.int64)
+        both[dest] = np.tile(np.arange(w.n_pairs), 2)
+        owner = np.empty(2 * w.n_pairs, dtype=np.int64)
+        owner[dest] = np.concatenate([2 * w.owner, 2 * w.owner + 1])
+        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner, w.piece.take(both), np.take(w.mask, both, axis=1))
 
     # -- driving ------------------------------------------------------------------------------------
     def run(self, *, stop=None, on_round=None) -> bool:
