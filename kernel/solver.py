@@ -93,7 +93,13 @@ class Work:
             stop = max(int(np.searchsorted(ends, base + max_pairs, side="right")), start + 1)
             cuts.append((start, stop))
             start = stop
-        return [self.boxes(np.arange(a, b)) for a, b in cuts]
+        starts = np.concatenate([[0], ends])
+        return [self.box_range(a, b, int(starts[a]), int(starts[b])) for a, b in cuts]
+
+    def box_range(self, a: int, b: int, pa: int, pb: int) -> "Work":
+        """Boxes a..b-1, whose pairs are pa..pb-1 (pairs are grouped by owner): views where they can be."""
+        return Work(np.ascontiguousarray(self.lo[:, a:b]), np.ascontiguousarray(self.hi[:, a:b]), self.fresh[a:b],
+                    self.owner[pa:pb] - a, self.piece[pa:pb], np.ascontiguousarray(self.mask[:, pa:pb]))
 
     def boxes(self, keep: np.ndarray) -> "Work":
         """The sub-block of design boxes `keep` (sorted indices), with their pairs."""
@@ -328,8 +334,9 @@ class Solver:
         halves = self.poses.split(t.pieces(w.piece[split_idx]), axis[split_idx])
         new, keep_halves = self._add_pieces(halves)
         keep_idx = np.flatnonzero(to_keep)
-        half_owner = np.tile(w.owner[split_idx], 2)[keep_halves]
-        half_mask = np.take(np.tile(np.take(new_mask, split_idx, axis=1), 2), keep_halves, axis=1)
+        kept = np.flatnonzero(keep_halves)  # (np.take reads a boolean array as indices 0 and 1)
+        half_owner = np.tile(w.owner[split_idx], 2)[kept]
+        half_mask = np.take(np.tile(np.take(new_mask, split_idx, axis=1), 2), kept, axis=1)
         owner = np.concatenate([w.owner[keep_idx], half_owner])
         piece = np.concatenate([w.piece[keep_idx], new])
         mask = np.concatenate([np.take(new_mask, keep_idx, axis=1), half_mask], axis=1)

@@ -101,6 +101,32 @@ def test_soundness_on_check_segments(wrist, wrist_segments):
         assert np.nanmax(wrist.point(design, poses)) <= 1e-9
 
 
+@pytest.mark.parametrize("poses", ["box", "segments"])
+def test_the_paving_does_not_depend_on_the_batch_size(wrist, poses):
+    """Every decision about a design box depends on that box alone, so batches of 512 pairs and of the
+    default size give the same paving (a pair's inherited constraints mixed up with another's broke this)."""
+    big = solve(wrist, Options(poses=poses, eps_scale=2.0))
+    small = solve(wrist, Options(poses=poses, eps_scale=2.0, batch_pairs=512))
+    assert small.meta["stats"]["rounds"] > 4 * big.meta["stats"]["rounds"]
+    assert small.meta["counts"] == big.meta["counts"]
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(small.solver.paving, c), _rows(big.solver.paving, c))
+
+
+def test_soundness_on_the_workspace_box(wrist):
+    """Designs drawn inside feasible boxes of the whole-box run satisfy every constraint at random poses
+    of the workspace (rigorous point evaluation)."""
+    outcome = solve(wrist, Options(poses="box", eps_scale=1.41))
+    flo, fhi = outcome.solver.paving.boxes("feasible")
+    assert len(flo) > 1000  # measured 12,123
+    rng = np.random.default_rng(13)
+    q = wrist.meta["pose"]
+    qlo, qhi = np.array([p["lo"] for p in q]), np.array([p["hi"] for p in q])
+    poses = qlo + rng.uniform(size=(200, len(q))) * (qhi - qlo)
+    for design in _sample(flo, fhi, 100, rng):
+        assert not np.any(wrist.evaluate(design, design, poses, poses).pair == -1)
+
+
 def test_soundness_on_check_points(wrist):
     """At the paper's epsilon on the check points: designs inside feasible boxes satisfy every
     constraint at every check point; designs inside infeasible boxes violate one at some check point."""
