@@ -7,6 +7,11 @@ actuated coordinate rho_i of leg i is the height of its U-joint, within [0, s].
 Design parameters P = (R, r, alpha, beta, l, s); pose parameters Q = (x, y, z_r, phi1, phi2, phi3), the
 platform centre C = (x, y, z_n + z_r) and the rotation Rz(phi3) Ry(phi2) Rx(phi1). Angles in radians.
 
+Accuracy (section 5): the actuators are rho_i, the pose error is measured in (x, y, z_r, phi1, phi2, phi3)
+and J^-1 = d rho / d X is derived by the generator. `explicit_architecture()` is the same mechanism with
+the explicit J^-1 of equation (12), whose rotation columns measure the orientation error as an angular
+displacement (omega) instead of Euler-angle increments: d rho / d phi = J^-1_(12) W(phi) with omega = W phi'.
+
 Table 1 of our copy of the paper is garbled: the ranges below are as section 9 and Table 1 read; the
 epsilons (R 10, r 10, alpha 2.8 deg, beta 2.8 deg, l 100, s 100) are our best reading of its last row.
 """
@@ -49,12 +54,25 @@ centre = sp.Matrix([x, y, z_n + z_r])
 
 rho = []       # actuated coordinates rho_i(P, Q), equation (8)
 reach = []     # l^2 - d_x^2 - d_y^2: the leg can be assembled when >= 0
+jinv_rows = [] # rows of equation (12): [AB / (u.AB), (AB x BC) / (u.AB)]
 for i in range(6):
     a = sp.Matrix([R * sp.cos(base_angle(i)), R * sp.sin(base_angle(i)), 0])
     b = sp.Matrix([r * sp.cos(platform_angle(i)), r * sp.sin(platform_angle(i)), 0])
     d = centre + rot * b - a
     reach.append(l**2 - d[0] ** 2 - d[1] ** 2)
     rho.append(d[2] - sp.sqrt(reach[-1]))
+    ab = sp.Matrix([d[0], d[1], sp.sqrt(reach[-1])])   # B_i - A_i, A_i at height rho_i
+    bc = -(rot * b)                                      # C - B_i
+    u_ab = ab[2]                                         # u = (0, 0, 1): u . AB
+    jinv_rows.append([v / u_ab for v in list(ab) + list(ab.cross(bc))])
+
+
+def angular_velocity_matrix(phi1, phi2, phi3):
+    """W(phi) with omega = W phi' for the rotation Rz(phi3) Ry(phi2) Rx(phi1) (omega in the base frame)."""
+    rz = rotation(0, 0, phi3)
+    ry = rotation(0, phi2, 0)
+    ex, ey, ez = sp.Matrix([1, 0, 0]), sp.Matrix([0, 1, 0]), sp.Matrix([0, 0, 1])
+    return sp.Matrix.hstack(rz * ry * ex, rz * ey, ez)
 
 constraints = {}
 for i in range(6):
@@ -67,8 +85,13 @@ checkpoints = [
     for vx in (-100, 100) for vy in (-100, 100) for vz in (-500, 500)
 ]
 
-architecture = Architecture(
-    name="active_wrist",
+# Default accuracy requirement: pose errors within DELTA_X (mm for x, y, z_r; rad for the angles) for
+# actuator sensor errors within DELTA_RHO (mm). Chosen so that it binds inside the allowed box at the
+# check points (point samples of the APB: some designs meet it, some do not; tests/test_accuracy.py).
+DELTA_X = {x: 1, y: 1, z_r: 1, phi1: sp.Rational(1, 250), phi2: sp.Rational(1, 250), phi3: sp.Rational(1, 250)}
+DELTA_RHO = sp.Rational(1, 10)
+
+_common = dict(
     description="Hao & Merlet 2005: 6-DOF active wrist, vertical actuators (section 2, example of section 9)",
     design={
         R: (500, 550),
@@ -90,4 +113,24 @@ architecture = Architecture(
     },
     constraints=constraints,
     checkpoints=checkpoints,
+    actuators=rho,
 )
+
+architecture = Architecture(
+    name="active_wrist",
+    error_coordinates=[x, y, z_r, phi1, phi2, phi3],
+    accuracy={"delta_x": DELTA_X, "delta_rho": DELTA_RHO},
+    **_common,
+)
+
+
+def explicit_architecture():
+    """The same wrist with the explicit J^-1 of equation (12): columns x, y, z (as z_r), then the angular
+    displacement about the base axes (theta_x, theta_y, theta_z, in rad)."""
+    return Architecture(
+        name="active_wrist_explicit",
+        error_coordinates=["x", "y", "z_r", "theta_x", "theta_y", "theta_z"],
+        inverse_jacobian=jinv_rows,
+        accuracy={"delta_x": list(DELTA_X.values()), "delta_rho": DELTA_RHO},
+        **_common,
+    )

@@ -1,8 +1,10 @@
 """The `Architecture` a user writes in a sympy file, validated on construction.
 
 An architecture is the paper's triple (P, Q, T): design parameters with their allowed box (APB) and
-epsilon, pose parameters with their workspace box, and constraints T(P, Q) <= 0. Everything is checked
-here, before any code is generated; each problem raises an `ArchitectureError` naming the item.
+epsilon, pose parameters with their workspace box, and constraints T(P, Q) <= 0; optionally the
+actuated coordinates rho(P, Q), the pose coordinates X the pose error is measured in, an explicit inverse
+Jacobian and default accuracy settings (section 5). Everything is checked here, before any code is
+generated; each problem raises an `ArchitectureError` naming the item.
 """
 from __future__ import annotations
 
@@ -61,6 +63,17 @@ class Constraint:
 
 
 @dataclass(frozen=True)
+class AccuracyDefaults:
+    """Default accuracy requirement: the pose error bound DeltaX_k per error coordinate and the actuator
+    error bound Delta rho^m_i per actuator, each exact and as its outward-rounded double enclosure."""
+
+    delta_x: tuple[sympy.Expr, ...]
+    delta_rho: tuple[sympy.Expr, ...]
+    delta_x_bounds: tuple[tuple[float, float], ...]
+    delta_rho_bounds: tuple[tuple[float, float], ...]
+
+
+@dataclass(frozen=True)
 class Checkpoint:
     """A named pose: exact values and their double enclosures, in the order of the pose parameters."""
 
@@ -81,7 +94,8 @@ class Architecture:
 
     def __init__(self, *, name: str, design: Mapping, epsilon: Mapping, pose: Mapping,
                  constraints: Mapping, checkpoints=None, forms: Mapping | None = None,
-                 description: str = ""):
+                 description: str = "", actuators=None, error_coordinates=None,
+                 inverse_jacobian=None, accuracy: Mapping | None = None):
         self.name = _check_name(name)
         self.description = str(description)
         self.design = _parameters(design, _KIND_DESIGN)
@@ -91,6 +105,13 @@ class Architecture:
         self.constraints = _constraints(constraints, self.design, self.pose)
         self.checkpoints = _checkpoints(checkpoints, self.pose)
         self.forms = _forms(forms, self.constraints, self.design, self.pose)
+        self.actuators = _actuators(actuators, self.design, self.pose)
+        self.explicit_inverse_jacobian = _explicit_matrix(inverse_jacobian, self.design, self.pose)
+        self.error_coordinates, self.error_symbols = _error_coordinates(
+            error_coordinates, self.pose, bool(self.actuators), self.explicit_inverse_jacobian is not None)
+        self._inverse_jacobian = _inverse_jacobian(self.actuators, self.error_symbols,
+                                                   self.explicit_inverse_jacobian)
+        self.accuracy = _accuracy(accuracy, self._inverse_jacobian, self.error_coordinates)
         # Set by the loader: where the architecture came from.
         self.file: str | None = None
         self.source_sha256: str | None = None
@@ -115,6 +136,16 @@ class Architecture:
     @property
     def constraint_names(self) -> list[str]:
         return [c.name for c in self.constraints]
+
+    @property
+    def has_accuracy(self) -> bool:
+        """Whether the module gets an inverse Jacobian and the accuracy entry point."""
+        return self._inverse_jacobian is not None
+
+    def inverse_jacobian_matrix(self) -> sympy.Matrix | None:
+        """J^-1 (rows: actuators, columns: error coordinates): the explicit one, else d rho / d X;
+        None without actuators."""
+        return self._inverse_jacobian
 
     def constraint(self, name: str) -> Constraint:
         for c in self.constraints:
@@ -356,3 +387,186 @@ def _checkpoints(checkpoints: Any, pose: list[Parameter]) -> list[Checkpoint]:
             hi.append(b)
         out.append(Checkpoint(str(label), tuple(exact), tuple(lo), tuple(hi)))
     return out
+
+
+# -- accuracy: actuators, error coordinates, inverse Jacobian, defaults ----------------------------
+def _check_expression(expr: Any, item: str, design: list[Parameter], pose: list[Parameter]) -> sympy.Expr:
+    """A printable real sympy expression of design and pose parameters."""
+    if isinstance(expr, (bool, str, bytes)) or isinstance(expr, Relational):
+        raise ArchitectureError(f"must be a sympy expression, not {expr!r}", item=item)
+    try:
+        e = sympy.sympify(expr, strict=True)
+    except (sympy.SympifyError, TypeError, ValueError):
+        raise ArchitectureError(f"must be a sympy expression, not {expr!r}", item=item) from None
+    if not isinstance(e, sympy.Expr):
+        raise ArchitectureError(f"must be a sympy expression, not {type(expr).__name__} {expr!r}", item=item)
+    if e.has(sympy.I) or e.has(sympy.zoo) or e.has(sympy.nan) or e.has(sympy.oo):
+        raise ArchitectureError(f"contains a non-real or infinite constant: {e}", item=item)
+    known = {p.symbol for p in design + pose}
+    for sym in sorted(e.free_symbols - known, key=lambda s: s.name):
+        raise ArchitectureError(f"uses symbol '{sym.name}', which is neither a design nor a pose parameter",
+                                item=item)
+    bad = find_unsupported(e)
+    if bad is not None:
+        raise ArchitectureError(f"{bad[1]}: {bad[0]}", item=item)
+    return e
+
+
+def _actuators(actuators: Any, design: list[Parameter], pose: list[Parameter]) -> list[sympy.Expr]:
+    if actuators is None:
+        return []
+    if isinstance(actuators, (sympy.MatrixBase,)):
+        actuators = list(actuators)
+    if not isinstance(actuators, (list, tuple)) or not actuators:
+        raise ArchitectureError("must be a non-empty list of sympy expressions rho_i(P, Q), one per actuator",
+                                item="actuators")
+    return [_check_expression(rho, f"actuator {i}", design, pose) for i, rho in enumerate(actuators)]
+
+
+def _explicit_matrix(matrix: Any, design: list[Parameter], pose: list[Parameter]) -> sympy.Matrix | None:
+    if matrix is None:
+        return None
+    item = "inverse_jacobian"
+    if isinstance(matrix, sympy.MatrixBase):
+        rows = [list(matrix.row(i)) for i in range(matrix.rows)]
+    elif isinstance(matrix, (list, tuple)) and all(isinstance(r, (list, tuple, sympy.MatrixBase))
+                                                     for r in matrix):
+        rows = [list(r) for r in matrix]
+    else:
+        raise ArchitectureError("must be a sympy Matrix or a list of rows (lists of expressions)", item=item)
+    if not rows or not rows[0]:
+        raise ArchitectureError("is empty", item=item)
+    width = len(rows[0])
+    for i, row in enumerate(rows):
+        if len(row) != width:
+            raise ArchitectureError(f"row {i} has {len(row)} entries, row 0 has {width}", item=item)
+    if len(rows) != width:
+        raise ArchitectureError(f"is {len(rows)} x {width}: it must be square (as many actuators as error "
+                                "coordinates) to have an inverse", item=item)
+    return sympy.Matrix([[_check_expression(v, f"inverse_jacobian entry ({i}, {k})", design, pose)
+                          for k, v in enumerate(row)] for i, row in enumerate(rows)])
+
+
+def _error_coordinates(coords: Any, pose: list[Parameter], derived: bool,
+                       explicit: bool) -> tuple[list[str], list[sympy.Symbol | None]]:
+    """Names of the error coordinates, and their pose symbols (None for a label of an explicit J^-1)."""
+    item = "error_coordinates"
+    if coords is None:
+        if not (derived or explicit):
+            return [], []
+        return [p.name for p in pose], [p.symbol for p in pose]
+    if not (derived or explicit):
+        raise ArchitectureError("given without actuators or an inverse_jacobian: the pose error needs one "
+                                "of them", item=item)
+    if not isinstance(coords, (list, tuple)) or not coords:
+        raise ArchitectureError("must be a non-empty list of pose parameters", item=item)
+    by_name = {p.name: p.symbol for p in pose}
+    by_symbol = {p.symbol: p.name for p in pose}
+    names: list[str] = []
+    symbols: list[sympy.Symbol | None] = []
+    for c in coords:
+        if isinstance(c, sympy.Symbol) and c in by_symbol:
+            names.append(c.name)
+            symbols.append(c)
+        elif isinstance(c, str) and c in by_name:
+            names.append(c)
+            symbols.append(by_name[c])
+        elif isinstance(c, str) and explicit and _NAME.match(c):
+            names.append(c)  # a label: the explicit J^-1 says what the coordinate means
+            symbols.append(None)
+        else:
+            label = c.name if isinstance(c, sympy.Symbol) else (c if isinstance(c, str) else repr(c))
+            extra = "" if not explicit else " (or, with an explicit inverse_jacobian, a name for the coordinate)"
+            raise ArchitectureError(f"'{label}' is not a pose parameter{extra}", item=item)
+    for n in names:
+        if names.count(n) > 1:
+            raise ArchitectureError(f"'{n}' is given twice", item=item)
+    return names, symbols
+
+
+def _inverse_jacobian(actuators: list[sympy.Expr], coords: list[sympy.Symbol | None],
+                      explicit: sympy.Matrix | None) -> sympy.Matrix | None:
+    if explicit is not None:
+        if explicit.rows != len(coords):
+            raise ArchitectureError(f"is {explicit.rows} x {explicit.cols} but there are {len(coords)} error "
+                                    "coordinates: one column per error coordinate", item="inverse_jacobian")
+        if actuators and len(actuators) != explicit.rows:
+            raise ArchitectureError(f"has {explicit.rows} rows but {len(actuators)} actuators are declared: one "
+                                    "row per actuator", item="inverse_jacobian")
+        return explicit
+    if not actuators:
+        return None
+    if len(actuators) != len(coords):
+        raise ArchitectureError(f"{len(actuators)} actuators and {len(coords)} error coordinates: J^-1 = "
+                                f"d rho / d X would be {len(actuators)} x {len(coords)}, not square (choose "
+                                "error_coordinates, one per actuator)", item="actuators")
+    from .jacobian import derive
+
+    matrix = derive(actuators, coords)
+    for i in range(matrix.rows):
+        for k in range(matrix.cols):
+            bad = find_unsupported(matrix[i, k])
+            if bad is not None:
+                raise ArchitectureError(f"its derivative with respect to '{coords[k]}' cannot be printed "
+                                        f"({bad[1]}: {bad[0]}); give an explicit inverse_jacobian",
+                                        item=f"actuator {i}")
+    if all(v == 0 for v in matrix):
+        raise ArchitectureError("depend on no error coordinate: d rho / d X is zero", item="actuators")
+    return matrix
+
+
+def _positive(value: Any, item: str) -> tuple[sympy.Expr, tuple[float, float]]:
+    v = _number(value, item)
+    lo, hi = enclose(v)
+    if not lo > 0:
+        raise ArchitectureError(f"must be > 0, not {v}", item=item)
+    return v, (lo, hi)
+
+
+def _accuracy(accuracy: Any, matrix: sympy.Matrix | None, coords: list[str]) -> AccuracyDefaults | None:
+    """{"delta_x": {coordinate: bound} or [bounds], "delta_rho": bound or [bounds]}."""
+    if accuracy is None:
+        return None
+    item = "accuracy"
+    if matrix is None:
+        raise ArchitectureError("given without actuators or an inverse_jacobian", item=item)
+    if not isinstance(accuracy, Mapping):
+        raise ArchitectureError("must be a dict {'delta_x': {coordinate: bound}, 'delta_rho': bound}", item=item)
+    for key in accuracy:
+        if key not in ("delta_x", "delta_rho"):
+            raise ArchitectureError(f"unknown key {key!r} (known: 'delta_x', 'delta_rho')", item=item)
+    for key in ("delta_x", "delta_rho"):
+        if key not in accuracy:
+            raise ArchitectureError(f"missing {key!r}", item=item)
+    dx = accuracy["delta_x"]
+    if isinstance(dx, Mapping):
+        names = {}
+        for key in dx:
+            label = key.name if isinstance(key, sympy.Symbol) else key
+            if label not in coords:
+                raise ArchitectureError(f"'{label}' is not an error coordinate (they are {', '.join(coords)})",
+                                        item="accuracy delta_x")
+            names[label] = dx[key]
+        missing = [c for c in coords if c not in names]
+        if missing:
+            raise ArchitectureError(f"gives no bound for {', '.join(missing)}", item="accuracy delta_x")
+        values = [names[c] for c in coords]
+    elif isinstance(dx, (list, tuple)):
+        if len(dx) != len(coords):
+            raise ArchitectureError(f"has {len(dx)} bounds for {len(coords)} error coordinates",
+                                    item="accuracy delta_x")
+        values = list(dx)
+    else:
+        raise ArchitectureError("must be a dict {coordinate: bound} or a list of bounds, one per error "
+                                "coordinate", item="accuracy delta_x")
+    x_checked = [_positive(v, f"accuracy delta_x of '{c}'") for v, c in zip(values, coords)]
+    n_act = matrix.rows
+    dr = accuracy["delta_rho"]
+    if isinstance(dr, (list, tuple)):
+        if len(dr) != n_act:
+            raise ArchitectureError(f"has {len(dr)} bounds for {n_act} actuators", item="accuracy delta_rho")
+        r_checked = [_positive(v, f"accuracy delta_rho of actuator {i}") for i, v in enumerate(dr)]
+    else:
+        r_checked = [_positive(dr, "accuracy delta_rho")] * n_act
+    return AccuracyDefaults(tuple(v for v, _ in x_checked), tuple(v for v, _ in r_checked),
+                            tuple(b for _, b in x_checked), tuple(b for _, b in r_checked))

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import BuildError
+from .errors import BuildError, IvdesignError
 
 VIOLATED, UNDECIDED, SATISFIED, SKIPPED = -1, 0, 1, 2
 
@@ -39,6 +39,65 @@ class Evaluation:
     pair: np.ndarray
     undecided: np.ndarray
     monotone: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Accuracy:
+    """Accuracy and singularity over n pairs (modules with an inverse Jacobian, see ivd_api.h).
+
+    paper       (n,) the paper's F_a: -1 / 0 / 1 (a necessary condition of the requirement)
+    certified   (n,) the requirement itself, proved: -1 violated at every point of the pair, 1 satisfied
+                at every point, 0 undecided (also when J^-1 is not proved regular)
+    regular     (n,) 1 J^-1 proved regular over the pair, -1 a singularity proved for every design of
+                the box, 0 undecided
+    error_lo, error_hi  (n, n_error) enclosure of the worst pose error sum_i |J_ki| Delta rho^m_i
+                (NaN where regularity is not proved)
+    u_lo, u_hi  (n, n_actuators) the paper's U_i = sum_k |J^-1_ik| DeltaX_k
+    a_lo, a_hi  (n, n_actuators, n_error) J^-1, and j_lo, j_hi (n, n_error, n_actuators) J (when asked)
+    """
+
+    paper: np.ndarray
+    certified: np.ndarray
+    regular: np.ndarray
+    error_lo: np.ndarray
+    error_hi: np.ndarray
+    u_lo: np.ndarray
+    u_hi: np.ndarray
+    a_lo: np.ndarray | None = None
+    a_hi: np.ndarray | None = None
+    j_lo: np.ndarray | None = None
+    j_hi: np.ndarray | None = None
+
+
+def _bounds(value, count: int, what: str, names: list[str] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) arrays of `count` positive bounds from a number, a sequence, a dict by name, or
+    (lo, hi) pairs; raises IvdesignError naming `what`."""
+    if isinstance(value, dict):
+        if names is None:
+            raise IvdesignError(f"{what}: give a number or a list, not a dict")
+        unknown = [k for k in value if k not in names]
+        if unknown:
+            raise IvdesignError(f"{what}: unknown coordinate(s) {', '.join(map(str, unknown))} "
+                                f"(known: {', '.join(names)})")
+        missing = [k for k in names if k not in value]
+        if missing:
+            raise IvdesignError(f"{what}: no bound for {', '.join(missing)}")
+        value = [value[k] for k in names]
+    try:
+        arr = np.array(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise IvdesignError(f"{what}: not numbers: {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(count, float(arr))
+    if arr.shape == (count, 2):
+        lo, hi = np.ascontiguousarray(arr[:, 0]), np.ascontiguousarray(arr[:, 1])
+    elif arr.shape == (count,):
+        lo, hi = arr.copy(), arr.copy()
+    else:
+        raise IvdesignError(f"{what}: expected {count} values, got shape {arr.shape}")
+    if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo > 0) and np.all(lo <= hi)):
+        raise IvdesignError(f"{what}: bounds must be finite and > 0, got {value!r}")
+    return lo, hi
 
 
 def _as_boxes(a, width: int, what: str) -> np.ndarray:
@@ -81,6 +140,10 @@ class CompiledModule:
         self.pose_flags_size = int(lib.ivd_pose_flags_size())
         self.cache_hit: bool | None = None
         self.build_seconds: float | None = None
+        acc = self.meta.get("accuracy")
+        self.has_accuracy = acc is not None
+        self.error_names: list[str] = list(acc["error_coordinates"]) if acc else []
+        self.n_actuators = int(acc["rows"]) if acc else 0
 
     def with_build_info(self, *, cache_hit: bool, seconds: float) -> "CompiledModule":
         """A view of this module that says how this build request was served."""
@@ -180,6 +243,84 @@ class CompiledModule:
         for j in range(self.n_constraints):  # a loop over constraints, not pairs
             bits[j // 64] |= m[:, j].astype(np.uint64) << np.uint64(j % 64)
         return bits
+
+    # -- accuracy and singularity --------------------------------------------------------------------
+    def accuracy_defaults(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """(dx_lo, dx_hi, drho_lo, drho_hi), the architecture file's default bounds (enclosures of its
+        exact values), or None when it gives none."""
+        acc = self.meta.get("accuracy")
+        if not acc or acc["delta_x"] is None:
+            return None
+        return (np.array([d["lo"] for d in acc["delta_x"]]), np.array([d["hi"] for d in acc["delta_x"]]),
+                np.array([d["lo"] for d in acc["delta_rho"]]), np.array([d["hi"] for d in acc["delta_rho"]]))
+
+    def accuracy_bounds(self, delta_x=None, delta_rho=None) -> tuple[np.ndarray, ...]:
+        """(dx_lo, dx_hi, drho_lo, drho_hi): the defaults with the given overrides. delta_x: one bound
+        per error coordinate (a list, or a dict by name: missing names keep their default); delta_rho:
+        one number for every actuator or one per actuator. A number is taken exactly; a (lo, hi) pair
+        per item is an enclosure."""
+        if not self.has_accuracy:
+            raise IvdesignError(f"architecture '{self.meta['name']}' declares no actuators nor inverse "
+                                "Jacobian: it has no accuracy requirement")
+        defaults = self.accuracy_defaults()
+        if defaults is None and (delta_x is None or delta_rho is None):
+            raise IvdesignError(f"architecture '{self.meta['name']}' gives no default accuracy: give both "
+                                "delta_x and delta_rho")
+        if delta_x is None:
+            dx = defaults[0].copy(), defaults[1].copy()
+        else:
+            if isinstance(delta_x, dict) and defaults is not None:
+                unknown = [k for k in delta_x if k not in self.error_names]
+                if unknown:
+                    raise IvdesignError(f"delta_x: unknown coordinate(s) {', '.join(map(str, unknown))} "
+                                        f"(known: {', '.join(self.error_names)})")
+                merged = {n: (float(lo), float(hi)) for n, lo, hi in zip(self.error_names, *defaults[:2])}
+                for k, v in delta_x.items():
+                    merged[k] = (v, v) if np.ndim(v) == 0 else tuple(v)
+                delta_x = [merged[n] for n in self.error_names]
+            dx = _bounds(delta_x, len(self.error_names), "delta_x", self.error_names)
+        dr = (defaults[2].copy(), defaults[3].copy()) if delta_rho is None else \
+            _bounds(delta_rho, self.n_actuators, "delta_rho")
+        return dx[0], dx[1], dr[0], dr[1]
+
+    def accuracy_soa(self, plo: np.ndarray, phi: np.ndarray, qlo: np.ndarray, qhi: np.ndarray, *, n: int,
+                     bounds: tuple[np.ndarray, ...], design_index: np.ndarray | None = None,
+                     pose_index: np.ndarray | None = None, enclosures: bool = True,
+                     matrices: bool = False) -> Accuracy:
+        """The kernel's entry: boxes in C layout as for evaluate_soa; `bounds` from accuracy_bounds()
+        (four contiguous float64 arrays). Statuses are int8 (n,); enclosures (n, width) views."""
+        if not self.has_accuracy:
+            raise IvdesignError(f"architecture '{self.meta['name']}' has no accuracy requirement")
+        nx, na = len(self.error_names), self.n_actuators
+        paper, cert, reg = (np.empty(n, dtype=np.int8) for _ in range(3))
+        e = [np.empty((nx, n)) for _ in range(2)] if enclosures else [None, None]
+        u = [np.empty((na, n)) for _ in range(2)] if enclosures else [None, None]
+        a = [np.empty((na * nx, n)) for _ in range(2)] if matrices else [None, None]
+        j = [np.empty((nx * na, n)) for _ in range(2)] if matrices else [None, None]
+        dx_lo, dx_hi, dr_lo, dr_hi = (np.ascontiguousarray(b, dtype=np.float64) for b in bounds)
+        d = "double *"
+        self.lib.ivd_accuracy(
+            n, self._ptr(d, plo), self._ptr(d, phi), plo.shape[1] if plo.ndim == 2 else 0,
+            self._ptr(d, qlo), self._ptr(d, qhi), qlo.shape[1] if qlo.ndim == 2 else 0,
+            self._ptr("int64_t *", design_index), self._ptr("int64_t *", pose_index),
+            self._ptr(d, dx_lo), self._ptr(d, dx_hi), self._ptr(d, dr_lo), self._ptr(d, dr_hi),
+            self._ptr("int8_t *", paper), self._ptr("int8_t *", cert), self._ptr("int8_t *", reg),
+            *(self._ptr(d, x) for x in e + u + a + j))
+        empty = np.empty((n, 0))
+        t = (lambda x: x.T if x is not None else empty)
+        mat = (lambda x, r, c: x.T.reshape(n, r, c) if x is not None else None)
+        return Accuracy(paper, cert, reg, t(e[0]), t(e[1]), t(u[0]), t(u[1]),
+                        mat(a[0], na, nx), mat(a[1], na, nx), mat(j[0], nx, na), mat(j[1], nx, na))
+
+    def accuracy(self, design_lo, design_hi, pose_lo, pose_hi, *, delta_x=None, delta_rho=None,
+                 matrices: bool = False) -> Accuracy:
+        """The accuracy tests (paper and certified) and the singularity test over n (design box, pose
+        box) pairs, boxes as rows as for evaluate(). delta_x, delta_rho override the file's default
+        bounds (see accuracy_bounds); `matrices` also returns the enclosures of J^-1 and J."""
+        bounds = self.accuracy_bounds(delta_x, delta_rho)
+        n, (plo, phi, qlo, qhi), di, qi = self._pairs(design_lo, design_hi, pose_lo, pose_hi)
+        return self.accuracy_soa(plo, phi, qlo, qhi, n=n, bounds=bounds, design_index=di, pose_index=qi,
+                                 matrices=matrices)
 
     # -- point evaluation -------------------------------------------------------------------------
     def point(self, design, pose) -> np.ndarray:

@@ -16,6 +16,7 @@ import jinja2
 from . import __version__
 from .architecture import Architecture
 from .constants import c_double
+from .jacobian import AccuracyPlan, accuracy_plan
 from .lowering import Op
 from .schedule import Plan, plan
 
@@ -34,6 +35,7 @@ class Generated:
     plan: Plan
     seconds: float
     source_sha256: str | None = None
+    accuracy: AccuracyPlan | None = None
 
     @property
     def module_file(self) -> str:
@@ -104,9 +106,26 @@ def _environment() -> jinja2.Environment:
     return env
 
 
-def metadata(arch: Architecture, plan_: Plan) -> dict:
-    """What a compiled module says about itself (read back by `CompiledModule.meta`)."""
+def _accuracy_meta(arch: Architecture, acc: AccuracyPlan) -> dict:
+    defaults = arch.accuracy
     return {
+        "actuators": [str(rho) for rho in arch.actuators],
+        "error_coordinates": list(arch.error_coordinates),
+        "inverse_jacobian": "explicit" if acc.explicit else "derived",
+        "rows": acc.n_act,
+        "operations": acc.n_ops,
+        "delta_x": None if defaults is None else [
+            {"name": c, "value": str(v), "lo": b[0], "hi": b[1]}
+            for c, v, b in zip(arch.error_coordinates, defaults.delta_x, defaults.delta_x_bounds)],
+        "delta_rho": None if defaults is None else [
+            {"value": str(v), "lo": b[0], "hi": b[1]} for v, b in zip(defaults.delta_rho, defaults.delta_rho_bounds)],
+    }
+
+
+def metadata(arch: Architecture, plan_: Plan, acc: AccuracyPlan | None = None) -> dict:
+    """What a compiled module says about itself (read back by `CompiledModule.meta`); the key
+    "accuracy" only for modules with an inverse Jacobian."""
+    meta = {
         "name": arch.name,
         "ivdesign": __version__,
         "source_sha256": arch.source_sha256,
@@ -122,6 +141,9 @@ def metadata(arch: Architecture, plan_: Plan) -> dict:
         "operations": plan_.n_ops,
         "form": plan_.selection,
     }
+    if acc is not None:
+        meta["accuracy"] = _accuracy_meta(arch, acc)
+    return meta
 
 
 def _c_string_chunks(text: str, width: int = 96) -> list[str]:
@@ -136,18 +158,19 @@ def generate(arch: Architecture, form: str = "natural") -> Generated:
 
     start = time.perf_counter()
     plan_ = plan(arch, selection(arch, form))
+    acc = accuracy_plan(arch)
     env = _environment()
     point = _PointNames(plan_)
     env.filters.update(pt_statement=point.statement, pt_operand=point.operand)
-    meta = json.dumps(metadata(arch, plan_), sort_keys=True, separators=(",", ":"))
+    meta = json.dumps(metadata(arch, plan_, acc), sort_keys=True, separators=(",", ":"))
     common = {"version": __version__}
     runtime = env.get_template("ivruntime.h.j2").render(
         **common, libm_ulps=LIBM_ULPS, rel=(LIBM_ULPS * 2.0**-52).hex(), abs=(2.0**-1060).hex())
-    api = env.get_template("ivd_api.h.j2").render(**common, cdef=False)
-    cdef = env.get_template("ivd_api.h.j2").render(**common, cdef=True)
+    api = env.get_template("ivd_api.h.j2").render(**common, cdef=False, accuracy=acc is not None)
+    cdef = env.get_template("ivd_api.h.j2").render(**common, cdef=True, accuracy=acc is not None)
     module = env.get_template("module.c.j2").render(
-        **common, name=arch.name, plan=plan_, meta_chunks=_c_string_chunks(meta),
+        **common, name=arch.name, plan=plan_, acc=acc, meta_chunks=_c_string_chunks(meta),
         source_name=(arch.file or "<memory>").replace("\\", "/").rsplit("/", 1)[-1],
         source_sha256=arch.source_sha256 or "-")
     files = {f"{arch.name}.c": module, "ivruntime.h": runtime, "ivd_api.h": api}
-    return Generated(arch.name, files, cdef, plan_, time.perf_counter() - start, arch.source_sha256)
+    return Generated(arch.name, files, cdef, plan_, time.perf_counter() - start, arch.source_sha256, acc)
