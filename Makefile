@@ -25,11 +25,12 @@ demo: $(STAMP)
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
-# Printed figures, not timed tests (the pure-Python reference run takes about 15 minutes).
+# Figures, not timed tests: every benchmark in one JSON file and one Markdown table in results/bench/
+# (about 30 minutes, most of it the pure-Python reference: 14 minutes).
+# `bench_evaluator.py`, `bench_solve.py` and `bench_forms.py` also run on their own and print.
 bench: $(STAMP)
-	$(BIN)/python benchmarks/bench_evaluator.py
-	$(BIN)/python benchmarks/bench_solve.py
-	$(BIN)/python benchmarks/bench_forms.py
+	$(BIN)/python benchmarks/suite.py --out results/bench
+	cat results/bench/suite.md
 
 clean:
 	rm -rf build results .pytest_cache .hypothesis

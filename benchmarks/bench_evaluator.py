@@ -37,43 +37,23 @@ def best_of(fn, repeat: int) -> float:
     return min(times)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--pairs", type=int, default=100_000)
-    ap.add_argument("--repeat", type=int, default=7)
-    ap.add_argument("--seed", type=int, default=1)
-    args = ap.parse_args()
-
+def measure(pairs: int = 100_000, repeat: int = 7, seed: int = 1) -> dict:
+    """The figures, in ns per pair (best of `repeat`)."""
     module = compile_architecture(load_architecture("active_wrist"))
-    rng = np.random.default_rng(args.seed)
-    n = args.pairs
+    rng = np.random.default_rng(seed)
+    n = pairs
     plo, phi, qlo, qhi = (np.ascontiguousarray(a.T) for a in random_pairs(module, n, rng))
     pmid, qmid = np.ascontiguousarray((plo + phi) / 2), np.ascontiguousarray((qlo + qhi) / 2)
     g = np.empty((module.n_constraints, n))
 
-    interval_full = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n), args.repeat)
+    interval_full = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n), repeat)
     reuse = module.evaluate_soa(plo, phi, qlo, qhi, n=n)
-    interval_reuse = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n, out=reuse), args.repeat)
+    interval_reuse = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n, out=reuse), repeat)
     interval_cls = best_of(lambda: module.evaluate_soa(plo, phi, qlo, qhi, n=n, enclosures=False,
-                                                       status=False), args.repeat)
-    point = best_of(lambda: module.point_soa(pmid, qmid, g, n=n), args.repeat)
+                                                       status=False), repeat)
+    point = best_of(lambda: module.point_soa(pmid, qmid, g, n=n), repeat)
     ev = module.evaluate_soa(plo, phi, qlo, qhi, n=n)
     share = {k: float(np.mean(ev.pair == v)) for k, v in (("violated", -1), ("undecided", 0), ("satisfied", 1))}
-
-    ns = lambda s: s / n * 1e9  # noqa: E731
-    print(f"active wrist: {module.n_constraints} constraints, {module.meta['operations']} operations, "
-          f"{n} random box pairs, best of {args.repeat}, seed {args.seed}")
-    print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
-    print(f"  interval, enclosures + status : {ns(interval_full):8.1f} ns/pair  "
-          f"({n / interval_full / 1e6:.2f} M pairs/s)")
-    print(f"  interval, enclosures, reused  : {ns(interval_reuse):8.1f} ns/pair  "
-          f"({n / interval_reuse / 1e6:.2f} M pairs/s; output arrays reused, as the kernel does)")
-    print(f"  interval, classification only : {ns(interval_cls):8.1f} ns/pair  "
-          f"({n / interval_cls / 1e6:.2f} M pairs/s)")
-    print(f"  point (double, same program)  : {ns(point):8.1f} ns/pair")
-    print(f"  ratio interval / point        : {interval_cls / point:8.2f} (classification only), "
-          f"{interval_reuse / point:.2f} (enclosures, reused arrays), {interval_full / point:.2f} (new arrays)")
-    print("  pairs: " + ", ".join(f"{k} {v:.1%}" for k, v in share.items()))
 
     # The design part (operations on design parameters alone) is computed once per run of consecutive
     # pairs sharing a design box, the pose part once per pose box when precomputed (the kernel's case).
@@ -85,12 +65,44 @@ def main() -> None:
     q8lo, q8hi = np.ascontiguousarray(qlo[:, :per]), np.ascontiguousarray(qhi[:, :per])
     part = module.pose_part(q8lo, q8hi)
     shared = best_of(lambda: module.evaluate_soa(dlo, dhi, q8lo, q8hi, n=nd * per, design_index=di, pose_index=qi,
-                                                 enclosures=False, status=False), args.repeat)
+                                                 enclosures=False, status=False), repeat)
     both = best_of(lambda: module.evaluate_soa(dlo, dhi, q8lo, q8hi, n=nd * per, design_index=di, pose_index=qi,
-                                               enclosures=False, status=False, pose_part=part), args.repeat)
-    print(f"  {per} pose boxes per design box, classification: {ns(shared):.1f} ns/pair "
-          f"(design part once per box), {ns(both):.1f} ns/pair (and pose part precomputed), "
-          f"vs {ns(interval_cls):.1f} ns/pair with every pair its own boxes")
+                                               enclosures=False, status=False, pose_part=part), repeat)
+    ns = lambda s: s / n * 1e9  # noqa: E731
+    return {
+        "constraints": module.n_constraints, "operations": module.meta["operations"], "pairs": n,
+        "repeat": repeat, "seed": seed,
+        "interval_classification_ns": ns(interval_cls), "interval_enclosures_reused_ns": ns(interval_reuse),
+        "interval_enclosures_new_arrays_ns": ns(interval_full), "point_ns": ns(point),
+        "interval_pairs_per_second": n / interval_cls, "ratio_interval_point": interval_cls / point,
+        "ratio_enclosures_point": interval_reuse / point,
+        "eight_poses_per_box_ns": ns(shared), "eight_poses_per_box_pose_part_ns": ns(both),
+        "pair_shares": share,
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--pairs", type=int, default=100_000)
+    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--seed", type=int, default=1)
+    args = ap.parse_args()
+    f = measure(args.pairs, args.repeat, args.seed)
+    print(f"active wrist: {f['constraints']} constraints, {f['operations']} operations, "
+          f"{f['pairs']} random box pairs, best of {f['repeat']}, seed {f['seed']}")
+    print(f"machine: {platform.processor() or platform.machine()}, Python {platform.python_version()}")
+    print(f"  interval, enclosures + status : {f['interval_enclosures_new_arrays_ns']:8.1f} ns/pair")
+    print(f"  interval, enclosures, reused  : {f['interval_enclosures_reused_ns']:8.1f} ns/pair "
+          "(output arrays reused, as the kernel does)")
+    print(f"  interval, classification only : {f['interval_classification_ns']:8.1f} ns/pair  "
+          f"({f['interval_pairs_per_second'] / 1e6:.2f} M pairs/s)")
+    print(f"  point (double, same program)  : {f['point_ns']:8.1f} ns/pair")
+    print(f"  ratio interval / point        : {f['ratio_interval_point']:8.2f} (classification only), "
+          f"{f['ratio_enclosures_point']:.2f} (enclosures, reused arrays)")
+    print("  pairs: " + ", ".join(f"{k} {v:.1%}" for k, v in f["pair_shares"].items()))
+    print(f"  8 pose boxes per design box, classification: {f['eight_poses_per_box_ns']:.1f} ns/pair "
+          f"(design part once per box), {f['eight_poses_per_box_pose_part_ns']:.1f} ns/pair (and pose part "
+          "precomputed)")
 
 
 if __name__ == "__main__":
