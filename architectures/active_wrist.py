@@ -114,6 +114,12 @@ _common = dict(
     constraints=constraints,
     checkpoints=checkpoints,
     actuators=rho,
+    # `ivdesign solve --require workspace,accuracy`: accuracy and singularity are built in (actuators=)
+    requirements={
+        "workspace": list(constraints),
+        "strokes": [n for n in constraints if n.startswith("rho")],
+        "assembly": [n for n in constraints if n.endswith("_assembly")],
+    },
 )
 
 architecture = Architecture(

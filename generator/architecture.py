@@ -95,7 +95,7 @@ class Architecture:
     def __init__(self, *, name: str, design: Mapping, epsilon: Mapping, pose: Mapping,
                  constraints: Mapping, checkpoints=None, forms: Mapping | None = None,
                  description: str = "", actuators=None, error_coordinates=None,
-                 inverse_jacobian=None, accuracy: Mapping | None = None):
+                 inverse_jacobian=None, accuracy: Mapping | None = None, requirements: Mapping | None = None):
         self.name = _check_name(name)
         self.description = str(description)
         self.design = _parameters(design, _KIND_DESIGN)
@@ -112,6 +112,7 @@ class Architecture:
         self._inverse_jacobian = _inverse_jacobian(self.actuators, self.error_symbols,
                                                    self.explicit_inverse_jacobian)
         self.accuracy = _accuracy(accuracy, self._inverse_jacobian, self.error_coordinates)
+        self.requirements = _requirements(requirements, self.constraints)
         # Set by the loader: where the architecture came from.
         self.file: str | None = None
         self.source_sha256: str | None = None
@@ -386,6 +387,36 @@ def _checkpoints(checkpoints: Any, pose: list[Parameter]) -> list[Checkpoint]:
             lo.append(a)
             hi.append(b)
         out.append(Checkpoint(str(label), tuple(exact), tuple(lo), tuple(hi)))
+    return out
+
+
+# -- requirements: named groups of constraints ------------------------------------------------------
+RESERVED_REQUIREMENTS = ("accuracy", "singularity")
+
+
+def _requirements(requirements: Any, constraints: list[Constraint]) -> dict[str, list[str]] | None:
+    """{name: [constraint names]}: the groups `ivdesign solve --require` chooses from (besides the
+    built-in accuracy and singularity requirements). None when the file names none: then every
+    constraint is the requirement "workspace"."""
+    if requirements is None:
+        return None
+    if not isinstance(requirements, Mapping) or not requirements:
+        raise ArchitectureError("must be a non-empty dict {name: [constraint names]}", item="requirements")
+    known = [c.name for c in constraints]
+    out: dict[str, list[str]] = {}
+    for name, members in requirements.items():
+        item = f"requirement {name!r}"
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ArchitectureError("a requirement's name must be an identifier (letters, digits, _)", item=item)
+        if name in RESERVED_REQUIREMENTS:
+            raise ArchitectureError(f"'{name}' is built in (from actuators= or inverse_jacobian=); choose "
+                                    "another name", item=item)
+        if isinstance(members, str) or not isinstance(members, (list, tuple)) or not members:
+            raise ArchitectureError("must be a non-empty list of constraint names", item=item)
+        for m in members:
+            if m not in known:
+                raise ArchitectureError(f"names no constraint {m!r} (constraints: {', '.join(known)})", item=item)
+        out[name] = list(dict.fromkeys(members))
     return out
 
 

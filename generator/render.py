@@ -143,6 +143,8 @@ def metadata(arch: Architecture, plan_: Plan, acc: AccuracyPlan | None = None) -
     }
     if acc is not None:
         meta["accuracy"] = _accuracy_meta(arch, acc)
+    if arch.requirements is not None:
+        meta["requirements"] = arch.requirements
     return meta
 
 

@@ -201,10 +201,40 @@ def _solve_module(args: argparse.Namespace):
     return path, module, f"code generated and module {how} ({time.perf_counter() - start:.1f} s)"
 
 
+def _parse_delta_x(text):
+    if text is None:
+        return None
+    out = {}
+    for part in text.split(","):
+        name, eq, value = part.partition("=")
+        if not eq:
+            raise UsageError(f"--delta-x wants NAME=VALUE,..., not {part!r}")
+        out[name.strip()] = _number(value, f"--delta-x {name.strip()}")
+    return out
+
+
+def _parse_delta_rho(text):
+    if text is None:
+        return None
+    values = [_number(v, "--delta-rho") for v in text.split(",")]
+    return values[0] if len(values) == 1 else values
+
+
+def _number(text: str, what: str) -> float:
+    try:
+        v = float(text)
+    except ValueError:
+        raise UsageError(f"{what}: {text!r} is not a number") from None
+    if not (v > 0 and v < float("inf")):
+        raise UsageError(f"{what}: must be a positive number, not {text}")
+    return v
+
+
 def cmd_solve(args: argparse.Namespace) -> int:
     from kernel.poses import PoseSet
     from kernel.progress import Progress
-    from kernel.session import Options, solve, write_results
+    from kernel.session import Options, write_results
+    from kernel.vpb import solve_valid
 
     start = time.perf_counter()
     path, module, how = _solve_module(args)
@@ -221,6 +251,8 @@ def cmd_solve(args: argparse.Namespace) -> int:
                       jobs=args.jobs if args.jobs is not None else (
                           (os.cpu_count() or 2) if args.dask == "local" else 1),
                       scheduler="local" if args.dask == "local" else args.scheduler,
+                      require=args.require, accuracy_test=args.accuracy_test,
+                      delta_x=_parse_delta_x(args.delta_x), delta_rho=_parse_delta_rho(args.delta_rho),
                       max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
                       resume=Path(args.resume) if args.resume else None,
                       refine=Path(args.refine) if args.refine else None,
@@ -228,7 +260,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
     if args.resume:
         out = Path(args.out) if args.out else out  # same default name
     with Progress(enabled=not args.quiet) as bar:
-        outcome = solve(module, options, progress=bar.update)
+        outcome = solve_valid(module, options, args.vpb, progress=bar.update)
     written = write_results(outcome, out)
     m = outcome.meta
     if not args.quiet:
@@ -238,6 +270,14 @@ def cmd_solve(args: argparse.Namespace) -> int:
         print(f"  module               {how}")
         if m["engine"] != "serial":
             print(f"  ran on               {m['engine']}")
+        print(f"  requirements         {', '.join(m['requirements'])}"
+              + (f" (valid boxes, {m['vpb']} way)" if len(m["requirements"]) > 1 else "")
+              + (f"; accuracy test: {m['accuracy_test']}" if m.get("accuracy_test") else ""))
+        for run in m.get("runs", []):
+            v = run["volumes"]
+            print(f"    {run['requirement']:18s} on {run['poses']}: {run['boxes_tested']:,} boxes tested, feasible "
+                  f"{v['feasible'] / total:.1%}, neglected {v['neglected'] / total:.1%}, infeasible "
+                  f"{v['infeasible'] / total:.1%} ({run['seconds']:.2f} s)")
         st = m["stats"]
         print(f"  design boxes tested  {st['boxes_tested']:,} ({st['pair_evaluations']:,} box-pair evaluations)")
         for c in ("feasible", "neglected", "infeasible", "pending"):
@@ -346,6 +386,21 @@ def build_parser() -> argparse.ArgumentParser:
                         "network); its workers need ivdesign installed")
     p.add_argument("--dask", choices=["local"], default=None,
                    help="'local': start a Dask cluster of local worker processes for this run")
+    p.add_argument("--require", metavar="LIST", default=None,
+                   help="the requirements to meet, comma-separated: constraint groups of the architecture "
+                        "file (e.g. workspace) and, for files with actuators=, accuracy and singularity; "
+                        "NAME@points checks one at the check points only (default: every constraint)")
+    p.add_argument("--vpb", choices=["simultaneous", "sequential", "intersection"], default="simultaneous",
+                   help="how several requirements are combined into valid boxes (section 6 of the paper): "
+                        "all in one run (default), each run on the feasible boxes of the previous one, or "
+                        "each on its own and the results intersected")
+    p.add_argument("--accuracy-test", choices=["certified", "paper"], default="certified",
+                   help="certified (default): proves the pose error bound through an enclosure of J; "
+                        "paper: the paper's F_a (a necessary condition only)")
+    p.add_argument("--delta-x", metavar="NAME=V,...", default=None,
+                   help="pose error bounds per error coordinate (mm, rad), overriding the file's")
+    p.add_argument("--delta-rho", metavar="V", default=None,
+                   help="actuator sensor error bound (one number, or V1,V2,... per actuator)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="stop after S seconds, saving the pending work")
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",

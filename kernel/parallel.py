@@ -26,7 +26,7 @@ from generator.recipe import Recipe, obtain, recipe_of
 
 from .paving import CLASSIFIED
 from .poses import Pieces, PoseSet
-from .solver import Features, Problem, Solver, Stats, Work
+from .solver import Features, Problem, Solver, Stats, Work  # noqa: F401 (Problem: in Setup)
 
 SLICE_SECONDS = 3.0     # a worker returns to the queue after this long
 TASKS_PER_JOB = 8       # the frontier is handed out in this many tasks per process
@@ -70,25 +70,25 @@ _contexts_lock = threading.Lock()
 
 @dataclass(frozen=True)
 class Setup:
-    """What a worker needs besides the task: how to obtain the module, and the problem's settings."""
+    """What a worker needs besides the task: how to obtain the module, and the problem (requirements,
+    epsilon) and settings of the run."""
 
     recipe: Recipe
     kind: str
     varpi: float | None
-    epsilon: tuple
+    problem: Problem
     features: Features
     batch_pairs: int
 
 
 def _context_for(setup: Setup) -> dict:
+    key = (setup.recipe.key, setup.kind, setup.varpi)
     with _contexts_lock:
-        ctx = _contexts.get(setup)
+        ctx = _contexts.get(key)
         if ctx is None:
             module = obtain(setup.recipe)
-            problem = Problem.from_module(module)
-            problem.epsilon = np.asarray(setup.epsilon)
-            ctx = dict(module=module, problem=problem, poses=PoseSet(setup.kind, module.meta, setup.varpi))
-            _contexts[setup] = ctx
+            ctx = dict(module=module, poses=PoseSet(setup.kind, module.meta, setup.varpi))
+            _contexts[key] = ctx
         return ctx
 
 
@@ -103,7 +103,7 @@ def _init_process(setup: Setup) -> None:
 
 def _solve_slice(setup: Setup, task: Task, seconds: float):
     ctx = _context_for(setup)
-    solver = Solver(ctx["module"], ctx["problem"], ctx["poses"], batch_pairs=setup.batch_pairs,
+    solver = Solver(ctx["module"], setup.problem, ctx["poses"], batch_pairs=setup.batch_pairs,
                     features=setup.features)
     solver.stack.append(adopt(solver, task))
     deadline = time.perf_counter() + seconds
@@ -177,7 +177,7 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
     start = time.perf_counter()
     setup = Setup(recipe_of(solver.module), solver.poses.kind,
                   solver.poses.varpi_fraction if solver.poses.kind != "points" else None,
-                  tuple(float(e) for e in solver.problem.epsilon), solver.features, solver.batch_pairs)
+                  solver.problem, solver.features, solver.batch_pairs)
     engine.start(setup)
     n_tasks = TASKS_PER_JOB * engine.slots
     while solver.stack and sum(w.n_boxes for w in solver.stack) < BOXES_PER_TASK * n_tasks:

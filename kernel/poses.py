@@ -118,6 +118,14 @@ class PoseSet:
         hi = np.concatenate([np.ones(n), at])[None, :]
         return Pieces(lo, hi, np.concatenate([np.arange(n), first]).astype(np.int64))
 
+    def initial_points(self) -> np.ndarray:
+        """Which of initial()'s pieces are check points (where @points requirements apply)."""
+        n_points = self.points_lo.shape[0]
+        if self.kind == "points":
+            return np.ones(n_points, dtype=bool)
+        others = 1 if self.kind == "box" else self.segments.shape[0]
+        return np.concatenate([np.zeros(others, dtype=bool), np.ones(n_points, dtype=bool)])
+
     def pose_boxes(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
         """Pose boxes (n_pose, n), C-contiguous, containing every pose of each piece."""
         if self.kind == "box":

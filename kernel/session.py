@@ -46,6 +46,12 @@ class Options:
     batch_pairs: int | None = None
     jobs: int = 1
     scheduler: str | None = None  # a Dask scheduler's address, or "local" for a local Dask cluster
+    require: str | None = None    # requirements (kernel/requirements.py); None: every constraint
+    accuracy_test: str = "certified"
+    delta_x: object = None        # overrides of the architecture's accuracy bounds
+    delta_rho: object = None
+    start: tuple | None = None    # (lo, hi) (n, n_design): start from these boxes instead of the APB
+    carried: dict | None = None   # {category: (lo, hi)} classified before `start` (they complete the APB)
 
     def check(self) -> None:
         if self.poses not in POSE_SETS:
@@ -113,7 +119,7 @@ def _work_arrays(solver: Solver) -> dict[str, np.ndarray]:
     else:
         n = solver.module.n_design
         work = Work(np.empty((n, 0)), np.empty((n, 0)), np.empty(0, bool), np.empty(0, np.int64),
-                    np.empty(0, np.int64), np.empty((solver.problem.words, 0), np.uint64))
+                    np.empty(0, np.int64), np.empty((solver.problem.mask_words, 0), np.uint64))
         sizes = np.empty(0, dtype=np.int64)
     arrays = {"work_lo": work.lo, "work_hi": work.hi, "work_fresh": work.fresh, "work_owner": work.owner,
               "work_piece": work.piece, "work_mask": work.mask, "work_blocks": sizes}
@@ -156,6 +162,12 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
         "numpy": np.__version__,
         "jobs": options.jobs,
         "engine": engine_name(options),
+        "requirements": list(problem.requirements),
+        "require": options.require,
+        "accuracy_test": options.accuracy_test if problem.tests else None,
+        "delta_x": options.delta_x,
+        "delta_rho": options.delta_rho,
+        "accuracy_bounds": None if problem.accuracy_bounds is None else [b.tolist() for b in problem.accuracy_bounds],
     }
 
 
@@ -181,8 +193,10 @@ def engine_name(options: Options) -> str:
 
 
 def _check_same_problem(found: dict, expected: dict, path: Path, what: str) -> None:
-    for key, label in (("source_sha256", "architecture source"), ("constraints", "constraints")):
-        if found.get(key) != expected.get(key):
+    for key, label in (("source_sha256", "architecture source"), ("constraints", "constraints"),
+                       ("requirements", "set of requirements")):
+        default = ["all constraints"] if key == "requirements" else None  # files from before requirements
+        if found.get(key, default) != expected.get(key):
             raise SolveError(f"{path}: this {what} was made for another {label} "
                              f"(architecture {found.get('architecture')!r}); it cannot be used here")
 
@@ -198,7 +212,11 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         options.poses = saved["poses"]["kind"]
         options.eps_scale = saved["eps_scale"]
         options.varpi = saved["poses"]["varpi_fraction"] if options.poses != "points" else None
-    problem = Problem.from_module(module, options.eps_scale)
+        options.require = saved.get("require")
+        options.accuracy_test = saved.get("accuracy_test") or "certified"
+        options.delta_x, options.delta_rho = saved.get("delta_x"), saved.get("delta_rho")
+    problem = Problem.from_module(module, options.eps_scale, options.require, options.poses, options.accuracy_test,
+                                  options.delta_x, options.delta_rho)
     poses = PoseSet(options.poses, module.meta, options.varpi)
     solver = Solver(module, problem, poses, **({"batch_pairs": options.batch_pairs} if options.batch_pairs else {}),
                     features=options.features)
@@ -233,6 +251,12 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         for c in ("feasible", "infeasible"):
             solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"])
         solver.start(np.ascontiguousarray(arrays["neglected_lo"].T), np.ascontiguousarray(arrays["neglected_hi"].T))
+    elif options.start is not None:
+        for c, (lo, hi) in (options.carried or {}).items():
+            solver.paving.add_rows(c, lo, hi)
+        lo, hi = options.start
+        if len(lo):
+            solver.start(np.ascontiguousarray(np.asarray(lo).T), np.ascontiguousarray(np.asarray(hi).T))
     else:
         solver.start(problem.design_lo[:, None], problem.design_hi[:, None])
     checkpoint_path = options.checkpoint

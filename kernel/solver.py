@@ -130,6 +130,7 @@ class Stats:
     design_bisections: int = 0
     pose_bisections: int = 0
     counterexamples: int = 0     # design boxes bisected early by the counterexample test
+    test_evaluations: int = 0    # pairs evaluated by the built-in accuracy or singularity test
     seconds: float = 0.0
 
     def as_dict(self) -> dict:
@@ -138,35 +139,61 @@ class Stats:
 
 @dataclass
 class Problem:
-    """What the solver needs from a compiled module's metadata."""
+    """What the solver needs from a compiled module's metadata, and the requirements chosen."""
 
     design_lo: np.ndarray
     design_hi: np.ndarray
     epsilon: np.ndarray
-    words: int
-    design_bits: np.ndarray      # (words,) uint64 masks of the constraints of each kind
-    pose_bits: np.ndarray
-    mixed_bits: np.ndarray
+    words: int                   # the constraints' mask words (what the compiled module reads)
+    design_bits: np.ndarray      # (mask_words,) uint64 masks: required design-only constraints,
+    pose_bits: np.ndarray        # (words,) every pose-only constraint (the workspace shape),
+    mixed_bits: np.ndarray       # (mask_words,) required constraints and tests on every pose piece,
+    point_bits: np.ndarray       # (mask_words,) and on the check-point pieces (adds the @points ones)
     multi_pose: np.ndarray       # (n_constraints, n_pose) the pose parameter occurs more than once in g
+    tests: tuple = ()            # built-in tests in play ("accuracy", "singularity"): one more mask word
+    accuracy_test: str = "certified"
+    accuracy_bounds: tuple | None = None   # (dx_lo, dx_hi, drho_lo, drho_hi)
+    requirements: tuple = ()     # labels, for meta
+
+    @property
+    def mask_words(self) -> int:
+        return self.words + (1 if self.tests else 0)
 
     @staticmethod
-    def from_module(module, eps_scale: float = 1.0) -> "Problem":
+    def from_module(module, eps_scale: float = 1.0, require: str | None = None, run_poses: str = "box",
+                    accuracy_test: str = "certified", delta_x=None, delta_rho=None) -> "Problem":
+        from . import requirements as rq
+
         meta = module.meta
         if not (eps_scale > 0 and math.isfinite(eps_scale)):
             raise SolveError(f"--eps-scale must be a positive number, not {eps_scale}")
+        if accuracy_test not in rq.ACCURACY_TESTS:
+            raise SolveError(f"--accuracy-test: {accuracy_test!r} (choose from {', '.join(rq.ACCURACY_TESTS)})")
         words = module.words
-        bits = {kind: np.zeros(words, dtype=np.uint64) for kind in ("design", "pose", "mixed")}
+        reqs = rq.parse(require, meta, run_poses)
+        mk = rq.masks(reqs, meta, words)
+        extra = 1 if mk.tests else 0
+        pose_bits = np.zeros(words, dtype=np.uint64)
         for j, c in enumerate(meta["constraints"]):
-            bits[c["kind"]][j // 64] |= np.uint64(1) << np.uint64(j % 64)
+            if c["kind"] == "pose":
+                pose_bits[j // 64] |= np.uint64(1) << np.uint64(j % 64)
         pose_names = [p["name"] for p in meta["pose"]]
         multi = np.array([[c.get("occurrences", {}).get(q, 2) > 1 for q in pose_names]
                           for c in meta["constraints"]], dtype=bool).reshape(len(meta["constraints"]), len(pose_names))
+        bounds = None
+        if mk.tests:
+            try:
+                bounds = module.accuracy_bounds(delta_x, delta_rho)
+            except Exception as exc:  # the module's own message names the bad value
+                raise SolveError(f"accuracy bounds: {exc}") from None
         return Problem(
             design_lo=np.array([p["lo"] for p in meta["design"]]),
             design_hi=np.array([p["hi"] for p in meta["design"]]),
             epsilon=np.array([p["epsilon"] for p in meta["design"]]) * eps_scale,
-            words=words, design_bits=bits["design"], pose_bits=bits["pose"], mixed_bits=bits["mixed"],
-            multi_pose=multi)
+            words=words, design_bits=mk.design[:words + extra], pose_bits=pose_bits,
+            mixed_bits=mk.pair_any[:words + extra], point_bits=mk.pair_point[:words + extra],
+            multi_pose=multi, tests=mk.tests, accuracy_test=accuracy_test, accuracy_bounds=bounds,
+            requirements=tuple(rq.describe(reqs)))
 
 
 class Solver:
@@ -187,7 +214,6 @@ class Solver:
         self.workspace_lo = np.ascontiguousarray(poses.q_lo[:, None])
         self.workspace_hi = np.ascontiguousarray(poses.q_hi[:, None])
         self.has_design = bool(problem.design_bits.any())
-        self.pair_bits = problem.mixed_bits
         # with derivative-based forms the module says in which pose parameters a pair is monotone
         form = module.meta.get("form", "natural")
         self.use_monotone = poses.kind == "box" and any(d in form for d in ("monotone", "best"))
@@ -207,9 +233,13 @@ class Solver:
     def _fresh_work(self, lo: np.ndarray, hi: np.ndarray) -> Work:
         """Design boxes with every piece of the pose set and every constraint undecided."""
         if not hasattr(self, "_base"):
-            self._base, _ = self._add_pieces(self.poses.initial())
+            self._base, self._base_kept = self._add_pieces(self.poses.initial())
         m, k = lo.shape[1], len(self._base)
-        mask = np.repeat(self.pair_bits[:, None], m * k, axis=1)
+        if not hasattr(self, "_base_mask"):  # requirements restricted to the check points (@points)
+            points = self.poses.initial_points()[np.asarray(self._base_kept)]
+            self._base_mask = np.where(points[None, :], self.problem.point_bits[:, None],
+                                       self.problem.mixed_bits[:, None])
+        mask = np.tile(self._base_mask, m)
         return Work(lo, hi, np.ones(m, dtype=bool), np.repeat(np.arange(m, dtype=np.int64), k),
                     np.tile(self._base, m), mask)
 
@@ -224,13 +254,38 @@ class Solver:
 
     # -- evaluations ------------------------------------------------------------------------------
     def _eval(self, plo, phi, qlo, qhi, n, design_index, pose_index, mask, pose_part=None, monotone=None):
+        """(class, undecided bits (mask words, n)[, monotone bits]) of n pairs: the constraints in the
+        compiled module's evaluation, the built-in tests (an extra mask word) in its accuracy entry."""
+        w = self.problem.words
+        cmask = np.ascontiguousarray(mask[:w])
         ev = self.module.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=design_index,
-                                      pose_index=pose_index, mask=np.ascontiguousarray(mask),
+                                      pose_index=pose_index, mask=cmask,
                                       enclosures=False, status=False, pose_part=pose_part,
                                       monotone=bool(monotone))
+        cls, und = ev.pair, ev.undecided.T
+        mono = ev.monotone
+        if mask.shape[0] > w:  # the built-in tests
+            cls, und = cls.copy(), np.concatenate([und, np.zeros((1, n), dtype=np.uint64)])
+            for test, bit in (("accuracy", 0), ("singularity", 1)):
+                b = np.uint64(1) << np.uint64(bit)
+                sel = np.flatnonzero(mask[w] & b)
+                if len(sel) == 0:
+                    continue
+                acc = self.module.accuracy_soa(plo, phi, qlo, qhi, n=len(sel), bounds=self.problem.accuracy_bounds,
+                                               design_index=np.ascontiguousarray(design_index[sel]),
+                                               pose_index=np.ascontiguousarray(pose_index[sel]),
+                                               enclosures=False)
+                st = acc.regular if test == "singularity" else (
+                    acc.certified if self.problem.accuracy_test == "certified" else acc.paper)
+                self.stats.test_evaluations += len(sel)
+                c = cls[sel]
+                cls[sel] = np.where((c == -1) | (st == -1), -1, np.where((c == 1) & (st == 1), 1, 0))
+                und[w, sel[st == 0]] |= b
+            if mono is not None:  # a pose parameter is not dropped while a test is undecided on the pair
+                mono = np.where(und[w] != 0, np.uint64(0), mono)
         if monotone is not None:
-            return ev.pair, ev.undecided.T, ev.monotone
-        return ev.pair, ev.undecided.T
+            return cls, und, mono
+        return cls, und
 
     def _add_pieces(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
         """Classify new pieces against the workspace shape (pose-only constraints) and store those not
