@@ -13,7 +13,9 @@ Each measurement runs in a fresh process of its own (`suite.py --one NAME ...`) 
 - jobs: the whole-box run on 1 and 2 processes and on a local Dask cluster of 2 workers (speed-up, and
   the same volumes);
 - profile: the share of the wall time spent inside the compiled module's calls;
-- forms: the solve per enclosure form on the check points (bench_forms.py has the overestimation table).
+- forms: the solve per enclosure form on the check points (bench_forms.py has the overestimation table);
+- requirements: the workspace on the segments plus accuracy at the check points, both accuracy tests,
+  the three ways to valid boxes (bench_requirements.py).
 
     python benchmarks/suite.py [--out results/bench] [--quick]
 
@@ -100,6 +102,12 @@ def one_reference(eps_scale: float, varpi: float) -> dict:
             "time_ratio": ref["seconds"] / ours.seconds}
 
 
+def one_requirements(eps_scale: float) -> dict:
+    import bench_requirements
+
+    return bench_requirements.measure(eps_scale)
+
+
 def one_profile(poses: str) -> dict:
     """Wall time of a solve, and the time spent inside calls into the compiled module (its `ivd_`
     entry points, timed around each call: a few hundred calls per run, so the timer costs nothing)."""
@@ -142,7 +150,7 @@ def run_one(argv: list[str]) -> None:
     kind, *rest = argv
     kw = json.loads(rest[0]) if rest else {}
     fn = {"solve": one_solve, "evaluator": one_evaluator, "reference": one_reference,
-          "profile": one_profile}[kind]
+          "profile": one_profile, "requirements": one_requirements}[kind]
     result = fn(**kw)
     print(json.dumps(result | _peak_mb()))
 
@@ -241,6 +249,9 @@ def suite(quick: bool) -> dict:
     out["forms"] = {f: measure("solve", poses="points", eps_scale=paper_scale, form=f)
                     for f in ("natural", "rationalized", "best", "rationalized+best")}
 
+    print("requirements and valid boxes", flush=True)
+    out["requirements"] = measure("requirements", eps_scale=paper_scale)
+
     print("pure-Python reference", flush=True)
     out["reference"] = measure("reference", eps_scale=6.0 if quick else 3.0, varpi=0.25)
     return out
@@ -309,6 +320,22 @@ def markdown(res: dict) -> str:
             lines.append(f"| {p} | {r['wall_seconds']:.2f} | {r['module_seconds']:.2f} | {_pct(r['python_share'])} |")
     lines += ["", "## Forms (check points)", "", SOLVE_HEAD]
     lines += [_solve_row(f, r) for f, r in res["forms"].items()]
+    req = res.get("requirements", {})
+    lines += ["", f"## Valid boxes: --require {req.get('require', '?')} on the check segments", ""]
+    if "error" in req or not req:
+        lines += [f"failed: {req.get('error', 'not run')}"]
+    else:
+        lines += ["| accuracy test / way | seconds | design boxes tested | valid | neglected | infeasible |",
+                  "|---|---|---|---|---|---|"]
+        for name, r in req["runs"].items():
+            sh = r["shares"]
+            lines.append(f"| {name} | {r['seconds']:.2f} | {r['boxes_tested']:,} | {_pct(sh['feasible'])} | "
+                         f"{_pct(sh['neglected'])} | {_pct(sh['infeasible'])} |")
+            for run in r["requirement_runs"]:
+                t = run["shares"]
+                lines.append(f"| &nbsp;&nbsp;{run['requirement']} alone or in turn | {run['seconds']:.2f} | "
+                             f"{run['boxes_tested']:,} | {_pct(t['feasible'])} | {_pct(t['neglected'])} | "
+                             f"{_pct(t['infeasible'])} |")
     ref = res["reference"]
     lines += ["", "## Pure-Python reference (mpmath intervals, the paper's loops), check segments", ""]
     if "error" in ref:
