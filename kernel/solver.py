@@ -372,16 +372,16 @@ class Solver:
             blocking = (cls == 0) & ~splittable
             first = np.full(m, k)
             np.minimum.at(first, w.owner[blocking], np.flatnonzero(blocking))
-            violated &= np.arange(k) < first[w.owner]
+            violated &= np.arange(k) < first.take(w.owner)
         infeasible[w.owner[violated]] = True
         border_violated = (cls == -1) & ~inside  # proves nothing: keep every constraint undecided
-        undecided = ((cls == 0) | border_violated) & ~infeasible[w.owner]
+        undecided = ((cls == 0) | border_violated) & ~infeasible.take(w.owner)
         new_mask = np.where(border_violated[None, :], w.mask, und)
         must_bisect[w.owner[undecided & ~splittable]] = True
-        to_split = undecided & splittable & ~must_bisect[w.owner]
+        to_split = undecided & splittable & ~must_bisect.take(w.owner)
         if to_split.any() and self.features.counterexamples:
-            self._counterexamples(w, to_split & inside & w.fresh[w.owner], new_mask, must_bisect)
-            to_split &= ~must_bisect[w.owner]
+            self._counterexamples(w, to_split & inside & w.fresh.take(w.owner), new_mask, must_bisect)
+            to_split &= ~must_bisect.take(w.owner)
         to_keep = undecided & ~to_split
         # Pose bisection: both halves of each piece, with the constraints still undecided on it.
         split_idx = np.flatnonzero(to_split)
@@ -415,7 +415,7 @@ class Solver:
         if remaining.any():
             out.append(rest.boxes(np.flatnonzero(remaining)))
         if bisect.any():
-            out.append(self._bisect(rest.boxes(np.flatnonzero(bisect))))
+            out.append(self._bisect(rest, np.flatnonzero(bisect)))
         return out
 
     def _pose_axes(self, w: Work, monotone: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -432,6 +432,11 @@ class Solver:
         if self.poses.n_params == 0 or k == 0:
             return np.zeros(k, dtype=np.int64), np.zeros(k, dtype=bool)
         t = self.table
+        design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
+        if self.poses.n_params == 1 and monotone is None:  # segments: one parameter, nothing to choose
+            width = t.hi[0].take(w.piece) - t.lo[0].take(w.piece)
+            coarse = width / self.poses.range[0] > POSE_TO_DESIGN * design.take(w.owner)
+            return np.zeros(k, dtype=np.int64), (width > self.poses.varpi[0]) & coarse
         lo, hi = np.take(t.lo, w.piece, axis=1), np.take(t.hi, w.piece, axis=1)
         prefer = None
         if self.poses.kind == "box":
@@ -452,8 +457,7 @@ class Solver:
         wide = width > self.poses.varpi[axis]
         if allowed is not None:
             wide &= allowed[axis, np.arange(k)]
-        design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
-        coarse = width / self.poses.range[axis] > POSE_TO_DESIGN * design[w.owner]
+        coarse = width / self.poses.range[axis] > POSE_TO_DESIGN * design.take(w.owner)
         return axis, wide & coarse
 
     def _counterexamples(self, w: Work, candidates: np.ndarray, mask: np.ndarray,
@@ -472,31 +476,36 @@ class Solver:
         self.stats.counterexamples += len(hit)
         must_bisect[hit] = True
 
-    def _bisect(self, w: Work) -> Work:
-        """Both halves of every box of w, cut at the middle of the widest parameter relative to epsilon;
-        each half inherits its parent's pairs."""
-        m = w.n_boxes
+    def _bisect(self, w: Work, keep: np.ndarray) -> Work:
+        """Both halves of the boxes `keep` of w, cut at the middle of the widest parameter relative to
+        epsilon; each half inherits its parent's pairs (gathered once, straight from w)."""
+        m = len(keep)
         self.stats.design_bisections += m
+        blo, bhi = np.take(w.lo, keep, axis=1), np.take(w.hi, keep, axis=1)
         cols = np.arange(m)
-        axis = argmax_rows((w.hi - w.lo) / self.problem.epsilon[:, None])
-        mid = (w.lo[axis, cols] + w.hi[axis, cols]) / 2
-        lo = np.repeat(w.lo, 2, axis=1)
-        hi = np.repeat(w.hi, 2, axis=1)
+        axis = argmax_rows((bhi - blo) / self.problem.epsilon[:, None])
+        mid = (blo[axis, cols] + bhi[axis, cols]) / 2
+        lo = np.repeat(blo, 2, axis=1)
+        hi = np.repeat(bhi, 2, axis=1)
         hi[axis, 2 * cols] = mid       # lower half
         lo[axis, 2 * cols + 1] = mid   # upper half
         if not self.features.inherit:  # as in the paper: each half starts again from the whole pose set
             return self._fresh_work(lo, hi)
-        # pairs stay grouped by owner: box o's pairs j become those of half 2o (at start[o] + j) and
-        # then those of half 2o + 1 (count[o] further on)
-        count = np.bincount(w.owner, minlength=m)
+        new_index = np.full(w.n_boxes, -1, dtype=np.int64)
+        new_index[keep] = cols
+        parent = new_index.take(w.owner)
+        sel = np.flatnonzero(parent >= 0)          # the pairs of the boxes kept, grouped by box
+        parent = parent.take(sel)
+        # box o's pairs j become those of half 2o (at start[o] + j) and then of half 2o + 1 (count[o] on)
+        count = np.bincount(parent, minlength=m)
         start = np.cumsum(count) - count
-        at = np.arange(w.n_pairs) + start[w.owner]
-        dest = np.concatenate([at, at + count[w.owner]])
-        both = np.empty(2 * w.n_pairs, dtype=np.int64)
-        both[dest] = np.tile(np.arange(w.n_pairs), 2)
-        owner = np.empty(2 * w.n_pairs, dtype=np.int64)
-        owner[dest] = np.concatenate([2 * w.owner, 2 * w.owner + 1])
-        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner, w.piece.take(both), np.take(w.mask, both, axis=1))
+        at = np.arange(len(sel)) + start.take(parent)
+        dest = np.concatenate([at, at + count.take(parent)])
+        source = np.empty(2 * len(sel), dtype=np.int64)
+        source[dest] = np.tile(sel, 2)
+        owner = np.empty(2 * len(sel), dtype=np.int64)
+        owner[dest] = np.concatenate([2 * parent, 2 * parent + 1])
+        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner, w.piece.take(source), np.take(w.mask, source, axis=1))
 
     # -- driving ------------------------------------------------------------------------------------
     def run(self, *, stop=None, on_round=None) -> bool:
