@@ -36,6 +36,7 @@ class Dask:
         self.client = None
         self.cluster = None
         self.setup = None
+        self.setup_future = None
 
     @property
     def description(self) -> str:
@@ -44,6 +45,7 @@ class Dask:
     def start(self, setup: Setup) -> None:
         self.setup = setup
         if self.client is not None:
+            self.setup_future = self.client.scatter(setup, broadcast=True, hash=False)
             return
         distributed = _distributed()
         if self.address is None:
@@ -58,13 +60,15 @@ class Dask:
                 raise SolveError(f"--scheduler {self.address}: cannot reach the Dask scheduler "
                                  f"({type(exc).__name__}: {exc})") from None
         self.client.wait_for_workers(1, timeout=max(CONNECT_SECONDS, 60))
+        # sent once to every worker (it carries the module's sources), then referred to by each task
+        self.setup_future = self.client.scatter(setup, broadcast=True, hash=False)
 
     @property
     def slots(self) -> int:
         return 2 * max(1, sum(self.client.nthreads().values()))
 
     def submit(self, task: Task, seconds: float):
-        return self.client.submit(_slice_by_name, self.setup, task, seconds, pure=False)
+        return self.client.submit(_slice_by_name, self.setup_future, task, seconds, pure=False)
 
     def wait(self, futures):
         return _distributed().wait(futures, return_when="FIRST_COMPLETED").done

@@ -92,12 +92,16 @@ def _context_for(setup: Setup) -> dict:
         return ctx
 
 
+_process_setup: list = []  # a pool process's Setup, given once by the initializer
+
+
 def _init_process(setup: Setup) -> None:
     # a forked worker inherits the parent's graceful-stop handlers: the parent stops the run (between
     # slices), a worker ignores Ctrl-C (sent to the whole process group) and dies on SIGTERM, which is
     # how a broken pool ends its other workers
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    _process_setup[:] = [setup]
     _context_for(setup)
 
 
@@ -124,6 +128,12 @@ def _slice_by_name(setup: Setup, task: Task, seconds: float):
     return globals()["_solve_slice"](setup, task, seconds)
 
 
+def _slice_in_process(task: Task, seconds: float):
+    """A slice in a pool process, with the Setup its initializer received (not sent with every task:
+    it carries the module's sources)."""
+    return _slice_by_name(_process_setup[0], task, seconds)
+
+
 # -- where the slices run -------------------------------------------------------------------------
 class Processes:
     """A pool of local processes. If one dies the pool is broken: every task in flight goes back."""
@@ -145,7 +155,7 @@ class Processes:
         return 2 * self.jobs
 
     def submit(self, task: Task, seconds: float):
-        return self.pool.submit(_slice_by_name, self.setup, task, seconds)
+        return self.pool.submit(_slice_in_process, task, seconds)
 
     def wait(self, futures):
         done, _ = wait(futures, return_when=FIRST_COMPLETED)
