@@ -314,6 +314,36 @@ def cmd_forms(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sample(args: argparse.Namespace) -> int:
+    import json
+
+    from kernel.sample import sample
+
+    results = Path(args.results)
+    designs, box, info = sample(results, how=args.how, per_box=args.per_box, grid=args.grid, seed=args.seed,
+                                tolerance=args.tolerance, category=args.category)
+    out = Path(args.out) if args.out else results.with_name(results.stem + "-samples.csv")
+    info["ivdesign"] = __version__
+    tmp = out.with_name(f".{out.name}.tmp")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "w") as f:
+            f.write("# ivdesign sample " + json.dumps(info) + "\n")
+            f.write(",".join(info["design_names"] + ["box"]) + "\n")
+            for row, b in zip(designs, box):
+                f.write(",".join(repr(float(v)) for v in row) + f",{int(b)}\n")
+        os.replace(tmp, out)
+    except OSError as exc:
+        raise UsageError(f"{out}: cannot write the samples ({exc.strerror})") from None
+    if not args.quiet:
+        kept = f"{info['kept']:,} of {info['drawn']:,} designs"
+        why = " (whole tolerance box inside the valid boxes)" if info["tolerance"] else ""
+        print(f"ivdesign sample: {kept}{why} from the {args.category} boxes of {_shown(results)}")
+        print(f"  samples  {_shown(out)}  (one design per row; angles in radians; loads with "
+              "numpy.loadtxt(..., delimiter=',', skiprows=2))")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ivdesign", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -431,6 +461,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", metavar="DIR", default=None, help="write log-log plots (PNG) of the ratios into DIR")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress messages")
     p.set_defaults(func=cmd_forms)
+
+    p = sub.add_parser(
+        "sample", help="draw designs from the valid boxes of a results file (CSV)",
+        description="Designs from the feasible (valid) boxes of a results file of `ivdesign solve`: box centres, "
+                    "random points (seeded) or a grid in each box. With --tolerance, only designs whose whole "
+                    "tolerance box lies inside the union of the valid boxes (robust to manufacturing errors). "
+                    "Writes a CSV: a '#' line with what was done, a header of parameter names, one design per row.")
+    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    p.add_argument("--how", choices=["centres", "random", "grid"], default="centres",
+                   help="box centres (default), --per-box random points, or a --grid of points per parameter")
+    p.add_argument("--per-box", type=int, default=10, metavar="N", help="random designs per box (default 10)")
+    p.add_argument("--grid", type=int, default=3, metavar="K", help="grid points per parameter and box (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--tolerance", metavar="default|NAME=V,...", default=None,
+                   help="keep only designs whose tolerance box is valid: 'default' is epsilon/2 for every "
+                        "parameter, NAME=V,... sets some (the others epsilon/2)")
+    p.add_argument("--category", choices=["feasible", "neglected", "infeasible"], default="feasible",
+                   help="which boxes to sample (default: feasible)")
+    p.add_argument("--out", metavar="FILE", default=None, help="CSV file (default RESULTS-samples.csv)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary")
+    p.set_defaults(func=cmd_sample)
     return parser
 
 
