@@ -209,23 +209,20 @@ def _parse_delta_x(text):
         name, eq, value = part.partition("=")
         if not eq:
             raise UsageError(f"--delta-x wants NAME=VALUE,..., not {part!r}")
-        out[name.strip()] = _number(value, f"--delta-x {name.strip()}")
+        out[name.strip()] = _positive(value, f"--delta-x {name.strip()}")
     return out
 
 
 def _parse_delta_rho(text):
     if text is None:
         return None
-    values = [_number(v, "--delta-rho") for v in text.split(",")]
+    values = [_positive(v, "--delta-rho") for v in text.split(",")]
     return values[0] if len(values) == 1 else values
 
 
-def _number(text: str, what: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise UsageError(f"{what}: {text!r} is not a number") from None
-    if not (v > 0 and v < float("inf")):
+def _positive(text: str, what: str) -> float:
+    v = _number(text, what)
+    if not v > 0:
         raise UsageError(f"{what}: must be a positive number, not {text}")
     return v
 

@@ -87,6 +87,12 @@ def test_eval_prints_every_constraint(tmp_path):
     assert float(lines["c"][1]) == -0.5 and float(lines["c"][2]) == -0.375 and lines["c"][3] == "satisfied"
     assert float(lines["d"][2]) == -0.25 and lines["d"][3] == "satisfied"
     assert "pair: satisfied" in result.stdout
+    # negative values and degrees (q = -0.5 and -28.6479 deg = -0.5 rad give the same enclosure of a q)
+    for q in ("q=-0.5", "q=-28.64788975654116deg"):
+        result = ivdesign("eval", "toy.py", "--design", "a=1:1.25", "--pose", q, cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        c = next(line.split() for line in result.stdout.splitlines() if line.split()[:1] == ["c"])
+        assert abs(float(c[1]) - (-1.625)) < 1e-9 and abs(float(c[2]) - (-1.5)) < 1e-9
 
 
 def test_help_and_list(tmp_path):
