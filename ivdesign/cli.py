@@ -341,6 +341,52 @@ def cmd_sample(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_verify(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from kernel.verify import verify
+
+    if bool(args.design) == bool(args.designs):
+        raise UsageError("give the designs to verify: --design NAME=V,... or --designs CSV")
+    _, module, _ = _solve_module(args)
+    names = module.design_names
+    if args.design:
+        lo, hi = parse_box(args.design, module.meta["design"], "--design")
+        missing = [n for n, a, b in zip(names, lo, hi) if a != b]
+        if missing:
+            raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
+        designs = np.array([lo])
+    else:
+        path = Path(args.designs)
+        try:
+            lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+        except OSError as exc:
+            raise UsageError(f"{path}: cannot read the designs ({exc.strerror})") from None
+        header = [h.strip() for h in lines[0].split(",")] if lines else []
+        if any(n not in header for n in names):
+            raise UsageError(f"{path}: the header must name the parameters {', '.join(names)}")
+        cols = [header.index(n) for n in names]
+        try:
+            designs = np.array([[float(ln.split(",")[c]) for c in cols] for ln in lines[1:]]).reshape(-1, len(names))
+        except (ValueError, IndexError):
+            raise UsageError(f"{path}: a row is not a list of numbers under the header") from None
+        if args.limit is not None:
+            designs = designs[:args.limit]
+    verdicts = verify(module, designs, varpi=args.varpi, require=args.require)
+    pose_names = module.pose_names
+    print(f"ivdesign verify: {module.meta['name']}, {len(verdicts)} design(s) over the whole workspace box")
+    for v in verdicts:
+        text = ", ".join(f"{n}={x:.6g}" for n, x in zip(names, v.design))
+        line = f"  {v.status:9s} {text}"
+        if v.status == "violated":
+            line += "\n            at every pose of " + ", ".join(
+                f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(pose_names, v.pose_lo, v.pose_hi))
+        print(line)
+    counts = {s: sum(v.status == s for v in verdicts) for s in ("certified", "violated", "undecided")}
+    print("  " + ", ".join(f"{c} {n}" for c, n in counts.items()))
+    return 0 if counts["violated"] == 0 and counts["undecided"] == 0 else 1
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ivdesign", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -479,6 +525,23 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", metavar="FILE", default=None, help="CSV file (default RESULTS-samples.csv)")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary")
     p.set_defaults(func=cmd_sample)
+
+    p = sub.add_parser(
+        "verify", help="check chosen designs over the whole workspace box",
+        description="Each design (a design box of zero width) is solved on the whole workspace box, the pose box "
+                    "bisected down to varpi: certified (every constraint holds at every pose), violated (with a pose "
+                    "box at every pose of which a constraint fails), or undecided. Exit status 0 when all are "
+                    "certified, 1 otherwise. Verifies designs found on check points or segments (section 8).")
+    common(p)
+    p.add_argument("--design", metavar="NAME=V,...", default=None,
+                   help="one design: a value for every design parameter (angles in rad or with deg)")
+    p.add_argument("--designs", metavar="CSV", default=None, help="designs in a CSV, e.g. from ivdesign sample")
+    p.add_argument("--limit", type=int, default=None, metavar="N", help="only the first N designs of --designs")
+    p.add_argument("--varpi", type=float, default=None, metavar="F",
+                   help="pose threshold as a fraction of each pose range (default 1/8)")
+    p.add_argument("--require", metavar="LIST", default=None, help="the requirements to check (see solve)")
+    p.add_argument("--form", default="natural", metavar="FORM", help="enclosure form (see solve)")
+    p.set_defaults(func=cmd_verify)
     return parser
 
 

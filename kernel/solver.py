@@ -223,6 +223,7 @@ class Solver:
         self.has_shape = bool(problem.pose_bits.any())
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
+        self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
 
     # -- the pending work -----------------------------------------------------------------------
     def start(self, lo: np.ndarray, hi: np.ndarray) -> None:
@@ -374,6 +375,12 @@ class Solver:
             np.minimum.at(first, w.owner[blocking], np.flatnonzero(blocking))
             violated &= np.arange(k) < first.take(w.owner)
         infeasible[w.owner[violated]] = True
+        if self.witnesses is not None and violated.any():  # (design lo, design hi, pose lo, pose hi)
+            first = np.flatnonzero(violated)
+            first = first[np.unique(w.owner[first], return_index=True)[1]]
+            for j in first:
+                p, o = w.piece[j], w.owner[j]
+                self.witnesses.append((w.lo[:, o].copy(), w.hi[:, o].copy(), t.qlo[:, p].copy(), t.qhi[:, p].copy()))
         border_violated = (cls == -1) & ~inside  # proves nothing: keep every constraint undecided
         undecided = ((cls == 0) | border_violated) & ~infeasible.take(w.owner)
         new_mask = np.where(border_violated[None, :], w.mask, und)

@@ -1,0 +1,60 @@
+"""Verification of chosen designs over the whole workspace (section 8, step 3 of the paper):
+`ivdesign verify FILE --design R=520,r=150,...` or `--designs samples.csv`.
+
+Each design is a design box of zero width, solved on the whole workspace box with the kernel (the pose
+box bisected down to varpi): certified (every constraint holds at every pose), violated (with a pose box
+at every pose of which some constraint is violated, and its centre), or undecided (some piece stayed
+undecided at varpi). A designer verifies this way the designs found on the check points or segments.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import SolveError
+from .poses import PoseSet
+from .solver import Problem, Solver
+
+
+@dataclass
+class Verdict:
+    design: np.ndarray
+    status: str                      # "certified", "violated", "undecided"
+    pose_lo: np.ndarray | None = None  # violated: a pose box where the design fails everywhere
+    pose_hi: np.ndarray | None = None
+    pairs: int = 0
+
+    @property
+    def pose(self) -> np.ndarray | None:
+        return None if self.pose_lo is None else (self.pose_lo + self.pose_hi) / 2
+
+
+def verify(module, designs: np.ndarray, *, varpi: float | None = None, require: str | None = None,
+           max_pairs: int = 5_000_000) -> list[Verdict]:
+    designs = np.atleast_2d(np.asarray(designs, dtype=np.float64))
+    meta = module.meta
+    lo = np.array([p["lo"] for p in meta["design"]])
+    hi = np.array([p["hi"] for p in meta["design"]])
+    if designs.shape[1] != len(lo):
+        raise SolveError(f"a design has {len(lo)} parameters ({', '.join(p['name'] for p in meta['design'])}), "
+                         f"not {designs.shape[1]}")
+    out = []
+    for x in designs:
+        if np.any(x < lo) or np.any(x > hi):
+            names = [p["name"] for p, a, b, v in zip(meta["design"], lo, hi, x) if not a <= v <= b]
+            raise SolveError(f"design {x.tolist()}: outside the allowed box in {', '.join(names)}")
+        problem = Problem.from_module(module, 1.0, require, "box")
+        solver = Solver(module, problem, PoseSet("box", meta, varpi))
+        solver.witnesses = []
+        solver.start(x[:, None].copy(), x[:, None].copy())
+        solver.run(stop=lambda: solver.stats.pair_evaluations >= max_pairs)
+        p = solver.paving
+        if p.count("infeasible"):
+            w = solver.witnesses[0]
+            out.append(Verdict(x, "violated", w[2], w[3], solver.stats.pair_evaluations))
+        elif p.count("feasible"):
+            out.append(Verdict(x, "certified", pairs=solver.stats.pair_evaluations))
+        else:
+            out.append(Verdict(x, "undecided", pairs=solver.stats.pair_evaluations))
+    return out

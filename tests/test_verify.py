@@ -1,0 +1,77 @@
+"""`ivdesign verify`: a design chosen outside the feasible boxes is violated, at a pose that really
+violates a constraint (point evaluation); designs inside feasible boxes are certified over the whole
+workspace; a design on the border is undecided; the command line's exit status and errors."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from generator import Architecture
+from kernel.errors import SolveError
+from kernel.session import Options, solve
+from kernel.verify import verify
+
+a, b, q = sp.symbols("a b q")
+
+
+@pytest.fixture(scope="module")
+def disc(compile_strict):
+    return compile_strict(Architecture(
+        name="quarter_disc_verify", design={a: (0, 1), b: (0, 1)}, epsilon={a: sp.Rational(1, 32), b: sp.Rational(1, 32)},
+        pose={q: (0, sp.Rational(1, 5))}, constraints={"inside": a**2 + b**2 + q <= 1}))
+
+
+def test_verdicts_on_the_quarter_disc(disc):
+    border = math.sqrt(0.8) + 1e-9  # violated only for q within ~2e-9 of 1/5: below varpi
+    v = verify(disc, np.array([[0.3, 0.4], [0.9, 0.3], [border, 0.0]]))
+    assert [x.status for x in v] == ["certified", "violated", "undecided"]
+    pose = v[1].pose
+    assert 0.9**2 + 0.3**2 + pose[0] > 1, "the reported pose violates the constraint"
+    assert np.all(v[1].pose_lo <= pose) and np.all(pose <= v[1].pose_hi)
+
+
+def test_wrist_designs_outside_feasible_boxes_fail_at_a_real_pose(wrist):
+    """Designs from infeasible boxes of the check-point run are violated; the pose returned violates a
+    constraint by double-precision point evaluation; designs from feasible boxes of the whole-box run
+    are certified."""
+    rng = np.random.default_rng(21)
+    points = solve(wrist, Options(poses="points", eps_scale=1.41)).solver.paving
+    ilo, ihi = points.boxes("infeasible")
+    pick = rng.integers(0, len(ilo), size=5)
+    bad = ilo[pick] + rng.uniform(size=(5, 6)) * (ihi[pick] - ilo[pick])
+    for v in verify(wrist, bad):
+        assert v.status == "violated"
+        g = np.nan_to_num(wrist.point(v.design, v.pose[None, :]), nan=np.inf)
+        assert g.max() > 0
+    box = solve(wrist, Options(poses="box", eps_scale=1.41)).solver.paving
+    flo, fhi = box.boxes("feasible")
+    pick = rng.integers(0, len(flo), size=3)
+    good = flo[pick] + rng.uniform(size=(3, 6)) * (fhi[pick] - flo[pick])
+    assert [v.status for v in verify(wrist, good)] == ["certified"] * 3
+
+
+def test_verify_from_the_command_line(tmp_path):
+    csv = tmp_path / "d.csv"
+    csv.write_text("# two designs\nR,r,alpha,beta,l,s\n515,148,0.22,0.26,990,2000\n505,175,0.506,0.506,510,1410\n")
+    run = lambda *args: subprocess.run([sys.executable, "-m", "ivdesign", "verify", "active_wrist", *args],  # noqa: E731
+                                       capture_output=True, text=True, cwd=tmp_path)
+    result = run("--designs", str(csv))
+    assert result.returncode == 1, result.stderr  # one is violated
+    assert "certified 1, violated 1, undecided 0" in result.stdout and "at every pose of" in result.stdout
+    ok = run("--design", "R=515,r=148,alpha=0.22,beta=0.26,l=990,s=2000")
+    assert ok.returncode == 0 and "certified 1" in ok.stdout
+    for args, words in ((("--design", "R=515,r=148"), "give one value for each parameter"),
+                        (("--design", "R=600,r=148,alpha=0.22,beta=0.26,l=990,s=2000"), "outside the allowed box"),
+                        ((), "--design NAME=V")):
+        bad = run(*args)
+        assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_a_design_outside_the_allowed_box_is_an_error(disc):
+    with pytest.raises(SolveError, match="outside the allowed box in a"):
+        verify(disc, np.array([[1.5, 0.2]]))
