@@ -114,6 +114,8 @@ _common = dict(
     constraints=constraints,
     checkpoints=checkpoints,
     actuators=rho,
+    # `ivdesign select`: relaxable criteria (the conditioning of J^-1 is built in: actuators=)
+    criteria={"cost": (l + s, "min"), "footprint": (R, "min")},
     # `ivdesign solve --require workspace,accuracy`: accuracy and singularity are built in (actuators=)
     requirements={
         "workspace": list(constraints),

@@ -95,7 +95,8 @@ class Architecture:
     def __init__(self, *, name: str, design: Mapping, epsilon: Mapping, pose: Mapping,
                  constraints: Mapping, checkpoints=None, forms: Mapping | None = None,
                  description: str = "", actuators=None, error_coordinates=None,
-                 inverse_jacobian=None, accuracy: Mapping | None = None, requirements: Mapping | None = None):
+                 inverse_jacobian=None, accuracy: Mapping | None = None, requirements: Mapping | None = None,
+                 criteria: Mapping | None = None):
         self.name = _check_name(name)
         self.description = str(description)
         self.design = _parameters(design, _KIND_DESIGN)
@@ -113,6 +114,7 @@ class Architecture:
                                                    self.explicit_inverse_jacobian)
         self.accuracy = _accuracy(accuracy, self._inverse_jacobian, self.error_coordinates)
         self.requirements = _requirements(requirements, self.constraints)
+        self.criteria = _criteria(criteria, self.design, self.pose, self.checkpoints)
         # Set by the loader: where the architecture came from.
         self.file: str | None = None
         self.source_sha256: str | None = None
@@ -417,6 +419,42 @@ def _requirements(requirements: Any, constraints: list[Constraint]) -> dict[str,
             if m not in known:
                 raise ArchitectureError(f"names no constraint {m!r} (constraints: {', '.join(known)})", item=item)
         out[name] = list(dict.fromkeys(members))
+    return out
+
+
+# -- relaxable criteria ----------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Criterion:
+    """A relaxable criterion (section 7 of the paper): an expression to minimise or maximise. One that
+    depends on pose parameters is taken at its worst over the check points."""
+
+    name: str
+    expr: sympy.Expr
+    direction: str        # "min" or "max"
+    pose_dependent: bool
+
+
+def _criteria(criteria: Any, design: list[Parameter], pose: list[Parameter],
+              checkpoints: list) -> list[Criterion]:
+    """{name: (expression, "min" | "max")}; ivdesign select ranks sampled designs by them."""
+    if criteria is None:
+        return []
+    if not isinstance(criteria, Mapping):
+        raise ArchitectureError("must be a dict {name: (expression, 'min' or 'max')}", item="criteria")
+    out = []
+    pose_symbols = {p.symbol for p in pose}
+    for name, value in criteria.items():
+        item = f"criterion {name!r}"
+        if not isinstance(name, str) or not name.isidentifier():
+            raise ArchitectureError("a criterion's name must be an identifier", item=item)
+        if not (isinstance(value, (tuple, list)) and len(value) == 2 and value[1] in ("min", "max")):
+            raise ArchitectureError("must be (expression, 'min') or (expression, 'max')", item=item)
+        e = _check_expression(value[0], item, design, pose)
+        dependent = bool(e.free_symbols & pose_symbols)
+        if dependent and not checkpoints:
+            raise ArchitectureError("depends on pose parameters: it is taken over the check points, and the file "
+                                    "declares none", item=item)
+        out.append(Criterion(name, e, value[1], dependent))
     return out
 
 

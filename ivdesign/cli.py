@@ -253,7 +253,7 @@ def cmd_solve(args: argparse.Namespace) -> int:
                       max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
                       resume=Path(args.resume) if args.resume else None,
                       refine=Path(args.refine) if args.refine else None,
-                      source={"file": str(path), "name": name})
+                      source={"file": str(Path(path).resolve()), "name": name})
     if args.resume:
         out = Path(args.out) if args.out else out  # same default name
     with Progress(enabled=not args.quiet) as bar:
@@ -385,6 +385,99 @@ def cmd_verify(args: argparse.Namespace) -> int:
     counts = {s: sum(v.status == s for v in verdicts) for s in ("certified", "violated", "undecided")}
     print("  " + ", ".join(f"{c} {n}" for c, n in counts.items()))
     return 0 if counts["violated"] == 0 and counts["undecided"] == 0 else 1
+
+
+def _results_architecture(results: Path, meta: dict, arch_option: str | None):
+    """The architecture a results file was made from: the file its meta records (or --arch), checked
+    against the recorded source hash."""
+    from generator import load_architecture
+    from generator.locate import resolve, source_digest
+
+    recorded = (meta.get("source") or {}).get("file")
+    where = arch_option or recorded
+    if not where:
+        raise UsageError(f"{results}: records no architecture file; give it with --arch FILE")
+    try:
+        path = resolve(where)
+    except IvdesignError:
+        raise UsageError(f"{results}: its architecture file {where} is not there (moved?); give it with --arch FILE") from None
+    if source_digest(path) != meta.get("source_sha256"):
+        raise UsageError(f"{results}: the architecture file {path} changed since the run (its hash differs); "
+                         "solve again, or give the original with --arch FILE")
+    return load_architecture(str(path))
+
+
+def cmd_select(args: argparse.Namespace) -> int:
+    import json
+
+    import numpy as np
+
+    from generator.criteria import evaluate
+    from kernel import ranking
+    from kernel.paving import read_npz
+    from kernel.sample import sample
+
+    results = Path(args.results)
+    _, meta = read_npz(results, "results file")
+    arch = _results_architecture(results, meta, args.arch)
+    names = arch.design_names
+    if args.samples:
+        data = np.loadtxt(args.samples, delimiter=",", skiprows=2, ndmin=2)
+        designs = data[:, :len(names)]
+    else:
+        designs, _, _ = sample(results, how=args.how, per_box=args.per_box, seed=args.seed, tolerance=args.tolerance)
+    if len(designs) == 0:
+        raise UsageError(f"{results}: no designs to choose from")
+    crit = evaluate(arch, designs)
+    if not crit:
+        raise UsageError(f"{arch.name}: declares no criteria (criteria={{name: (expression, 'min' or 'max')}} in "
+                         "the architecture file)")
+    cnames = list(crit)
+    values = np.column_stack([crit[c][0] for c in cnames])
+    dirs = [crit[c][1] for c in cnames]
+    if not 0 < args.fraction <= 1:
+        raise UsageError(f"--fraction must be in (0, 1], not {args.fraction}")
+    top = ranking.top_intersection(values, dirs, args.fraction)
+    f_min, best = ranking.smallest_fraction(values, dirs)
+    front = ranking.pareto(values, dirs)
+    rk = ranking.ranks(values, dirs)
+
+    def row(i):
+        return ", ".join(f"{n}={x:.5g}" for n, x in zip(names, designs[i])) + " | " + ", ".join(
+            f"{c}={v:.5g}" for c, v in zip(cnames, values[i]))
+
+    print(f"ivdesign select: {len(designs):,} designs of {results.name}, criteria "
+          + ", ".join(f"{c} ({d})" for c, d in zip(cnames, dirs)))
+    for k, c in enumerate(cnames):
+        order = np.argsort(rk[:, k])[:args.show]
+        print(f"  best by {c}:")
+        for i in order:
+            print(f"    {row(i)}")
+    print(f"  in the top {args.fraction:.0%} of every list: {len(top):,} designs")
+    for i in top[:args.show]:
+        print(f"    {row(i)}")
+    print(f"  smallest fraction with a design in every list's top: {f_min:.2%} ({len(best)} design(s))")
+    for i in best[:args.show]:
+        print(f"    {row(i)}")
+    print(f"  Pareto-optimal: {len(front):,} designs")
+    for i in front[:args.show]:
+        print(f"    {row(i)}")
+    out = Path(args.out) if args.out else results.with_name(results.stem + "-select.csv")
+    info = {"results": str(results), "architecture": arch.name, "criteria": dict(zip(cnames, dirs)),
+            "fraction": args.fraction, "smallest_fraction": f_min, "ivdesign": __version__,
+            "samples": args.samples, "seed": None if args.samples else args.seed}
+    in_top = np.zeros(len(designs), dtype=bool)
+    in_top[top] = True
+    on_front = np.zeros(len(designs), dtype=bool)
+    on_front[front] = True
+    with open(out, "w") as f:
+        f.write("# ivdesign select " + json.dumps(info) + "\n")
+        f.write(",".join(names + cnames + [f"rank_{c}" for c in cnames] + ["in_top", "pareto"]) + "\n")
+        for i in range(len(designs)):
+            f.write(",".join([repr(float(x)) for x in designs[i]] + [repr(float(v)) for v in values[i]]
+                             + [str(int(r)) for r in rk[i]] + [str(int(in_top[i])), str(int(on_front[i]))]) + "\n")
+    print(f"  table  {_shown(out)}")
+    return 0
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -542,6 +635,26 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--require", metavar="LIST", default=None, help="the requirements to check (see solve)")
     p.add_argument("--form", default="natural", metavar="FORM", help="enclosure form (see solve)")
     p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser(
+        "select", help="rank sampled valid designs on the file's relaxable criteria",
+        description="Designs sampled from the valid boxes (or --samples CSV) evaluated on the architecture's "
+                    "criteria (and the built-in conditioning of J^-1 for files with actuators): the sorted list of "
+                    "each criterion, the designs in the top --fraction of every list, the smallest fraction for "
+                    "which such a design exists, and the Pareto-optimal set (section 7 of the paper). Finds the "
+                    "architecture from the results file (checked by its hash), or --arch FILE.")
+    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
+    p.add_argument("--samples", metavar="CSV", default=None, help="designs from ivdesign sample (default: sample now)")
+    p.add_argument("--how", choices=["centres", "random", "grid"], default="centres", help="sampling (see sample)")
+    p.add_argument("--per-box", type=int, default=1, metavar="N", help="random designs per box (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--tolerance", metavar="default|NAME=V,...", default=None, help="see sample")
+    p.add_argument("--fraction", type=float, default=0.1, metavar="F",
+                   help="the top fraction of each sorted list (default 0.1)")
+    p.add_argument("--show", type=int, default=5, metavar="N", help="rows shown per table (default 5)")
+    p.add_argument("--out", metavar="FILE", default=None, help="CSV of every design (default RESULTS-select.csv)")
+    p.set_defaults(func=cmd_select)
     return parser
 
 

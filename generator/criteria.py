@@ -1,0 +1,50 @@
+"""Relaxable criteria (section 7.1 of the paper) evaluated on sampled designs, vectorised with numpy.
+
+The architecture's `criteria={name: (expression, "min" | "max")}`: an expression of design parameters
+alone is evaluated as is; one that depends on pose parameters is taken at its worst over the check
+points (the largest value for a criterion to minimise, the smallest for one to maximise). Files with
+actuators (or an inverse Jacobian) also get the built-in "conditioning": the worst 2-norm condition
+number of J^-1 over the check points, to minimise (a dexterity index: 1 is isotropic).
+These are point evaluations in double precision, for ranking designs, not certified bounds.
+"""
+from __future__ import annotations
+
+import numpy as np
+import sympy
+
+from .architecture import Architecture
+
+
+def _checkpoint_values(arch: Architecture) -> np.ndarray:
+    return np.array([[(lo + hi) / 2 for lo, hi in zip(c.lo, c.hi)] for c in arch.checkpoints]).reshape(
+        -1, len(arch.pose))
+
+
+def evaluate(arch: Architecture, designs: np.ndarray) -> dict[str, tuple[np.ndarray, str]]:
+    """{criterion: (values (n,), direction)} for designs (n, n_design) in the architecture's order."""
+    designs = np.atleast_2d(np.asarray(designs, dtype=np.float64))
+    n = len(designs)
+    symbols = arch.design_symbols + arch.pose_symbols
+    cols = [designs[:, k] for k in range(designs.shape[1])]
+    points = _checkpoint_values(arch)
+    out: dict[str, tuple[np.ndarray, str]] = {}
+    with np.errstate(all="ignore"):
+        for c in arch.criteria:
+            f = sympy.lambdify(symbols, c.expr, "numpy")
+            if not c.pose_dependent:
+                v = np.broadcast_to(np.asarray(f(*cols, *([0.0] * len(arch.pose))), dtype=float), (n,)).copy()
+            else:
+                per = np.array([np.broadcast_to(np.asarray(f(*cols, *pt), dtype=float), (n,)) for pt in points])
+                v = np.nanmax(per, axis=0) if c.direction == "min" else np.nanmin(per, axis=0)
+            out[c.name] = (v, c.direction)
+        jinv = arch.inverse_jacobian_matrix()
+        if jinv is not None and len(points) and "conditioning" not in out:
+            f = sympy.lambdify(symbols, jinv.tolist(), "numpy")  # nested lists: entries may be scalars
+            worst = np.zeros(n)
+            for pt in points:
+                rows = [[np.broadcast_to(np.asarray(e, dtype=float), (n,)) for e in row] for row in f(*cols, *pt)]
+                m = np.moveaxis(np.array(rows), -1, 0)  # (n, rows, cols)
+                cond = np.where(np.all(np.isfinite(m), axis=(1, 2)), np.linalg.cond(np.nan_to_num(m)), np.inf)
+                worst = np.maximum(worst, cond)
+            out["conditioning"] = (worst, "min")
+    return out
