@@ -480,6 +480,37 @@ def cmd_select(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from kernel.paving import read_npz
+
+    from .report import figures, parse_pairs, write_report
+
+    results = Path(args.results)
+    arrays, meta = read_npz(results, "results file")
+    if meta.get("kind") != "ivdesign results":
+        raise UsageError(f"{results}: not an ivdesign results file")
+    try:
+        pairs = parse_pairs(args.pair, list(meta["design_names"]))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    notes = []
+    arch = None
+    try:
+        arch = _results_architecture(results, meta, args.arch)
+    except UsageError as exc:
+        notes.append(f"No criteria figure: {exc}")
+    if arch is not None and not arch.criteria:
+        notes.append("No criteria figure: the architecture declares no criteria.")
+    notes.append("No drawing of a design: drawing mechanisms is not implemented yet.")
+    figs = figures(arrays, meta, pairs=pairs, max_boxes=args.max_boxes, arch=arch)
+    out = Path(args.out) if args.out else results.with_suffix(".html")
+    write_report(out, arrays, meta, figs, notes)
+    print(f"ivdesign report: {len(figs)} figures in {_shown(out)}")
+    for n in notes:
+        print(f"  {n}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="ivdesign", description=DESCRIPTION, epilog=EPILOG,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -655,6 +686,19 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--show", type=int, default=5, metavar="N", help="rows shown per table (default 5)")
     p.add_argument("--out", metavar="FILE", default=None, help="CSV of every design (default RESULTS-select.csv)")
     p.set_defaults(func=cmd_select)
+
+    p = sub.add_parser(
+        "report", help="write one self-contained HTML report of a results file, with figures",
+        description="The run's facts and volumes, the shares of the allowed box, projections of the paving onto "
+                    "every pair of design parameters (feasible green, neglected amber, infeasible red), larger "
+                    "projections for --pair, and the criteria of the valid designs with the Pareto front.")
+    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
+    p.add_argument("--pair", metavar="A:B,...", default=None, help="larger projections, e.g. R:l,alpha:beta")
+    p.add_argument("--max-boxes", type=int, default=20000, metavar="N",
+                   help="draw at most the N largest boxes of each category (default 20000)")
+    p.add_argument("--out", metavar="FILE", default=None, help="HTML file (default RESULTS.html)")
+    p.set_defaults(func=cmd_report)
     return parser
 
 
