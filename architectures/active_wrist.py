@@ -54,7 +54,8 @@ centre = sp.Matrix([x, y, z_n + z_r])
 
 rho = []       # actuated coordinates rho_i(P, Q), equation (8)
 reach = []     # l^2 - d_x^2 - d_y^2: the leg can be assembled when >= 0
-jinv_rows = [] # rows of equation (12): [AB / (u.AB), (AB x BC) / (u.AB)]
+jinv_rows = []  # rows of equation (12): [AB / (u.AB), (AB x BC) / (u.AB)]
+drawing_points = {}  # named points for `ivdesign report`
 for i in range(6):
     a = sp.Matrix([R * sp.cos(base_angle(i)), R * sp.sin(base_angle(i)), 0])
     b = sp.Matrix([r * sp.cos(platform_angle(i)), r * sp.sin(platform_angle(i)), 0])
@@ -65,6 +66,11 @@ for i in range(6):
     bc = -(rot * b)                                      # C - B_i
     u_ab = ab[2]                                         # u = (0, 0, 1): u . AB
     jinv_rows.append([v / u_ab for v in list(ab) + list(ab.cross(bc))])
+    # what `ivdesign report` draws: rail foot, U-joint (at height rho_i), rail top, ball joint
+    drawing_points.update({f"A{i}": tuple(a), f"U{i}": (a[0], a[1], rho[i]), f"T{i}": (a[0], a[1], s),
+                           f"B{i}": tuple(centre + rot * b)})
+drawing_segments = ([(f"A{i}", f"T{i}") for i in range(6)] + [(f"U{i}", f"B{i}") for i in range(6)]
+                    + [(f"A{i}", f"A{(i + 1) % 6}") for i in range(6)] + [(f"B{i}", f"B{(i + 1) % 6}") for i in range(6)])
 
 
 def angular_velocity_matrix(phi1, phi2, phi3):
@@ -116,6 +122,7 @@ _common = dict(
     actuators=rho,
     # `ivdesign select`: relaxable criteria (the conditioning of J^-1 is built in: actuators=)
     criteria={"cost": (l + s, "min"), "footprint": (R, "min")},
+    drawing={"points": drawing_points, "segments": drawing_segments},
     # `ivdesign solve --require workspace,accuracy`: accuracy and singularity are built in (actuators=)
     requirements={
         "workspace": list(constraints),

@@ -96,7 +96,7 @@ class Architecture:
                  constraints: Mapping, checkpoints=None, forms: Mapping | None = None,
                  description: str = "", actuators=None, error_coordinates=None,
                  inverse_jacobian=None, accuracy: Mapping | None = None, requirements: Mapping | None = None,
-                 criteria: Mapping | None = None):
+                 criteria: Mapping | None = None, drawing: Mapping | None = None):
         self.name = _check_name(name)
         self.description = str(description)
         self.design = _parameters(design, _KIND_DESIGN)
@@ -115,6 +115,7 @@ class Architecture:
         self.accuracy = _accuracy(accuracy, self._inverse_jacobian, self.error_coordinates)
         self.requirements = _requirements(requirements, self.constraints)
         self.criteria = _criteria(criteria, self.design, self.pose, self.checkpoints)
+        self.drawing = _drawing(drawing, self.design, self.pose)
         # Set by the loader: where the architecture came from.
         self.file: str | None = None
         self.source_sha256: str | None = None
@@ -456,6 +457,32 @@ def _criteria(criteria: Any, design: list[Parameter], pose: list[Parameter],
                                     "declares none", item=item)
         out.append(Criterion(name, e, value[1], dependent))
     return out
+
+
+def _drawing(drawing: Any, design: list[Parameter], pose: list[Parameter]) -> dict | None:
+    """{"points": {name: (x, y, z)}, "segments": [(name, name), ...]}: what `ivdesign report` draws of a
+    design at a pose (expressions of design and pose parameters)."""
+    if drawing is None:
+        return None
+    item = "drawing"
+    if not isinstance(drawing, Mapping) or set(drawing) != {"points", "segments"}:
+        raise ArchitectureError("must be a dict with the keys 'points' and 'segments'", item=item)
+    points = {}
+    if not isinstance(drawing["points"], Mapping) or not drawing["points"]:
+        raise ArchitectureError("'points' must be a non-empty dict {name: (x, y, z)}", item=item)
+    for name, xyz in drawing["points"].items():
+        if not isinstance(name, str):
+            raise ArchitectureError(f"a point's name must be a string, not {name!r}", item=item)
+        xyz = list(xyz) if not isinstance(xyz, (str, bytes)) else []
+        if len(xyz) != 3:
+            raise ArchitectureError(f"point {name!r} must have three coordinates (x, y, z)", item=item)
+        points[name] = tuple(_check_expression(c, f"drawing point {name!r}", design, pose) for c in xyz)
+    segments = []
+    for seg in drawing["segments"]:
+        if not (isinstance(seg, (tuple, list)) and len(seg) == 2 and all(n in points for n in seg)):
+            raise ArchitectureError(f"segment {seg!r} must join two named points", item=item)
+        segments.append((seg[0], seg[1]))
+    return {"points": points, "segments": segments}
 
 
 # -- accuracy: actuators, error coordinates, inverse Jacobian, defaults ----------------------------

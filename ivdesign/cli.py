@@ -501,8 +501,15 @@ def cmd_report(args: argparse.Namespace) -> int:
         notes.append(f"No criteria figure: {exc}")
     if arch is not None and not arch.criteria:
         notes.append("No criteria figure: the architecture declares no criteria.")
-    notes.append("No drawing of a design: drawing mechanisms is not implemented yet.")
-    figs = figures(arrays, meta, pairs=pairs, max_boxes=args.max_boxes, arch=arch)
+    design = None
+    if args.design:
+        if arch is None:
+            raise UsageError("--design needs the architecture file (see --arch)")
+        lo, hi = parse_box(args.design, [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in arch.design], "--design")
+        design = lo
+    if arch is not None and arch.drawing is None:
+        notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
+    figs = figures(arrays, meta, pairs=pairs, max_boxes=args.max_boxes, arch=arch, design=design)
     out = Path(args.out) if args.out else results.with_suffix(".html")
     write_report(out, arrays, meta, figs, notes)
     print(f"ivdesign report: {len(figs)} figures in {_shown(out)}")
@@ -697,6 +704,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pair", metavar="A:B,...", default=None, help="larger projections, e.g. R:l,alpha:beta")
     p.add_argument("--max-boxes", type=int, default=20000, metavar="N",
                    help="draw at most the N largest boxes of each category (default 20000)")
+    p.add_argument("--design", metavar="NAME=V,...", default=None,
+                   help="the design to draw (default: a Pareto-optimal one, else the largest feasible box's centre)")
     p.add_argument("--out", metavar="FILE", default=None, help="HTML file (default RESULTS.html)")
     p.set_defaults(func=cmd_report)
     return parser

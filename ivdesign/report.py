@@ -52,7 +52,38 @@ def _project(ax, boxes: dict, i: int, j: int, names, apb_lo, apb_hi, max_boxes: 
     ax.set_ylabel(names[j])
 
 
-def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arch=None) -> list[tuple[str, str]]:
+def drawing_figure(arch, design: np.ndarray, title: str):
+    """The architecture's declared points and segments for one design at up to four poses (3-D)."""
+    import matplotlib.pyplot as plt
+    import sympy
+
+    symbols = arch.design_symbols + arch.pose_symbols
+    pts = arch.drawing["points"]
+    fns = {n: sympy.lambdify(symbols, list(xyz), "numpy") for n, xyz in pts.items()}
+    if arch.checkpoints:
+        poses = [[(lo + hi) / 2 for lo, hi in zip(c.lo, c.hi)] for c in arch.checkpoints[:4]]
+    else:
+        poses = [[(p.lo + p.hi) / 2 for p in arch.pose]]
+    fig = plt.figure(figsize=(4.2 * len(poses), 4.4))
+    for k, q in enumerate(poses):
+        ax = fig.add_subplot(1, len(poses), k + 1, projection="3d")
+        with np.errstate(all="ignore"):
+            at = {n: np.array(f(*design, *q), dtype=float) for n, f in fns.items()}
+        for a, b in arch.drawing["segments"]:
+            xyz = np.stack([at[a], at[b]])
+            ax.plot(xyz[:, 0], xyz[:, 1], xyz[:, 2], color="#1f77b4", linewidth=1.5)
+        allp = np.array(list(at.values()))
+        ax.scatter(allp[:, 0], allp[:, 1], allp[:, 2], s=6, color="#333333")
+        words = [f"{p.name}={v:.3g}" for p, v in zip(arch.pose, q)]
+        ax.set_title(",\n".join(", ".join(words[i:i + 3]) for i in range(0, len(words), 3)), fontsize=7)
+        span = np.nanmax(allp, axis=0) - np.nanmin(allp, axis=0)
+        ax.set_box_aspect(np.where(span > 0, span, 1))
+    fig.suptitle(title, fontsize=9)
+    return fig
+
+
+def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arch=None,
+            design=None) -> list[tuple[str, str]]:
     """[(title, base64 PNG)]: the figures of the report."""
     import matplotlib
 
@@ -117,6 +148,18 @@ def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arc
             ax.legend()
             ax.set_title("criteria of the valid designs" + (f" (Pareto over {', '.join(cn)})" if len(cn) > 2 else ""))
             out.append(("Criteria and Pareto front", _png(fig)))
+            if design is None:
+                design, why = centres[front[0]], "a Pareto-optimal design"
+    if arch is not None and arch.drawing is not None and (design is not None or len(boxes["feasible"][0])):
+        if design is None:
+            lo, hi = boxes["feasible"]
+            big = int(np.argmax(np.prod(hi - lo, axis=1)))
+            design, why = (lo[big] + hi[big]) / 2, "the centre of the largest feasible box"
+        elif "why" not in locals():
+            why = "the design given"
+        text = ", ".join(f"{n}={v:.4g}" for n, v in zip(names, design))
+        out.append(("Drawing of a design", _png(drawing_figure(arch, np.asarray(design, dtype=float),
+                                                               f"{why}: {text}"))))
     return out
 
 

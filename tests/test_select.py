@@ -99,7 +99,8 @@ TOY = textwrap.dedent("""\
     a, b, q = sp.symbols("a b q")
     architecture = Architecture(name="toy_select", design={a: (0, 1), b: (0, 1)}, epsilon={a: 0.125, b: 0.125},
         pose={q: (0, sp.Rational(1, 5))}, constraints={"inside": a**2 + b**2 + q <= 1},
-        criteria={"big": (a + b, "max"), "lean": (a - b, "min")})
+        criteria={"big": (a + b, "max"), "lean": (a - b, "min")},
+        drawing={"points": {"O": (0, 0, 0), "P": (a, b, q)}, "segments": [("O", "P")]})
     """)
 
 
