@@ -4,7 +4,9 @@ The architecture's `criteria={name: (expression, "min" | "max")}`: an expression
 alone is evaluated as is; one that depends on pose parameters is taken at its worst over the check
 points (the largest value for a criterion to minimise, the smallest for one to maximise). Files with
 actuators (or an inverse Jacobian) also get the built-in "conditioning": the worst 2-norm condition
-number of J^-1 over the check points, to minimise (a dexterity index: 1 is isotropic).
+number of J^-1 over the check points, to minimise (a dexterity index: 1 is isotropic), and, with
+accuracy bounds, "pose_error": the worst pose error over the check points relative to its bound,
+max_k sum_i |J_ki| Delta rho_i / DeltaX_k (below 1: the accuracy requirement holds at the check points).
 These are point evaluations in double precision, for ranking designs, not certified bounds.
 """
 from __future__ import annotations
@@ -38,13 +40,26 @@ def evaluate(arch: Architecture, designs: np.ndarray) -> dict[str, tuple[np.ndar
                 v = np.nanmax(per, axis=0) if c.direction == "min" else np.nanmin(per, axis=0)
             out[c.name] = (v, c.direction)
         jinv = arch.inverse_jacobian_matrix()
-        if jinv is not None and len(points) and "conditioning" not in out:
+        if jinv is not None and len(points):
             f = sympy.lambdify(symbols, jinv.tolist(), "numpy")  # nested lists: entries may be scalars
-            worst = np.zeros(n)
+            acc = arch.accuracy
+            dx = None if acc is None else np.array([float(v) for v in acc.delta_x])
+            drho = None if acc is None else np.array([float(v) for v in acc.delta_rho])
+            worst_cond, worst_err = np.zeros(n), np.zeros(n)
             for pt in points:
                 rows = [[np.broadcast_to(np.asarray(e, dtype=float), (n,)) for e in row] for row in f(*cols, *pt)]
-                m = np.moveaxis(np.array(rows), -1, 0)  # (n, rows, cols)
-                cond = np.where(np.all(np.isfinite(m), axis=(1, 2)), np.linalg.cond(np.nan_to_num(m)), np.inf)
-                worst = np.maximum(worst, cond)
-            out["conditioning"] = (worst, "min")
+                m = np.moveaxis(np.array(rows), -1, 0)  # (n, actuators, error coordinates)
+                ok = np.all(np.isfinite(m), axis=(1, 2))
+                safe = np.where(ok[:, None, None], m, np.eye(m.shape[1]))
+                worst_cond = np.maximum(worst_cond, np.where(ok, np.linalg.cond(safe), np.inf))
+                if dx is not None:
+                    # the worst pose error over sensor errors |Delta rho_i| <= Delta rho^m_i, relative to
+                    # its bound: max_k sum_i |J_ki| Delta rho_i / DeltaX_k, with J = (J^-1)^-1
+                    with np.errstate(all="ignore"):
+                        j = np.linalg.pinv(safe)
+                    err = np.max((np.abs(j) @ drho) / dx, axis=1)
+                    worst_err = np.maximum(worst_err, np.where(ok & (np.linalg.cond(safe) < 1e12), err, np.inf))
+            out.setdefault("conditioning", (worst_cond, "min"))
+            if dx is not None:
+                out.setdefault("pose_error", (worst_err, "min"))
     return out

@@ -125,3 +125,19 @@ def test_select_finds_the_architecture_of_a_results_file(tmp_path):
     (tmp_path / "elsewhere.py").write_text(TOY.replace("0.125", "0.25"))
     changed = run("select", "r.npz", "--arch", "elsewhere.py")
     assert changed.returncode == 2 and "changed since the run" in changed.stderr
+
+
+def test_the_wrist_pose_error_criterion_is_the_worst_relative_pose_error():
+    arch = load_architecture("active_wrist")
+    design = np.array([[520.0, 150.0, 0.3, 0.3, 900.0, 1800.0]])
+    got = evaluate(arch, design)["pose_error"][0][0]
+    jinv = arch.inverse_jacobian_matrix()
+    subs = dict(zip(arch.design_symbols, design[0]))
+    dx = np.array([float(v) for v in arch.accuracy.delta_x])
+    drho = np.array([float(v) for v in arch.accuracy.delta_rho])
+    worst = 0.0
+    for c in arch.checkpoints:
+        pt = {s: (lo + hi) / 2 for s, lo, hi in zip(arch.pose_symbols, c.lo, c.hi)}
+        j = np.linalg.inv(np.array(jinv.subs({**subs, **pt}).evalf(), dtype=float))
+        worst = max(worst, float(np.max(np.abs(j) @ drho / dx)))
+    assert math.isclose(got, worst, rel_tol=1e-7)
