@@ -337,3 +337,79 @@ def test_good_accuracy_keywords():
     assert arch.error_coordinates == ["q"] and arch.inverse_jacobian_matrix() == sp.Matrix([[2 * a_ * q_]])
     lo, hi = arch.accuracy.delta_x_bounds[0]
     assert lo <= 1 / 3 <= hi and lo < hi
+
+
+# -- the centred forms at the paper's epsilon (mean-value J^-1, Krawczyk enclosure of J) ----------------
+EPS = np.array([10, 10, np.radians(2.8), np.radians(2.8), 100, 100])   # the wrist's epsilon
+
+
+def _eps_pairs(wrist_arch, n, rng, scale=1.0, pose_width=None):
+    """n epsilon-sized design boxes (times scale) inside the APB, each with a check point (or, with
+    pose_width, a pose box of those widths around it)."""
+    lo, hi = _apb(wrist_arch)
+    eps = EPS * scale
+    dlo = lo + (hi - lo - eps) * rng.random((n, 6))
+    pts = np.array([c.lo for c in wrist_arch.checkpoints])[rng.integers(0, 8, n)]
+    if pose_width is None:
+        return dlo, dlo + eps, pts, pts.copy()
+    qlo, qhi = _ws(wrist_arch)
+    q0 = np.clip(pts - pose_width / 2, qlo, qhi - pose_width)
+    return dlo, dlo + eps, q0, q0 + pose_width
+
+
+def test_centred_enclosures_contain_the_exact_matrices_mpmath(wrist, wrist_arch, exact_jinv):
+    """Epsilon-sized design boxes (where the centred forms are used), at check points and on small pose
+    boxes: the enclosures of J^-1 and of J contain the exact matrices (50 digits) at points of the pair."""
+    rng = np.random.default_rng(41)
+    proved = 0
+    for pose_width in (None, np.array([4, 4, 10, 0.01, 0.01, 0.01])):
+        dlo, dhi, qlo, qhi = _eps_pairs(wrist_arch, 40, rng, 0.5, pose_width)
+        res = wrist.accuracy(dlo, dhi, qlo, qhi, matrices=True)
+        keep = np.nonzero(np.all(np.isfinite(res.a_lo), axis=(1, 2)))[0][:12]
+        for j in keep:
+            for d, q in zip(_inside(rng, dlo[j], dhi[j], 3), _inside(rng, qlo[j], qhi[j], 3)):
+                with mpmath.workdps(50):
+                    a = exact_jinv(d, q)
+                    if any(mpmath.im(v) != 0 for v in a):
+                        continue   # a leg that cannot be assembled at this point (allowed inside the pair)
+                    for i in range(6):
+                        for k in range(6):
+                            assert res.a_lo[j, i, k] <= a[i, k] <= res.a_hi[j, i, k]
+                    if res.regular[j] != 1:
+                        continue
+                    proved += 1
+                    inv = a ** -1
+                    for k in range(6):
+                        e = mpmath.fsum(abs(inv[k, i]) for i in range(6)) / 10
+                        assert res.error_lo[j, k] <= e <= res.error_hi[j, k]
+                        for i in range(6):
+                            assert res.j_lo[j, k, i] <= inv[k, i] <= res.j_hi[j, k, i]
+    assert proved >= 20
+
+
+@pytest.mark.parametrize("scale, pose_width", [(1.0, None), (0.5, None), (0.5, np.array([2, 2, 5, 5e-3, 5e-3, 5e-3]))])
+def test_centred_certified_test_is_sound_and_decides(wrist, wrist_arch, point_jinv, scale, pose_width):
+    """At the paper's epsilon the certified test proves regularity for a good share of the pairs where
+    J^-1 is defined (3.9% before the centred forms), and its answers hold at sampled points."""
+    rng = np.random.default_rng(42)
+    dlo, dhi, qlo, qhi = _eps_pairs(wrist_arch, 1500, rng, scale, pose_width)
+    res = wrist.accuracy(dlo, dhi, qlo, qhi)
+    defined = res.paper == 1   # implies J^-1 defined and continuous on the whole pair (the wrist passes it there)
+    reg = res.regular == 1
+    assert defined.sum() > 1000 and reg[defined].mean() > (0.4 if scale == 1.0 else 0.6), reg[defined].mean()
+    if scale < 1.0:
+        assert {-1, 1} <= set(res.certified.tolist())
+    sat, vio = res.certified == 1, res.certified == -1
+    for k in range(6):
+        t = rng.random(dlo.shape)
+        if k < 2:
+            t[:] = k
+        d, q = dlo + (dhi - dlo) * t, qlo + (qhi - qlo) * rng.random(qlo.shape)
+        ok = _assemblable(wrist, d, q)
+        err = _worst_error(point_jinv(d[ok], q[ok]), DRHO)
+        r, s_, v = reg[ok], sat[ok], vio[ok]
+        elo, ehi = res.error_lo[ok], res.error_hi[ok]
+        slack = 1e-9 * np.abs(err)
+        assert np.all(err[r] >= elo[r] - slack[r]) and np.all(err[r] <= ehi[r] + slack[r])
+        assert np.all(err[s_] <= DX * (1 + 1e-9)), "certified-satisfied pairs never exceed DeltaX"
+        assert np.all(np.any(err[v] > DX * (1 - 1e-9), axis=1)), "certified-violated pairs always do"
