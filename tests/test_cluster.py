@@ -19,7 +19,7 @@ from kernel import session
 from kernel.errors import SolveError
 from kernel.session import Options, solve
 
-pytest.importorskip("distributed", reason="the dask extra is part of the test dependencies")
+import distributed  # noqa: E402,F401  (the dask extra is part of the test dependencies: never skipped)
 
 ROOT = Path(__file__).resolve().parents[1]
 
