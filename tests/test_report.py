@@ -4,22 +4,17 @@ from __future__ import annotations
 
 import base64
 import re
-import subprocess
-import sys
 
 import pytest
 import sympy as sp
-from test_select import TOY
+from test_select import solved_toy
 
 from generator import Architecture
 from generator.errors import ArchitectureError
 
 
 def test_report_renders_every_figure_type(tmp_path):
-    (tmp_path / "toy.py").write_text(TOY)
-    run = lambda *args: subprocess.run([sys.executable, "-m", "ivdesign", *args], capture_output=True,  # noqa: E731
-                                       text=True, cwd=tmp_path)
-    assert run("solve", "toy.py", "-q", "--out", "r.npz").returncode == 0
+    run = solved_toy(tmp_path)
     result = run("report", "r.npz", "--pair", "a:b")
     assert result.returncode == 0, result.stderr
     text = (tmp_path / "r.html").read_text()

@@ -68,17 +68,22 @@ def test_criteria_evaluate_as_written():
     assert set(out) == {"size", "reach"}  # no actuators: no conditioning
 
 
-def test_the_wrist_conditioning_is_the_worst_condition_number_of_j_inverse():
-    arch = load_architecture("active_wrist")
-    design = np.array([[520.0, 150.0, 0.3, 0.3, 900.0, 1800.0]])
-    got = evaluate(arch, design)["conditioning"][0][0]
+WRIST_DESIGN = np.array([[520.0, 150.0, 0.3, 0.3, 900.0, 1800.0]])
+
+
+def _wrist_jinv_at_checkpoints(arch):
+    """J^-1 of WRIST_DESIGN at each check point, by sympy substitution (independent of the criteria code)."""
     jinv = arch.inverse_jacobian_matrix()
-    subs = dict(zip(arch.design_symbols, design[0]))
-    worst = 0.0
+    subs = dict(zip(arch.design_symbols, WRIST_DESIGN[0]))
     for c in arch.checkpoints:
         pt = {s: (lo + hi) / 2 for s, lo, hi in zip(arch.pose_symbols, c.lo, c.hi)}
-        m = np.array(jinv.subs({**subs, **pt}).evalf(), dtype=float)
-        worst = max(worst, np.linalg.cond(m))
+        yield np.array(jinv.subs({**subs, **pt}).evalf(), dtype=float)
+
+
+def test_the_wrist_conditioning_is_the_worst_condition_number_of_j_inverse():
+    arch = load_architecture("active_wrist")
+    got = evaluate(arch, WRIST_DESIGN)["conditioning"][0][0]
+    worst = max(np.linalg.cond(m) for m in _wrist_jinv_at_checkpoints(arch))
     assert math.isclose(got, worst, rel_tol=1e-9)
 
 
@@ -104,11 +109,19 @@ TOY = textwrap.dedent("""\
     """)
 
 
-def test_select_finds_the_architecture_of_a_results_file(tmp_path):
-    (tmp_path / "toy.py").write_text(TOY)
-    run = lambda *args: subprocess.run([sys.executable, "-m", "ivdesign", *args], capture_output=True,  # noqa: E731
-                                       text=True, cwd=tmp_path)
+def solved_toy(folder):
+    """The toy architecture solved in `folder` (r.npz), and a runner of ivdesign commands there."""
+    (folder / "toy.py").write_text(TOY)
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "ivdesign", *args], capture_output=True, text=True, cwd=folder)
+
     assert run("solve", "toy.py", "-q", "--out", "r.npz").returncode == 0
+    return run
+
+
+def test_select_finds_the_architecture_of_a_results_file(tmp_path):
+    run = solved_toy(tmp_path)
     ok = run("select", "r.npz", "--fraction", "0.5")
     assert ok.returncode == 0, ok.stderr
     assert "Pareto-optimal" in ok.stdout and (tmp_path / "r-select.csv").exists()
@@ -129,15 +142,8 @@ def test_select_finds_the_architecture_of_a_results_file(tmp_path):
 
 def test_the_wrist_pose_error_criterion_is_the_worst_relative_pose_error():
     arch = load_architecture("active_wrist")
-    design = np.array([[520.0, 150.0, 0.3, 0.3, 900.0, 1800.0]])
-    got = evaluate(arch, design)["pose_error"][0][0]
-    jinv = arch.inverse_jacobian_matrix()
-    subs = dict(zip(arch.design_symbols, design[0]))
+    got = evaluate(arch, WRIST_DESIGN)["pose_error"][0][0]
     dx = np.array([float(v) for v in arch.accuracy.delta_x])
     drho = np.array([float(v) for v in arch.accuracy.delta_rho])
-    worst = 0.0
-    for c in arch.checkpoints:
-        pt = {s: (lo + hi) / 2 for s, lo, hi in zip(arch.pose_symbols, c.lo, c.hi)}
-        j = np.linalg.inv(np.array(jinv.subs({**subs, **pt}).evalf(), dtype=float))
-        worst = max(worst, float(np.max(np.abs(j) @ drho / dx)))
+    worst = max(float(np.max(np.abs(np.linalg.inv(m)) @ drho / dx)) for m in _wrist_jinv_at_checkpoints(arch))
     assert math.isclose(got, worst, rel_tol=1e-7)
