@@ -39,18 +39,20 @@ class AccuracyPlan:
     actuators: tuple[str, ...]     # labels for comments
     errors: tuple[str, ...]
     explicit: bool
-    constants: tuple[Constant, ...]
-    design: Part
-    pose: Part
-    ops: tuple[Op, ...]            # the operations on both sides
-    temps: tuple[str, ...]
-    flags: tuple[str, ...]
+    program: "EntryProgram"        # the entries' program (constants, design, pose and pair parts)
     entries: tuple[tuple[int, int, str], ...]   # (row, column, operand) of the entries that are not 0
-    reads: frozenset[str]          # operands the pair function reads (inputs among them)
     design_inputs: tuple[tuple[str, str], ...]
     pose_inputs: tuple[tuple[str, str], ...]
-    program: "EntryProgram | None" = None       # the same program, as the template prints it
     gradients: tuple["JinvGradient", ...] = ()  # derivative programs for the centred form
+
+    # the program's parts, as the templates read them
+    constants = property(lambda self: self.program.constants)
+    design = property(lambda self: self.program.design)
+    pose = property(lambda self: self.program.pose)
+    ops = property(lambda self: self.program.ops)
+    temps = property(lambda self: self.program.temps)
+    flags = property(lambda self: self.program.flags)
+    reads = property(lambda self: self.program.reads)
 
     @property
     def n_ops(self) -> int:
@@ -184,11 +186,9 @@ def accuracy_plan(arch) -> AccuracyPlan | None:
                           [f"({act_labels[i]}, {err_labels[k]})" for i, k in cells], labels, "a")
     return AccuracyPlan(
         n_act=n_act, n_err=n_err, actuators=act_labels, errors=err_labels,
-        explicit=arch.explicit_inverse_jacobian is not None,
-        constants=prog.constants, design=prog.design, pose=prog.pose, ops=prog.ops, temps=prog.temps,
-        flags=prog.flags, entries=tuple((i, k, r) for (i, k), (_, r, _) in zip(cells, prog.entries)),
-        reads=prog.reads,
+        explicit=arch.explicit_inverse_jacobian is not None, program=prog,
+        entries=tuple((i, k, r) for (i, k), (_, r, _) in zip(cells, prog.entries)),
         design_inputs=tuple(zip(design_c, arch.design_names)),
         pose_inputs=tuple(zip(pose_c, arch.pose_names)),
-        program=prog, gradients=_gradients(arch, matrix, cells, labels, act_labels, err_labels),
+        gradients=_gradients(arch, matrix, cells, labels, act_labels, err_labels),
     )
