@@ -12,7 +12,8 @@ Each measurement runs in a fresh process of its own (`suite.py --one NAME ...`) 
   the fitted exponent of boxes ~ (1/epsilon)^a;
 - jobs: the whole-box run on 1 and 2 processes and on a local Dask cluster of 2 workers (speed-up, and
   the same volumes);
-- profile: the share of the wall time spent inside the compiled module's calls;
+- profile: the share of the wall time spent inside the compiled module (its evaluations, and the round's
+  bookkeeping) and elsewhere (Python and numpy), on the check points, the check segments and the box;
 - forms: the solve per enclosure form on the check points (bench_forms.py has the overestimation table);
 - requirements: the workspace on the segments plus accuracy at the check points, both accuracy tests,
   the three ways to valid boxes (bench_requirements.py).
@@ -108,13 +109,17 @@ def one_requirements(eps_scale: float) -> dict:
     return bench_requirements.measure(eps_scale)
 
 
+BOOKKEEPING = ("ivd_pose_axes", "ivd_triage", "ivd_regroup", "ivd_inherit")
+
+
 def one_profile(poses: str) -> dict:
     """Wall time of a solve, and the time spent inside calls into the compiled module (its `ivd_`
-    entry points, timed around each call: a few hundred calls per run, so the timer costs nothing)."""
+    entry points, timed around each call: a few thousand calls per run, so the timer costs little),
+    split into the evaluations and the round's bookkeeping (templates/bookkeeping.c.j2)."""
     from kernel.session import Options, solve
 
     module = _wrist()
-    spent = [0.0]
+    spent = {"evaluation": 0.0, "bookkeeping": 0.0}
 
     class Timed:
         def __init__(self, lib):
@@ -124,26 +129,28 @@ def one_profile(poses: str) -> dict:
             f = getattr(self._lib, name)
             if not name.startswith("ivd_"):
                 return f
+            part = "bookkeeping" if name in BOOKKEEPING else "evaluation"
 
             def timed(*args):
                 t = time.perf_counter()
                 try:
                     return f(*args)
                 finally:
-                    spent[0] += time.perf_counter() - t
+                    spent[part] += time.perf_counter() - t
             return timed
 
     module.lib = Timed(module.lib)
     runs = []
     for _ in range(3):
-        spent[0] = 0.0
+        spent.update(evaluation=0.0, bookkeeping=0.0)
         t = time.perf_counter()
         solve(module, Options(poses=poses))
         wall = time.perf_counter() - t
-        runs.append((wall, spent[0]))
-    wall, c = min(runs)
-    return {"poses": poses, "wall_seconds": round(wall, 3), "module_seconds": round(c, 3),
-            "python_share": 1 - c / wall}
+        runs.append((wall, spent["evaluation"], spent["bookkeeping"]))
+    wall, ev, book = min(runs)
+    return {"poses": poses, "wall_seconds": round(wall, 3), "module_seconds": round(ev + book, 3),
+            "evaluation_seconds": round(ev, 3), "bookkeeping_seconds": round(book, 3),
+            "python_share": 1 - (ev + book) / wall}
 
 
 def run_one(argv: list[str]) -> None:
@@ -243,7 +250,7 @@ def suite(quick: bool) -> dict:
     out["jobs"] = jobs
 
     print("profile", flush=True)
-    out["profile"] = {p: measure("profile", poses=p) for p in ("points", "segments")}
+    out["profile"] = {p: measure("profile", poses=p) for p in PAPER_POSES}
 
     print("forms (check points)", flush=True)
     out["forms"] = {f: measure("solve", poses="points", eps_scale=paper_scale, form=f)
@@ -313,11 +320,13 @@ def markdown(res: dict) -> str:
         else:
             lines.append(f"| {name} | {r['seconds']:.2f} | {r.get('speedup', 1.0):.2f} | {r.get('same_volumes', True)} "
                          f"| {r['peak_rss_mb']:.0f} / {r['workers_peak_rss_mb']:.0f} |")
-    lines += ["", "## Where the time goes", "", "| run | wall (s) | in the compiled module (s) | elsewhere "
-              "(Python and numpy bookkeeping) |", "|---|---|---|---|"]
+    lines += ["", "## Where the time goes (one core, paper's epsilon)", "",
+              "| run | wall (s) | compiled module: evaluations (s) | compiled module: bookkeeping (s) | elsewhere "
+              "(Python and numpy) |", "|---|---|---|---|---|"]
     for p, r in res["profile"].items():
         if "error" not in r:
-            lines.append(f"| {p} | {r['wall_seconds']:.2f} | {r['module_seconds']:.2f} | {_pct(r['python_share'])} |")
+            lines.append(f"| {p} | {r['wall_seconds']:.2f} | {r.get('evaluation_seconds', r['module_seconds']):.2f} "
+                         f"| {r.get('bookkeeping_seconds', 0.0):.2f} | {_pct(r['python_share'])} |")
     lines += ["", "## Forms (check points)", "", SOLVE_HEAD]
     lines += [_solve_row(f, r) for f, r in res["forms"].items()]
     req = res.get("requirements", {})

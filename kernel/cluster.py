@@ -5,7 +5,8 @@ Workers need ivdesign installed (the same version). They get the compiled module
 task carries a Recipe (generator/recipe.py), with which a worker loads the module from the cache
 folder it was built in if it can see it (a shared cache), or else builds it once into its own cache
 from the generated sources. If a worker dies, the scheduler runs its tasks again on another one; if it
-gives up on a task (KilledWorker), the task goes back to our queue. Nothing is sent over the network
+gives up on a task (KilledWorker), the task goes back to our queue; if it cancels tasks because their
+input died with the worker, the setup is sent again and every task in flight goes back to our queue. Nothing is sent over the network
 unless an address is given; Dask serialises the tasks with pickle, so connect only to a cluster you
 trust (as with any Dask cluster).
 """
@@ -59,7 +60,8 @@ class Dask:
             except (OSError, TimeoutError, ValueError) as exc:
                 raise SolveError(f"--scheduler {self.address}: cannot reach the Dask scheduler "
                                  f"({type(exc).__name__}: {exc})") from None
-        self.client.wait_for_workers(1, timeout=max(CONNECT_SECONDS, 60))
+        # (a local cluster: all its workers, so that the setup below reaches each of them)
+        self.client.wait_for_workers(1 if self.address else self.workers, timeout=max(CONNECT_SECONDS, 60))
         # sent once to every worker (it carries the module's sources), then referred to by each task
         self.setup_future = self.client.scatter(setup, broadcast=True, hash=False)
 
@@ -71,15 +73,28 @@ class Dask:
         return self.client.submit(_slice_by_name, self.setup_future, task, seconds, pure=False)
 
     def wait(self, futures):
-        return _distributed().wait(futures, return_when="FIRST_COMPLETED").done
+        distributed = _distributed()
+        try:
+            return distributed.wait(futures, return_when="FIRST_COMPLETED").done
+        except distributed.client.FuturesCancelledError:
+            # the scheduler cancelled tasks whose input died with a worker: they are done (and lost)
+            return {f for f in futures if f.status != "pending"}
 
     def lost(self, exc: BaseException) -> str | None:
+        from concurrent.futures import CancelledError
+
         from distributed.scheduler import KilledWorker
 
-        return "task" if isinstance(exc, KilledWorker) else None
+        if isinstance(exc, KilledWorker):  # the scheduler gave up on this task alone
+            return "task"
+        if isinstance(exc, CancelledError):  # an input (the setup) was lost with a worker
+            return "all"
+        return None
 
-    def recover(self) -> None:  # the scheduler has already moved the other tasks elsewhere
-        pass
+    def recover(self) -> None:
+        # after a lost input: the setup again, to every worker; the tasks in flight go back to the queue
+        # (the scheduler may still finish some of them: their results are no longer awaited)
+        self.setup_future = self.client.scatter(self.setup, broadcast=True, hash=False)
 
     def close(self) -> None:
         if self.client is not None:

@@ -27,6 +27,7 @@ from generator.recipe import Recipe, obtain, recipe_of
 from .paving import CLASSIFIED
 from .poses import Pieces, PoseSet
 from .solver import Features, Problem, Solver, Stats, Work  # noqa: F401 (Problem: in Setup)
+from .table import PieceTable
 
 SLICE_SECONDS = 3.0     # a worker returns to the queue after this long
 TASKS_PER_JOB = 8       # the frontier is handed out in this many tasks per process
@@ -87,7 +88,8 @@ def _context_for(setup: Setup) -> dict:
         ctx = _contexts.get(key)
         if ctx is None:
             module = obtain(setup.recipe)
-            ctx = dict(module=module, poses=PoseSet(setup.kind, module.meta, setup.varpi))
+            poses = PoseSet(setup.kind, module.meta, setup.varpi)
+            ctx = dict(module=module, poses=poses, table=PieceTable(poses, module), lock=threading.Lock())
             _contexts[key] = ctx
         return ctx
 
@@ -107,8 +109,19 @@ def _init_process(setup: Setup) -> None:
 
 def _solve_slice(setup: Setup, task: Task, seconds: float):
     ctx = _context_for(setup)
-    solver = Solver(ctx["module"], setup.problem, ctx["poses"], batch_pairs=setup.batch_pairs,
-                    features=setup.features)
+    # the context's piece table is reused slice after slice (no new memory to fault in), by one slice
+    # at a time (a Dask worker may run several in threads: the others get tables of their own)
+    shared = ctx["lock"].acquire(blocking=False)
+    try:
+        solver = Solver(ctx["module"], setup.problem, ctx["poses"], batch_pairs=setup.batch_pairs,
+                        features=setup.features, table=ctx["table"] if shared else None)
+        return _run_slice(solver, task, seconds)
+    finally:
+        if shared:
+            ctx["lock"].release()
+
+
+def _run_slice(solver: Solver, task: Task, seconds: float):
     solver.stack.append(adopt(solver, task))
     deadline = time.perf_counter() + seconds
     solver.run(stop=lambda: time.perf_counter() >= deadline)

@@ -26,6 +26,10 @@ Beyond the paper:
   before its pose pieces are refined.
 Every decision about a design box depends only on that box, so the paving does not depend on how boxes
 are batched: an interrupted and resumed run gives the same result.
+
+The rules are written here; the passes over the pairs that carry them out (the fate of each pair, the
+pairs of the next round in owner order, the halves' inherited pairs, the pose axis of each piece) run in
+the compiled module (kernel/bookkeeping.py), so that a round costs little beyond its evaluation.
 """
 from __future__ import annotations
 
@@ -37,6 +41,7 @@ import numpy as np
 
 from .errors import SolveError
 from .arrays import argmax_rows
+from .bookkeeping import Bookkeeping
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
 from .table import PieceTable
@@ -56,6 +61,7 @@ class Work:
     owner: np.ndarray        # (k,) index of each pair's design box in this block
     piece: np.ndarray        # (k,) index of each pair's pose piece in the piece table
     mask: np.ndarray         # (words, k) uint64: constraints still undecided on the pair
+    counts: np.ndarray | None = None  # (n_design,) pairs per box, when known
 
     @property
     def n_boxes(self) -> int:
@@ -80,13 +86,15 @@ class Work:
             owner=np.concatenate([b.owner + o for b, o in zip(blocks, offsets)]),
             piece=np.concatenate([b.piece for b in blocks]),
             mask=np.concatenate([b.mask for b in blocks], axis=1),
+            counts=None if any(b.counts is None for b in blocks) else np.concatenate([b.counts for b in blocks]),
         )
 
     def split(self, max_pairs: int) -> list["Work"]:
         """Blocks of at most about max_pairs pairs (whole design boxes), in order."""
         if self.n_pairs <= max_pairs or self.n_boxes <= 1:
             return [self]
-        ends = np.cumsum(np.bincount(self.owner, minlength=self.n_boxes))
+        counts = self.counts if self.counts is not None else np.bincount(self.owner, minlength=self.n_boxes)
+        ends = np.cumsum(counts)
         cuts, start = [], 0
         while start < self.n_boxes:
             base = ends[start - 1] if start else 0
@@ -99,17 +107,23 @@ class Work:
     def box_range(self, a: int, b: int, pa: int, pb: int) -> "Work":
         """Boxes a..b-1, whose pairs are pa..pb-1 (pairs are grouped by owner): views where they can be."""
         return Work(np.ascontiguousarray(self.lo[:, a:b]), np.ascontiguousarray(self.hi[:, a:b]), self.fresh[a:b],
-                    self.owner[pa:pb] - a, self.piece[pa:pb], np.ascontiguousarray(self.mask[:, pa:pb]))
+                    self.owner[pa:pb] - a, self.piece[pa:pb], np.ascontiguousarray(self.mask[:, pa:pb]),
+                    None if self.counts is None else self.counts[a:b])
 
-    def boxes(self, keep: np.ndarray) -> "Work":
-        """The sub-block of design boxes `keep` (sorted indices), with their pairs."""
+    def boxes(self, keep: np.ndarray, book: "Bookkeeping | None" = None) -> "Work":
+        """The sub-block of design boxes `keep` (sorted indices), with their pairs (gathered in the
+        compiled module when `book` is given)."""
         new_index = np.full(self.n_boxes, -1, dtype=np.int64)
         new_index[keep] = np.arange(len(keep))
+        lo, hi, fresh = np.take(self.lo, keep, axis=1), np.take(self.hi, keep, axis=1), self.fresh[keep]
+        if book is not None and self.counts is not None:
+            counts = self.counts.take(keep)
+            owner, piece, mask = book.inherit(self.owner, self.piece, self.mask, new_index, 1, int(counts.sum()))
+            return Work(lo, hi, fresh, owner, piece, mask, counts)
         owner = new_index[self.owner]
         sel = np.flatnonzero(owner >= 0)
         # np.take along the last axis: many times faster than fancy or boolean indexing there
-        return Work(np.take(self.lo, keep, axis=1), np.take(self.hi, keep, axis=1), self.fresh[keep],
-                    owner.take(sel), self.piece.take(sel), np.take(self.mask, sel, axis=1))
+        return Work(lo, hi, fresh, owner.take(sel), self.piece.take(sel), np.take(self.mask, sel, axis=1))
 
 
 @dataclass(frozen=True)
@@ -200,13 +214,22 @@ class Solver:
     """Classifies design boxes into feasible, neglected and infeasible ones (see the module doc)."""
 
     def __init__(self, module, problem: Problem, poses: PoseSet, batch_pairs: int = BATCH_PAIRS,
-                 features: Features = Features()):
+                 features: Features = Features(), table: PieceTable | None = None):
         self.module = module
         self.problem = problem
         self.poses = poses
         self.features = features
         self.batch_pairs = batch_pairs
-        self.table = PieceTable(poses, module)
+        self.table = PieceTable(poses, module) if table is None else table.reset()  # (a worker reuses its table)
+        self.book = Bookkeeping(module)
+        # per pose parameter, the constraints in which it occurs more than once (box pose sets: these
+        # parameters are cut first), as mask words
+        self.prefer_bits = None
+        if poses.kind == "box":
+            multi = problem.multi_pose
+            self.prefer_bits = np.zeros((poses.n_params, problem.words), dtype=np.uint64)
+            for c, q in zip(*np.nonzero(multi)):
+                self.prefer_bits[q, c // 64] |= np.uint64(1) << np.uint64(c % 64)
         self.paving = Paving(module.n_design)
         self.stack: list[Work] = []
         self.outside: list = []  # pending work held elsewhere (parallel.Task: queued or on a worker)
@@ -310,9 +333,15 @@ class Solver:
 
     def _compact(self) -> None:
         """Drop the pieces no pending pair refers to, when they are most of the table."""
-        keep = [np.array([self.workspace_piece])] if self.has_design else []
-        live = np.unique(np.concatenate([w.piece for w in self.stack] + keep)) if self.stack else np.empty(0, np.int64)
-        if self.table.size < 4096 or len(live) * 2 > self.table.size:
+        if self.table.size < 4096:
+            return
+        used = np.zeros(self.table.size, dtype=bool)
+        for w in self.stack:
+            used[w.piece] = True
+        if self.has_design:
+            used[self.workspace_piece] = True
+        live = np.flatnonzero(used)
+        if len(live) * 2 > self.table.size:
             return
         remap = self.table.compact(live)
         for w in self.stack:
@@ -338,7 +367,6 @@ class Solver:
     def _round(self, w: Work) -> list[Work]:
         m, k = w.n_boxes, w.n_pairs
         t = self.table
-        inside = t.inside[w.piece]
         infeasible = np.zeros(m, dtype=bool)
         must_bisect = np.zeros(m, dtype=bool)
         fresh = np.flatnonzero(w.fresh)
@@ -368,45 +396,28 @@ class Solver:
                                             monotone=self.use_monotone)
         self.stats.pair_evaluations += k
         axis, splittable = self._pose_axes(w, monotone)
-        violated = (cls == -1) & inside
-        if not self.features.scan_on:  # the paper's loop 2 stops at the first narrow undecided pair
-            blocking = (cls == 0) & ~splittable
-            first = np.full(m, k)
-            np.minimum.at(first, w.owner[blocking], np.flatnonzero(blocking))
-            violated &= np.arange(k) < first.take(w.owner)
-        infeasible[w.owner[violated]] = True
-        if self.witnesses is not None and violated.any():  # (design lo, design hi, pose lo, pose hi)
-            first = np.flatnonzero(violated)
-            first = first[np.unique(w.owner[first], return_index=True)[1]]
-            for j in first:
-                p, o = w.piece[j], w.owner[j]
-                self.witnesses.append((w.lo[:, o].copy(), w.hi[:, o].copy(), t.qlo[:, p].copy(), t.qhi[:, p].copy()))
-        border_violated = (cls == -1) & ~inside  # proves nothing: keep every constraint undecided
-        undecided = ((cls == 0) | border_violated) & ~infeasible.take(w.owner)
-        new_mask = np.where(border_violated[None, :], w.mask, und)
-        must_bisect[w.owner[undecided & ~splittable]] = True
-        to_split = undecided & splittable & ~must_bisect.take(w.owner)
-        if to_split.any() and self.features.counterexamples:
-            self._counterexamples(w, to_split & inside & w.fresh.take(w.owner), new_mask, must_bisect)
-            to_split &= ~must_bisect.take(w.owner)
-        to_keep = undecided & ~to_split
-        # Pose bisection: both halves of each piece, with the constraints still undecided on it.
-        split_idx = np.flatnonzero(to_split)
+        if self.witnesses is not None:  # (design lo, design hi, pose lo, pose hi) of a violation per box
+            self._witness(w, cls, t.inside.take(w.piece), splittable)
+        # The fate of each pair (the rules of the module doc, carried out in the compiled module):
+        # infeasible and must_bisect per box; per pair its undecided constraints and its action.
+        new_mask, action, (n_kept, n_cut, n_candidates) = self.book.triage(
+            w.owner, w.piece, t.inside, cls, splittable, w.fresh, w.mask, und, self.features.scan_on,
+            infeasible, must_bisect)
+        if n_cut and n_candidates and self.features.counterexamples:
+            hit = self._counterexamples(w, np.flatnonzero(action == 3), new_mask)
+            if len(hit):  # a box proved not wholly feasible is bisected instead of cut in pose
+                must_bisect[hit] = True
+                demoted = (action >= 2) & must_bisect.take(w.owner)
+                action[demoted] = 1
+                n_kept, n_cut = n_kept + int(demoted.sum()), n_cut - int(demoted.sum())
+        # Pose bisection: both halves of each piece cut, with the constraints still undecided on it.
+        split_idx = np.flatnonzero(action >= 2) if n_cut else np.empty(0, np.int64)
         self.stats.pose_bisections += len(split_idx)
         halves = self.poses.split(t.pieces(w.piece[split_idx]), axis[split_idx])
         new, keep_halves = self._add_pieces(halves)
-        keep_idx = np.flatnonzero(to_keep)
-        kept = np.flatnonzero(keep_halves)  # (np.take reads a boolean array as indices 0 and 1)
-        half_owner = np.tile(w.owner[split_idx], 2)[kept]
-        half_mask = np.take(np.tile(np.take(new_mask, split_idx, axis=1), 2), kept, axis=1)
-        owner = np.concatenate([w.owner[keep_idx], half_owner])
-        piece = np.concatenate([w.piece[keep_idx], new])
-        mask = np.concatenate([np.take(new_mask, keep_idx, axis=1), half_mask], axis=1)
-        if len(split_idx):  # the halves were appended: put every pair back in owner order
-            order = np.argsort(owner, kind="stable")
-            owner, piece, mask = owner[order], piece[order], np.take(mask, order, axis=1)
+        owner, piece, mask, count = self.book.regroup(w.owner, w.piece, new_mask, action, m, n_kept, n_cut,
+                                                      keep_halves, new)
         # Design boxes.
-        count = np.bincount(owner, minlength=m)
         feasible = ~infeasible & ~must_bisect & (count == 0)
         bisect = ~infeasible & must_bisect
         narrow = np.all(w.hi - w.lo < self.problem.epsilon[:, None], axis=0)
@@ -417,13 +428,30 @@ class Solver:
             if sel.any():
                 idx = np.flatnonzero(sel)
                 self.paving.add(category, np.take(w.lo, idx, axis=1), np.take(w.hi, idx, axis=1))
-        rest = Work(w.lo, w.hi, np.zeros(m, dtype=bool), owner, piece, np.ascontiguousarray(mask))
+        rest = Work(w.lo, w.hi, np.zeros(m, dtype=bool), owner, piece, mask, count)
         out = []
         if remaining.any():
-            out.append(rest.boxes(np.flatnonzero(remaining)))
+            out.append(rest.boxes(np.flatnonzero(remaining), self.book))
         if bisect.any():
             out.append(self._bisect(rest, np.flatnonzero(bisect)))
         return out
+
+    def _witness(self, w: Work, cls: np.ndarray, inside: np.ndarray, splittable: np.ndarray) -> None:
+        """Record, for each box a pair proves infeasible this round, its first violating pose box."""
+        violated = (cls == -1) & inside
+        if not self.features.scan_on:  # (the paper's loop 2 stops at the first narrow undecided pair)
+            blocking = (cls == 0) & ~splittable
+            first = np.full(w.n_boxes, w.n_pairs)
+            np.minimum.at(first, w.owner[blocking], np.flatnonzero(blocking))
+            violated &= np.arange(w.n_pairs) < first.take(w.owner)
+        if not violated.any():
+            return
+        t = self.table
+        first = np.flatnonzero(violated)
+        first = first[np.unique(w.owner[first], return_index=True)[1]]
+        for j in first:
+            p, o = w.piece[j], w.owner[j]
+            self.witnesses.append((w.lo[:, o].copy(), w.hi[:, o].copy(), t.qlo[:, p].copy(), t.qhi[:, p].copy()))
 
     def _pose_axes(self, w: Work, monotone: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """For every pair, the pose parameter its piece would be cut along, and whether it is worth
@@ -440,48 +468,25 @@ class Solver:
             return np.zeros(k, dtype=np.int64), np.zeros(k, dtype=bool)
         t = self.table
         design = np.max((w.hi - w.lo) / self.apb_width[:, None], axis=0)
-        if self.poses.n_params == 1 and monotone is None:  # segments: one parameter, nothing to choose
-            width = t.hi[0].take(w.piece) - t.lo[0].take(w.piece)
-            coarse = width / self.poses.range[0] > POSE_TO_DESIGN * design.take(w.owner)
-            return np.zeros(k, dtype=np.int64), (width > self.poses.varpi[0]) & coarse
-        lo, hi = np.take(t.lo, w.piece, axis=1), np.take(t.hi, w.piece, axis=1)
-        prefer = None
-        if self.poses.kind == "box":
-            prefer = np.zeros(lo.shape, dtype=bool)
-            for j in range(self.problem.multi_pose.shape[0]):  # a loop over constraints, not pairs
-                undecided = (w.mask[j // 64] >> np.uint64(j % 64)) & np.uint64(1) == 1
-                prefer |= undecided[None, :] & self.problem.multi_pose[j][:, None]
-        allowed = None
-        if monotone is not None:  # (a piece on the workspace border is still cut, to separate its outside)
-            bits = (monotone[None, :] >> np.arange(lo.shape[0], dtype=np.uint64)[:, None]) & np.uint64(1)
-            allowed = (bits == 0) | ~t.inside[w.piece][None, :]
-        axis = self.poses.axes(Pieces(lo, hi, t.ids[w.piece]), prefer, allowed)
-        if lo.shape[0] == 1:
-            width = hi[0] - lo[0]
-        else:
-            at = axis * k + np.arange(k)
-            width = hi.ravel().take(at) - lo.ravel().take(at)
-        wide = width > self.poses.varpi[axis]
-        if allowed is not None:
-            wide &= allowed[axis, np.arange(k)]
-        coarse = width / self.poses.range[axis] > POSE_TO_DESIGN * design.take(w.owner)
-        return axis, wide & coarse
+        return self.book.pose_axes(w.owner, w.piece, t.lo, t.hi, t.inside, self.poses.varpi, self.poses.range,
+                                   POSE_TO_DESIGN, design, w.mask, self.prefer_bits, monotone)
 
-    def _counterexamples(self, w: Work, candidates: np.ndarray, mask: np.ndarray,
-                         must_bisect: np.ndarray) -> None:
+    def _counterexamples(self, w: Work, candidates: np.ndarray, mask: np.ndarray) -> np.ndarray:
         """Before pose pieces of a new design box are bisected: its midpoint at the centres of up to
-        COUNTEREXAMPLE_POSES of them (inside the workspace). A violation proves the box is not wholly
-        feasible, so it is bisected now instead of exploring its pose pieces further."""
-        sel = np.flatnonzero(candidates)
+        COUNTEREXAMPLE_POSES of them (inside the workspace; `candidates`, sorted pair indices). A
+        violation proves the box is not wholly feasible: the boxes returned are bisected now instead of
+        having their pose pieces explored further."""
+        sel = candidates
         first = np.searchsorted(w.owner[sel], w.owner[sel], side="left")
         sel = sel[np.arange(len(sel)) - first < COUNTEREXAMPLE_POSES]
         mid = np.ascontiguousarray((w.lo + w.hi) / 2)
         centre = self.table.centre
-        cls, _ = self._eval(mid, mid, centre, centre, len(sel), w.owner[sel], w.piece[sel], mask[:, sel])
+        cls, _ = self._eval(mid, mid, centre, centre, len(sel), w.owner[sel], w.piece[sel],
+                            np.take(mask, sel, axis=1))
         self.stats.extra_evaluations += len(sel)
         hit = np.unique(w.owner[sel[cls == -1]])
         self.stats.counterexamples += len(hit)
-        must_bisect[hit] = True
+        return hit
 
     def _bisect(self, w: Work, keep: np.ndarray) -> Work:
         """Both halves of the boxes `keep` of w, cut at the middle of the widest parameter relative to
@@ -500,19 +505,10 @@ class Solver:
             return self._fresh_work(lo, hi)
         new_index = np.full(w.n_boxes, -1, dtype=np.int64)
         new_index[keep] = cols
-        parent = new_index.take(w.owner)
-        sel = np.flatnonzero(parent >= 0)          # the pairs of the boxes kept, grouped by box
-        parent = parent.take(sel)
-        # box o's pairs j become those of half 2o (at start[o] + j) and then of half 2o + 1 (count[o] on)
-        count = np.bincount(parent, minlength=m)
-        start = np.cumsum(count) - count
-        at = np.arange(len(sel)) + start.take(parent)
-        dest = np.concatenate([at, at + count.take(parent)])
-        source = np.empty(2 * len(sel), dtype=np.int64)
-        source[dest] = np.tile(sel, 2)
-        owner = np.empty(2 * len(sel), dtype=np.int64)
-        owner[dest] = np.concatenate([2 * parent, 2 * parent + 1])
-        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner, w.piece.take(source), np.take(w.mask, source, axis=1))
+        counts = w.counts if w.counts is not None else np.bincount(w.owner, minlength=w.n_boxes)
+        kept = counts.take(keep)
+        owner, piece, mask = self.book.inherit(w.owner, w.piece, w.mask, new_index, 2, 2 * int(kept.sum()))
+        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner, piece, mask, np.repeat(kept, 2))
 
     # -- driving ------------------------------------------------------------------------------------
     def run(self, *, stop=None, on_round=None) -> bool:

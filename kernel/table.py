@@ -40,8 +40,13 @@ class PieceTable:
             setattr(self, name, arr)
         self.capacity = capacity
 
+    def reset(self) -> "PieceTable":
+        """Empty, keeping the memory (a worker process solves many slices with one table)."""
+        self.size = 0
+        return self
+
     def pieces(self, index: np.ndarray) -> Pieces:
-        return Pieces(self.lo[:, index], self.hi[:, index], self.ids[index])
+        return Pieces(np.take(self.lo, index, axis=1), np.take(self.hi, index, axis=1), self.ids.take(index))
 
     def add(self, pieces: Pieces, inside: np.ndarray) -> np.ndarray:
         """Store pieces (with their workspace state) and return their indices."""
@@ -65,10 +70,10 @@ class PieceTable:
         remap[live] = np.arange(len(live))
         for name in ("lo", "hi", "ids", "qlo", "qhi", "centre", "inside"):
             arr = getattr(self, name)
-            arr[..., :len(live)] = arr[..., live]
+            arr[..., :len(live)] = np.take(arr, live, axis=-1)
         for name in ("qt", "qf"):
             arr = getattr(self, name)
-            arr[:len(live)] = arr[live]
+            arr[:len(live)] = np.take(arr, live, axis=0)
         self.size = len(live)
         return remap
 

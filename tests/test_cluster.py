@@ -63,6 +63,27 @@ def test_a_dask_worker_killed_mid_run_loses_no_box(wrist, serial, monkeypatch):
     _same_paving(both, serial)
 
 
+def test_tasks_cancelled_for_a_lost_input_are_run_again(wrist, serial, monkeypatch):
+    """When the scheduler cancels tasks because an input they need is gone (the setup, if the worker
+    holding it died), the setup is sent again and the tasks go back to the queue: no box is lost."""
+    from kernel.cluster import Dask
+
+    engine = Dask(None, 2)
+    cancelled = []
+
+    def lose_the_setup(solver):
+        if not cancelled and solver.outside:
+            engine.client.cancel([engine.setup_future], force=True)
+            cancelled.append(True)
+
+    monkeypatch.setattr(session, "make_engine", lambda options: engine)
+    both = solve(wrist, Options(poses="segments", eps_scale=2.0, scheduler="local", jobs=2),
+                 progress=lose_the_setup)
+    assert cancelled
+    assert both.complete
+    _same_paving(both, serial)
+
+
 def test_an_unreachable_scheduler_is_a_clear_error(wrist, monkeypatch, tmp_path):
     from kernel import cluster
 
