@@ -56,6 +56,8 @@ def ablations(wrist) -> None:
         ("halves inherit undecided pairs only", "active_wrist", "segments", {}, dict(inherit=False)),
         ("counterexample test at new box midpoints", "planar_3rpr", "segments", {}, dict(counterexamples=False)),
         ("scan on for violations after an undecided pair", "active_wrist", "points", {}, dict(scan_on=False)),
+        ("a pose piece's halves made once for every box that cuts it", "active_wrist", "box", {},
+         dict(share_halves=False)),
     ]
     print("speed-ups beyond the paper, each switched off (paper's epsilon; best of two runs; design-only")
     print("constraints once per design box: see bench_evaluator.py, the design part shared by a box's pairs):")

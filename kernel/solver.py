@@ -44,7 +44,7 @@ from .arrays import argmax_rows
 from .bookkeeping import Bookkeeping
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
-from .table import PieceTable
+from .table import NOT_CUT, OUTSIDE, PieceTable
 
 BATCH_PAIRS = 32768       # pairs evaluated per round (one C call); a round never splits a design box
 COUNTEREXAMPLE_POSES = 8  # poses tried at the midpoint of each new design box
@@ -133,6 +133,7 @@ class Features:
     inherit: bool = True          # halves inherit only the undecided pairs and constraints
     counterexamples: bool = True  # midpoint test of each new design box
     scan_on: bool = True          # a violation on any pair rejects the box, even after an undecided one
+    share_halves: bool = True     # a piece's halves are made once, for every design box that cuts it
 
 
 @dataclass
@@ -142,7 +143,8 @@ class Stats:
     extra_evaluations: int = 0   # design-only, workspace-shape and counterexample evaluations
     rounds: int = 0
     design_bisections: int = 0
-    pose_bisections: int = 0
+    pose_bisections: int = 0     # pose pieces cut (for a pair)
+    halves_made: int = 0         # pose pieces made by cutting (shared by the pairs that cut a piece alike)
     counterexamples: int = 0     # design boxes bisected early by the counterexample test
     test_evaluations: int = 0    # pairs evaluated by the built-in accuracy or singularity test
     seconds: float = 0.0
@@ -326,6 +328,30 @@ class Solver:
         keep = cls != -1
         return self.table.add(pieces.take(keep), (cls == 1)[keep]), keep
 
+    def _cut_pieces(self, piece: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Both halves of each piece cut along its axis, as _add_pieces returns them for
+        poses.split(...) (lower halves first): halves already made for another pair are reused."""
+        t = self.table
+        n = len(piece)
+        if n == 0:
+            return np.empty(0, np.int64), np.empty(0, bool)
+        if not self.features.share_halves:
+            self.stats.halves_made += 2 * n
+            return self._add_pieces(self.poses.split(t.pieces(piece), axis))
+        todo = t.halves[piece, axis, 0] == NOT_CUT
+        if todo.any():
+            key = np.unique(piece[todo] * self.poses.n_params + axis[todo])
+            p, a = key // self.poses.n_params, key % self.poses.n_params
+            self.stats.halves_made += 2 * len(key)
+            new, kept = self._add_pieces(self.poses.split(t.pieces(p), a))
+            made = np.full(2 * len(key), OUTSIDE, dtype=np.int64)
+            made[kept] = new
+            t.halves[p, a, 0], t.halves[p, a, 1] = made[:len(key)], made[len(key):]
+        lower, upper = t.halves[piece, axis, 0], t.halves[piece, axis, 1]
+        both = np.concatenate([lower, upper])
+        kept = both >= 0
+        return both[kept], kept
+
     def _workspace_params(self) -> tuple[np.ndarray, np.ndarray]:
         """Pose-set parameters of some piece (its pose box is what design-only evaluations read)."""
         base = self.poses.initial()
@@ -413,8 +439,7 @@ class Solver:
         # Pose bisection: both halves of each piece cut, with the constraints still undecided on it.
         split_idx = np.flatnonzero(action >= 2) if n_cut else np.empty(0, np.int64)
         self.stats.pose_bisections += len(split_idx)
-        halves = self.poses.split(t.pieces(w.piece[split_idx]), axis[split_idx])
-        new, keep_halves = self._add_pieces(halves)
+        new, keep_halves = self._cut_pieces(w.piece[split_idx], axis[split_idx])
         owner, piece, mask, count = self.book.regroup(w.owner, w.piece, new_mask, action, m, n_kept, n_cut,
                                                       keep_halves, new)
         # Design boxes.

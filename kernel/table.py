@@ -1,5 +1,9 @@
 """The piece table: every pose piece in play, stored once, with its pose box, centre and workspace state.
 
+A piece is cut the same way for every design box that needs it cut (the same axis gives the same
+halves), so the table remembers each piece's halves per axis: the pairs of sibling design boxes, which
+inherit the same pieces, share the halves instead of computing them again.
+
 Pairs refer to pieces by index, so a round hands the compiled module the whole table and one index per
 pair: pose boxes are computed once per piece (when it is created), never per pair and round. The table
 grows as pieces are bisected and is compacted when most of it is no longer referenced.
@@ -9,6 +13,10 @@ from __future__ import annotations
 import numpy as np
 
 from .poses import Pieces, PoseSet
+
+
+NOT_CUT = -1
+OUTSIDE = -2
 
 
 class PieceTable:
@@ -29,10 +37,13 @@ class PieceTable:
             # the compiled module's operations on pose parameters alone, once per piece
             "qt": np.empty((capacity, self.module.pose_part_size, 2)),
             "qf": np.empty((capacity, self.module.pose_flags_size), dtype=np.uintc),
+            # the halves a piece was already cut into, per axis (lower, upper): table indices, or NOT_CUT,
+            # or OUTSIDE for a half wholly outside the workspace (not stored)
+            "halves": np.full((capacity, ns, 2), NOT_CUT, dtype=np.int64),
         }
         if old is not None:
             for name, arr in arrays.items():
-                if name in ("qt", "qf"):
+                if name in ("qt", "qf", "halves"):
                     arr[:self.size] = getattr(self, name)[:self.size]
                 else:
                     arr[..., :self.size] = getattr(self, name)[..., :self.size]
@@ -43,6 +54,7 @@ class PieceTable:
     def reset(self) -> "PieceTable":
         """Empty, keeping the memory (a worker process solves many slices with one table)."""
         self.size = 0
+        self.halves[...] = NOT_CUT
         return self
 
     def pieces(self, index: np.ndarray) -> Pieces:
@@ -74,6 +86,13 @@ class PieceTable:
         for name in ("qt", "qf"):
             arr = getattr(self, name)
             arr[:len(live)] = np.take(arr, live, axis=0)
+        # the cuts of the pieces kept, where both their halves are kept too (else: to be made again)
+        halves = np.take(self.halves, live, axis=0)
+        stored = halves >= 0
+        halves[stored] = remap[halves[stored]]
+        halves[(halves == NOT_CUT).any(axis=2)] = NOT_CUT  # (remap gives NOT_CUT for a half not kept)
+        self.halves[:len(live)] = halves
+        self.halves[len(live):self.size] = NOT_CUT
         self.size = len(live)
         return remap
 
@@ -83,6 +102,6 @@ class PieceTable:
                 "piece_inside": self.inside[:n]}
 
     def restore(self, arrays: dict[str, np.ndarray]) -> None:
-        self.size = 0
+        self.reset()
         pieces = Pieces(arrays["piece_lo"], arrays["piece_hi"], arrays["piece_ids"])
         self.add(pieces, arrays["piece_inside"])

@@ -113,6 +113,21 @@ def test_the_paving_does_not_depend_on_the_batch_size(wrist, poses):
         assert np.array_equal(_rows(small.solver.paving, c), _rows(big.solver.paving, c))
 
 
+def test_shared_halves_give_the_paving_of_halves_made_per_pair(wrist):
+    """Sibling design boxes cut the same pose pieces: their halves are made once and shared, which must
+    change nothing but the work (same paving, row for row; far fewer pieces made)."""
+    from kernel.solver import Features
+
+    shared = solve(wrist, Options(poses="box", eps_scale=1.41))
+    alone = solve(wrist, Options(poses="box", eps_scale=1.41, features=Features(share_halves=False)))
+    assert shared.meta["stats"]["pose_bisections"] == alone.meta["stats"]["pose_bisections"] > 10_000
+    assert shared.meta["counts"] == alone.meta["counts"]
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(shared.solver.paving, c), _rows(alone.solver.paving, c))
+    assert alone.meta["stats"]["halves_made"] == 2 * alone.meta["stats"]["pose_bisections"]
+    assert shared.meta["stats"]["halves_made"] * 100 < alone.meta["stats"]["halves_made"]
+
+
 def test_soundness_on_the_workspace_box(wrist):
     """Designs drawn inside feasible boxes of the whole-box run satisfy every constraint at random poses
     of the workspace (rigorous point evaluation)."""
