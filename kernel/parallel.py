@@ -240,7 +240,7 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
                 for c in CLASSIFIED:
                     solver.paving.add_rows(c, *boxes[c])
                 _add_stats(solver.stats, stats)
-                pending.extend(left)
+                pending.extendleft(reversed(left))  # what outlasted a slice is heavy: it goes first
             if lost_all:
                 pending.extendleft(inflight.values())
                 inflight.clear()
