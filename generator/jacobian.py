@@ -44,6 +44,7 @@ class AccuracyPlan:
     design_inputs: tuple[tuple[str, str], ...]
     pose_inputs: tuple[tuple[str, str], ...]
     gradients: tuple["JinvGradient", ...] = ()  # derivative programs for the centred form
+    split_depth: int = 0           # cuts of the design box inside the certified test (0: none)
 
     # the program's parts, as the templates read them
     constants = property(lambda self: self.program.constants)
@@ -93,6 +94,11 @@ class JinvGradient:
     def cname(self) -> str:
         return f"{self.side}{self.index}"
 
+
+# How many times the certified test may cut a design box it leaves undecided (in two, along the parameter
+# that moves C J^-1 most, as the centred forms measure it): up to 2**SPLIT_DEPTH parts. Only with the
+# centred forms (the cut is chosen from them).
+SPLIT_DEPTH = 4
 
 # Functions whose derivative formula does not prove differentiability where it is defined: a J^-1 with
 # any of them gets no centred form (the natural enclosure only).
@@ -182,6 +188,7 @@ def accuracy_plan(arch) -> AccuracyPlan | None:
     err_labels = tuple(arch.error_coordinates)
     cells = [(i, k) for i in range(n_act) for k in range(n_err) if matrix[i, k] != 0]
     labels = [f"inverse Jacobian entry ({i}, {k})" for i, k in cells]
+    gradients = _gradients(arch, matrix, cells, labels, act_labels, err_labels)
     prog = _entry_program(arch, [matrix[i, k] for i, k in cells], [i * n_err + k for i, k in cells],
                           [f"({act_labels[i]}, {err_labels[k]})" for i, k in cells], labels, "a")
     return AccuracyPlan(
@@ -190,5 +197,6 @@ def accuracy_plan(arch) -> AccuracyPlan | None:
         entries=tuple((i, k, r) for (i, k), (_, r, _) in zip(cells, prog.entries)),
         design_inputs=tuple(zip(design_c, arch.design_names)),
         pose_inputs=tuple(zip(pose_c, arch.pose_names)),
-        gradients=_gradients(arch, matrix, cells, labels, act_labels, err_labels),
+        gradients=gradients,
+        split_depth=SPLIT_DEPTH if gradients else 0,
     )
