@@ -45,6 +45,7 @@ class AccuracyPlan:
     pose_inputs: tuple[tuple[str, str], ...]
     gradients: tuple["JinvGradient", ...] = ()  # derivative programs for the centred form
     split_depth: int = 0           # cuts of the design box inside the certified test (0: none)
+    design_read: tuple[bool, ...] = ()  # per design parameter: does any of the programs read it?
 
     # the program's parts, as the templates read them
     constants = property(lambda self: self.program.constants)
@@ -199,4 +200,15 @@ def accuracy_plan(arch) -> AccuracyPlan | None:
         pose_inputs=tuple(zip(pose_c, arch.pose_names)),
         gradients=gradients,
         split_depth=SPLIT_DEPTH if gradients else 0,
+        design_read=_design_read(design_c, (prog,) + tuple(g.program for g in gradients)),
     )
+
+
+def _design_read(design_c: list[str], programs) -> tuple[bool, ...]:
+    """Which design inputs the C of these programs reads (in any of their parts): the accuracy tests
+    depend on the others not at all, so the batch may reuse the results of a pair for another that
+    differs only in those (the solver bisects them too: the stroke s for the wrist)."""
+    read: set[str] = set()
+    for p in programs:
+        read |= set(p.reads) | set(p.design.reads) | set(p.pose.reads)
+    return tuple(c in read for c in design_c)

@@ -413,3 +413,54 @@ def test_centred_certified_test_is_sound_and_decides(wrist, wrist_arch, point_ji
         assert np.all(err[r] >= elo[r] - slack[r]) and np.all(err[r] <= ehi[r] + slack[r])
         assert np.all(err[s_] <= DX * (1 + 1e-9)), "certified-satisfied pairs never exceed DeltaX"
         assert np.all(np.any(err[v] > DX * (1 - 1e-9), axis=1)), "certified-violated pairs always do"
+
+
+# -- cutting undecided design boxes inside the test; results reused across the stroke s --------------------
+def test_cut_boxes_decide_at_the_papers_epsilon_and_hold_at_points(wrist, wrist_arch, point_jinv):
+    """Epsilon-sized design boxes at the check points: the certified test (cutting the boxes it leaves
+    undecided) proves a good share satisfied (0.6% without the cuts) and some violated, and its verdicts
+    hold at sampled designs, corners among them (numpy inverse of the point J^-1)."""
+    rng = np.random.default_rng(43)
+    dlo, dhi, qlo, qhi = _eps_pairs(wrist_arch, 600, rng)
+    res = wrist.accuracy(dlo, dhi, qlo, qhi)
+    sat, vio, reg = res.certified == 1, res.certified == -1, res.regular == 1
+    assert sat.mean() > 0.10 and vio.mean() > 0.01, (sat.mean(), vio.mean())
+    assert np.all(reg[sat]), "a satisfied pair is proved regular"
+    for k in range(24):
+        t = rng.random(dlo.shape)
+        if k < 2:
+            t[:] = k
+        d = dlo + (dhi - dlo) * t
+        ok = _assemblable(wrist, d, qlo)
+        err = _worst_error(point_jinv(d[ok], qlo[ok]), DRHO)
+        s_, v, r = sat[ok], vio[ok], reg[ok]
+        slack = 1e-9 * np.abs(err)
+        assert np.all(err[s_] <= DX * (1 + 1e-9)), "certified-satisfied pairs never exceed DeltaX"
+        assert np.all(np.any(err[v] > DX * (1 - 1e-9), axis=1)), "certified-violated pairs always do"
+        assert np.all(err[r] >= res.error_lo[ok][r] - slack[r]) and np.all(err[r] <= res.error_hi[ok][r] + slack[r])
+
+
+def test_results_do_not_depend_on_parameters_jinv_does_not_read(wrist, wrist_arch):
+    """J^-1 of the wrist does not read the stroke s: the batch reuses the statuses of a pair for pairs that
+    differ only in s (when no enclosure is asked for). Same statuses with and without that reuse, and
+    whatever the s interval."""
+    assert wrist_arch.design_names[5] == "s"
+    rng = np.random.default_rng(44)
+    lo, hi = _apb(wrist_arch)
+    dlo = lo + (hi - lo - EPS) * rng.random((150, 6))
+    dhi = dlo + EPS
+    # each box three times: its own s, the whole s range, a point s; poses: the check points by index
+    dlo3, dhi3 = np.tile(dlo, (3, 1)), np.tile(dhi, (3, 1))
+    dlo3[150:300, 5], dhi3[150:300, 5] = lo[5], hi[5]
+    dlo3[300:, 5] = dhi3[300:, 5] = 1500.0
+    pts = np.array([c.lo for c in wrist_arch.checkpoints])
+    qi = np.tile(rng.integers(0, len(pts), 150), 3).astype(np.int64)
+    full = wrist.accuracy(dlo3, dhi3, pts[qi], pts[qi])        # enclosures asked for: no reuse
+    plo, phi = np.ascontiguousarray(dlo3.T), np.ascontiguousarray(dhi3.T)
+    qs = np.ascontiguousarray(pts.T)
+    fast = wrist.accuracy_soa(plo, phi, qs, qs.copy(), n=450, bounds=wrist.accuracy_bounds(),
+                              design_index=np.arange(450, dtype=np.int64), pose_index=qi, enclosures=False)
+    for a, b in ((full.certified, fast.certified), (full.regular, fast.regular), (full.paper, fast.paper)):
+        assert np.array_equal(a, b)
+        assert np.array_equal(a[:150], a[150:300]) and np.array_equal(a[:150], a[300:])
+    assert set(full.certified.tolist()) >= {-1, 0, 1}
