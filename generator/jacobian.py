@@ -9,7 +9,9 @@ matrix (regularity, the enclosure of J = (J^-1)^-1, the two accuracy tests) is f
 
 For the centred forms of that template (used where the natural enclosure leaves the certified test
 undecided), the plan also holds one program per parameter J^-1 depends on: the derivatives of the
-entries by it (sympy), scheduled the same way (`JinvGradient`).
+entries by it (sympy), scheduled the same way (`JinvGradient`). The template also cuts the design box
+of a pair left undecided (`split_depth`), and reuses results across pairs that differ only in design
+parameters none of the programs reads (`design_read`).
 """
 from __future__ import annotations
 
