@@ -30,7 +30,8 @@ from .solver import Features, Problem, Solver, Stats, Work  # noqa: F401 (Proble
 from .table import PieceTable
 
 SLICE_SECONDS = 3.0     # a worker returns to the queue after this long
-TASKS_PER_JOB = 8       # the frontier is handed out in this many tasks per process
+TAIL_SLICE_SECONDS = 0.5  # or this long when the queue runs short (what is left is split for idle workers)
+TASKS_PER_JOB = 16      # the frontier is handed out in this many tasks per process
 BOXES_PER_TASK = 16     # after the parent has widened it to this many design boxes per task
 
 
@@ -222,7 +223,8 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
             stopping = stop is not None and stop()
             while pending and not stopping and len(inflight) < engine.slots:
                 task = pending.popleft()
-                inflight[engine.submit(task, SLICE_SECONDS)] = task
+                short = len(pending) < engine.slots  # the end is near: keep every process busy to it
+                inflight[engine.submit(task, TAIL_SLICE_SECONDS if short else SLICE_SECONDS)] = task
             if not inflight:
                 break
             lost_all = False
