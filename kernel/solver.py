@@ -74,6 +74,10 @@ class Work:
     def volume(self) -> float:
         return float(np.sum(box_volumes(self.lo, self.hi)))
 
+    def pair_counts(self) -> np.ndarray:
+        """(n_boxes,) the number of pairs of each box."""
+        return self.counts if self.counts is not None else np.bincount(self.owner, minlength=self.n_boxes)
+
     @staticmethod
     def concat(blocks: list["Work"]) -> "Work":
         if len(blocks) == 1:
@@ -93,8 +97,7 @@ class Work:
         """Blocks of at most about max_pairs pairs (whole design boxes), in order."""
         if self.n_pairs <= max_pairs or self.n_boxes <= 1:
             return [self]
-        counts = self.counts if self.counts is not None else np.bincount(self.owner, minlength=self.n_boxes)
-        ends = np.cumsum(counts)
+        ends = np.cumsum(self.pair_counts())
         cuts, start = [], 0
         while start < self.n_boxes:
             base = ends[start - 1] if start else 0
@@ -116,8 +119,8 @@ class Work:
         new_index = np.full(self.n_boxes, -1, dtype=np.int64)
         new_index[keep] = np.arange(len(keep))
         lo, hi, fresh = np.take(self.lo, keep, axis=1), np.take(self.hi, keep, axis=1), self.fresh[keep]
-        if book is not None and self.counts is not None:
-            counts = self.counts.take(keep)
+        if book is not None:
+            counts = self.pair_counts().take(keep)
             owner, piece, mask = book.inherit(self.owner, self.piece, self.mask, new_index, 1, int(counts.sum()))
             return Work(lo, hi, fresh, owner, piece, mask, counts)
         owner = new_index[self.owner]
@@ -530,8 +533,7 @@ class Solver:
             return self._fresh_work(lo, hi)
         new_index = np.full(w.n_boxes, -1, dtype=np.int64)
         new_index[keep] = cols
-        counts = w.counts if w.counts is not None else np.bincount(w.owner, minlength=w.n_boxes)
-        kept = counts.take(keep)
+        kept = w.pair_counts().take(keep)
         owner, piece, mask = self.book.inherit(w.owner, w.piece, w.mask, new_index, 2, 2 * int(kept.sum()))
         return Work(lo, hi, np.ones(2 * m, dtype=bool), owner, piece, mask, np.repeat(kept, 2))
 
