@@ -128,20 +128,25 @@ def test_enclosures_contain_the_exact_matrices_mpmath(wrist, wrist_arch, exact_j
     for j in range(len(dlo)):
         for d, q in zip(_inside(rng, dlo[j], dhi[j], 4), _inside(rng, qlo[j], qhi[j], 4)):
             with mpmath.workdps(50):
-                a = exact_jinv(d, q)
-                for i in range(6):
-                    for k in range(6):
-                        assert res.a_lo[j, i, k] <= a[i, k] <= res.a_hi[j, i, k]
-                if res.regular[j] != 1:
-                    continue
-                proved += 1
-                inv = a ** -1
-                for k in range(6):
-                    e = mpmath.fsum(abs(inv[k, i]) for i in range(6)) * mpmath.mpf(1) / 10
-                    assert res.error_lo[j, k] <= e <= res.error_hi[j, k]
-                    for i in range(6):
-                        assert res.j_lo[j, k, i] <= inv[k, i] <= res.j_hi[j, k, i]
+                proved += _contains_exact(res, j, exact_jinv(d, q))
     assert proved >= 20
+
+
+def _contains_exact(res, j, a) -> int:
+    """Assert that pair j's enclosures contain the exact J^-1 `a` (mpmath) and, where regularity is proved,
+    the exact J and worst pose error (delta rho 1/10); 1 if they were checked, 0 if not proved regular."""
+    for i in range(6):
+        for k in range(6):
+            assert res.a_lo[j, i, k] <= a[i, k] <= res.a_hi[j, i, k]
+    if res.regular[j] != 1:
+        return 0
+    inv = a ** -1
+    for k in range(6):
+        e = mpmath.fsum(abs(inv[k, i]) for i in range(6)) / 10
+        assert res.error_lo[j, k] <= e <= res.error_hi[j, k]
+        for i in range(6):
+            assert res.j_lo[j, k, i] <= inv[k, i] <= res.j_hi[j, k, i]
+    return 1
 
 
 def test_certified_bound_contains_the_true_pose_error(wrist, wrist_arch, point_jinv):
@@ -372,18 +377,7 @@ def test_centred_enclosures_contain_the_exact_matrices_mpmath(wrist, wrist_arch,
                     a = exact_jinv(d, q)
                     if any(mpmath.im(v) != 0 for v in a):
                         continue   # a leg that cannot be assembled at this point (allowed inside the pair)
-                    for i in range(6):
-                        for k in range(6):
-                            assert res.a_lo[j, i, k] <= a[i, k] <= res.a_hi[j, i, k]
-                    if res.regular[j] != 1:
-                        continue
-                    proved += 1
-                    inv = a ** -1
-                    for k in range(6):
-                        e = mpmath.fsum(abs(inv[k, i]) for i in range(6)) / 10
-                        assert res.error_lo[j, k] <= e <= res.error_hi[j, k]
-                        for i in range(6):
-                            assert res.j_lo[j, k, i] <= inv[k, i] <= res.j_hi[j, k, i]
+                    proved += _contains_exact(res, j, a)
     assert proved >= 20
 
 
