@@ -59,6 +59,11 @@ def _guard(users) -> str:
     return " || ".join(f"(mask[{w}] & {bits:#x}ULL)" for w, bits in sorted(words.items()))
 
 
+def _word_bits(indices, word: int) -> str:
+    """The bits of `indices` that fall in 64-bit word `word`, in hex."""
+    return hex(sum(1 << (i % 64) for i in indices if i // 64 == word))
+
+
 def _iv_statement(op: Op) -> str:
     args = list(op.args)
     if op.func == "sincos":
@@ -101,7 +106,7 @@ def _environment() -> jinja2.Environment:
         autoescape=False,
     )
     env.filters.update(c_double=c_double, c_comment=_c_comment, declarations=_declarations,
-                       guard=_guard, iv_statement=_iv_statement,
+                       guard=_guard, iv_statement=_iv_statement, word_bits=_word_bits,
                        form_name=lambda bits: {1: "centred", 2: "monotonicity", 3: "centred and monotonicity"}[bits])
     return env
 

@@ -11,12 +11,16 @@ from __future__ import annotations
 
 import re
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import sympy
 
 from .architecture import Architecture
 from .errors import UnsupportedExpressionError
 from .lowering import Constant, Lowerer, Op, find_unsupported, sincos_arguments
+
+if TYPE_CHECKING:  # refinement imports this module
+    from .refinement import GradientPlan, GuardPlan
 
 
 @dataclass(frozen=True)
@@ -76,7 +80,8 @@ class Plan:
     flags: tuple[str, ...]
     temps: tuple[str, ...]
     selection: str = "natural"
-    gradient: "GradientPlan | None" = None
+    gradient: "GradientPlan | None" = None   # derivative-based forms (generator/refinement.py)
+    guards: "GuardPlan | None" = None        # their guarded forms, where a constraint is partly defined
 
     @property
     def n_ops(self) -> int:
@@ -159,10 +164,13 @@ def plan(arch: Architecture, selection: Selection | None = None) -> Plan:
     labels = [f"constraint '{c.name}'" for c in arch.constraints]
     program, roots = _lower_all([[g, *guards] for g, guards in zip(selection.gs, selection.guards)],
                                 inputs, taken, "", labels)
-    gradient = None
+    gradient = guards = None
     if selection.derivatives:
-        gradient = _gradient_plan(arch, selection, inputs, taken, labels)
-    return _schedule(arch, selection, program.ops, program.constants, roots, design_c, pose_c, gradient)
+        from .refinement import gradient_plan, guard_plan  # refinement builds on this module's helpers
+
+        gradient = gradient_plan(arch, selection, inputs, taken, labels)
+        guards = guard_plan(arch, selection, inputs, taken, labels)
+    return _schedule(arch, selection, program.ops, program.constants, roots, design_c, pose_c, gradient, guards)
 
 
 def _closure(ops: list[Op], producer: dict[str, int], owner_roots: list[list[str]]):
@@ -195,6 +203,18 @@ def _grouped(ops: list[Op], order: list[int], users: list[set[int]]) -> list[Gro
     return groups
 
 
+def _own_and_shared(groups: list[Group], n_owners: int) -> tuple[list[Group], list[Group | None]]:
+    """The groups used by several owners, and per owner the group only it uses (None when it has none)."""
+    own: list[Group | None] = [None] * n_owners
+    shared = []
+    for g in groups:
+        if len(g.users) == 1:
+            own[g.users[0]] = g
+        else:
+            shared.append(g)
+    return shared, own
+
+
 def _by_users(users: list[set[int]], keep) -> list[int]:
     """Operations ordered by decreasing number of users (stable): an operation's users include those
     of every operation reading it, so every operation comes after its arguments."""
@@ -202,65 +222,9 @@ def _by_users(users: list[set[int]], keep) -> list[int]:
     return [i for i in order if users[i] and keep(i)]
 
 
-@dataclass(frozen=True)
-class GradientPlan:
-    """The interval gradient of every constraint, for the derivative-based forms."""
-
-    constants: tuple[Constant, ...]
-    shared: tuple[Group, ...]
-    own: tuple[Group | None, ...]
-    outputs: tuple[tuple[int, int, str], ...]   # (constraint, variable, operand) of nonzero derivatives
-    flags: tuple[tuple[str, ...], ...]          # per constraint: the domain flags of its derivatives
-    all_flags: tuple[str, ...]
-    temps: tuple[str, ...]
-    form_bits: int                              # 1 centred, 2 monotone
-    reads: frozenset[str]                       # operands read (inputs among them)
-
-
-def _gradient_plan(arch: Architecture, selection: Selection, inputs: dict, taken: set[str],
-                   labels: list[str]) -> GradientPlan:
-    variables = arch.design_symbols + arch.pose_symbols
-    derivs, where = [], []
-    for j, g in enumerate(selection.gs):
-        row, pos = [], []
-        if g.has(sympy.Abs, sympy.Min, sympy.Max):
-            derivs.append(row)  # not differentiable everywhere: natural form only
-            where.append(pos)
-            continue
-        for v, sym in enumerate(variables):
-            if g.has(sym):
-                d = sympy.diff(g, sym)
-                if d != 0 and find_unsupported(d) is None:
-                    row.append(d)
-                    pos.append(v)
-        derivs.append(row)
-        where.append(pos)
-    program, roots = _lower_all(derivs, inputs, taken, "g", labels)
-    ops = program.ops
-    producer = {t: i for i, op in enumerate(ops) for t in op.targets}
-    users, flags_of = _closure(ops, producer, roots)
-    groups = _grouped(ops, _by_users(users, lambda i: True), users)
-    _check_order(groups, producer, set())
-    own: list[Group | None] = [None] * len(roots)
-    shared = []
-    for grp in groups:
-        if len(grp.users) == 1:
-            own[grp.users[0]] = grp
-        else:
-            shared.append(grp)
-    outputs = tuple((j, v, r) for j, (vs, rs) in enumerate(zip(where, roots)) for v, r in zip(vs, rs))
-    used = [op for grp in groups for op in grp.ops]
-    bits = {"centered": 1, "monotone": 2, "best": 3}[selection.derivatives]
-    return GradientPlan(tuple(program.constants), tuple(shared), tuple(own), outputs,
-                        tuple(tuple(f) for f in flags_of),
-                        tuple(op.flag for op in used if op.flag is not None),
-                        tuple(t for op in used for t in op.targets), bits,
-                        frozenset(a for op in used for a in op.args) | frozenset(r for _, _, r in outputs))
-
-
 def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants: list[Constant],
               owner_roots: list[list[str]], design_c: list[str], pose_c: list[str],
-              gradient: GradientPlan | None) -> Plan:
+              gradient: "GradientPlan | None", guards: "GuardPlan | None") -> Plan:
     producer = {t: i for i, op in enumerate(ops) for t in op.targets}
     users, flags_of = _closure(ops, producer, owner_roots)
     roots = [r[0] for r in owner_roots]  # g itself; the rest are the domain guards
@@ -274,13 +238,7 @@ def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants
     pose_ops = [op for i, op in enumerate(ops) if side[i] == "pose" and users[i]]
     groups = _grouped(ops, order, users)
     _check_order(groups, producer, {t for op in design_ops + pose_ops for t in op.targets})
-    own: list[Group | None] = [None] * len(roots)
-    shared = []
-    for g in groups:
-        if len(g.users) == 1:
-            own[g.users[0]] = g
-        else:
-            shared.append(g)
+    shared, own = _own_and_shared(groups, len(roots))
     outputs = tuple(
         Output(j, c.name, c.text, str(g), c.kind, c.strict, roots[j], tuple(flags_of[j]))
         for j, (c, g) in enumerate(zip(arch.constraints, selection.gs)))
@@ -299,6 +257,7 @@ def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants
         temps=tuple(t for op in used for t in op.targets),
         selection=selection.name,
         gradient=gradient,
+        guards=guards,
     )
 
 

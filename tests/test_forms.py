@@ -169,12 +169,101 @@ def test_a_form_keeps_the_constraints_domain():
     arch = Architecture(name="domain", design={x: (-1, 2), y: (-1, 2)}, epsilon={x: 0.1, y: 0.1}, pose={},
                         constraints={"g": sp.log(x) + sp.log(y) - 1},
                         forms={"g": {"product": sp.log(x * y) - 1}})
-    module = compile_architecture(arch, form="product")
-    assert "log" in module.meta["constraints"][0]["g"]
-    ev = module.evaluate(np.array([-1.0, -1.0]), np.array([-0.5, -0.5]), np.empty(0), np.empty(0))
-    assert ev.status[0, 0] == -1 and math.isnan(ev.lo[0, 0])
-    ev = module.evaluate(np.array([0.5, -1.0]), np.array([1.0, 1.0]), np.empty(0), np.empty(0))
-    assert ev.status[0, 0] != 1
+    for form in ("product", "product+best"):   # the second through the guarded form too
+        module = compile_architecture(arch, form=form)
+        assert "log" in module.meta["constraints"][0]["g"]
+        ev = module.evaluate(np.array([-1.0, -1.0]), np.array([-0.5, -0.5]), np.empty(0), np.empty(0))
+        assert ev.status[0, 0] == -1 and math.isnan(ev.lo[0, 0]), form
+        for refine_all in (False, True):
+            ev = module.evaluate(np.array([0.5, -1.0]), np.array([1.0, 1.0]), np.empty(0), np.empty(0),
+                                 refine_all=refine_all)
+            assert ev.status[0, 0] != 1, form
+
+
+def test_derivative_forms_leave_what_has_no_derivative_alone():
+    """|x| + y - 1 over x in [-1, 1], y = 0 ranges over [-1, 0]. |x| has no derivative at 0: a mean-value
+    form that took its gradient for 0 would report [-1, -1], and a box where g reaches 0 as satisfied
+    with a margin it does not have."""
+    arch = Architecture(name="kink", design={x: (-2, 2)}, epsilon={x: 0.1}, pose={y: (0, 1)},
+                        constraints={"g": sp.Abs(x) + y - 1, "h": sp.Max(x, 2 * x) - y})
+    for form in ("centered", "monotone", "best"):
+        ev = compile_architecture(arch, form=form).evaluate(
+            np.array([-1.0]), np.array([1.0]), np.array([0.0]), np.array([0.0]), refine_all=True)
+        assert ev.lo[0, 0] <= -1 and ev.hi[0, 0] >= 0, form
+        assert ev.lo[0, 1] <= -1 and ev.hi[0, 1] >= 2, form   # max(x, 2x) over [-1, 1] is [-1, 2]
+
+
+def _guard_toy():
+    """b = x^2 - 2x + 3/2 = (x - 1)^2 + 1/2 > 0 everywhere, but its natural enclosure over [3/4, 5/4] is
+    [-7/16, 25/16]: sqrt(b) looks defined on part of the box only."""
+    b = x**2 - 2 * x + sp.Rational(3, 2)
+    return Architecture(name="guard_toy", design={x: (-1, 3)}, epsilon={x: 0.01}, pose={},
+                        constraints={"up": sp.sqrt(b) - 1, "down": 1 - sp.sqrt(b), "partial": sp.sqrt(x - 1) - 1})
+
+
+def test_the_guarded_form_decides_a_constraint_that_only_looks_partly_defined():
+    """Over x in [3/4, 5/4], b ranges over [1/2, 9/16]: sqrt(b) - 1 < 0 (satisfied) and 1 - sqrt(b) > 0
+    (violated). Natural evaluation, and the derivative forms of g itself (undefined where b may be < 0),
+    leave both undecided; refining b first (the guarded form) decides both. sqrt(x - 1) is undefined on
+    part of the box in truth: it stays undecided, and undefined where x < 1 everywhere."""
+    arch = _guard_toy()
+    lo, hi, none = np.array([0.75]), np.array([1.25]), np.empty(0)
+    natural = compile_architecture(arch).evaluate(lo, hi, none, none)
+    assert list(natural.status[0]) == [0, 0, 0]
+    best = compile_architecture(arch, form="best")
+    ev = best.evaluate(lo, hi, none, none)
+    assert list(ev.status[0]) == [1, -1, 0]
+    b_lo, b_hi = math.sqrt(0.5), math.sqrt(9 / 16)
+    assert ev.lo[0, 0] <= b_lo - 1 and ev.hi[0, 0] >= b_hi - 1
+    assert ev.lo[0, 1] <= 1 - b_hi and ev.hi[0, 1] >= 1 - b_lo
+    ev = best.evaluate(np.array([0.2]), np.array([0.6]), none, none)
+    assert ev.status[0, 2] == -1 and math.isnan(ev.lo[0, 2])
+
+
+@pytest.mark.parametrize("form, share", [("best", 0.25), ("rationalized+best", 0.52)])
+def test_guarded_forms_are_sound_where_the_wrist_is_partly_defined(wrist_arch, wrist_forms, form, share):
+    """Design boxes of 1 to 4 epsilon at the check points, kept where natural evaluation leaves a
+    constraint undecided (mostly where a leg's reach, under a square root, may be < 0): 60 points each
+    (8 corners among them) at 40 digits. A constraint reported satisfied is defined and <= 0 at every
+    point; one reported violated is undefined or > 0 at every point; the enclosure holds every defined
+    value. And the form decides `share` of the pairs natural evaluation leaves undecided (measured: best
+    0.276, rationalized+best 0.556; 0.229 and 0.495 without the guarded forms)."""
+    a = wrist_arch
+    rng = np.random.default_rng(11)
+    lo0 = np.array([p.lo for p in a.design])
+    hi0 = np.array([p.hi for p in a.design])
+    eps = np.array([float(p.epsilon) for p in a.design])
+    w = eps * rng.choice([1.0, 2.0, 4.0], size=(400, 1))
+    lo = lo0 + rng.uniform(size=(400, 6)) * (hi0 - lo0 - w)
+    hi = lo + w
+    qlo = np.array([cp.lo for cp in a.checkpoints])
+    qhi = np.array([cp.hi for cp in a.checkpoints])
+    k = rng.integers(0, len(a.checkpoints), size=400)
+    natural = wrist_forms["natural"].evaluate(lo, hi, qlo[k], qhi[k])
+    hard = natural.status == 0
+    cand = np.flatnonzero(hard.any(axis=1))
+    ev = wrist_forms[form].evaluate(lo, hi, qlo[k], qhi[k])
+    f = sp.lambdify(a.design_symbols + a.pose_symbols, [c.g for c in a.constraints], "mpmath", cse=True)
+    checked = 0
+    for i in cand[:40]:
+        corners = lo[i] + (hi[i] - lo[i]) * ((rng.integers(0, 64, size=8)[:, None] >> np.arange(6)) & 1)
+        pts = np.vstack([corners, lo[i] + rng.uniform(size=(52, 6)) * (hi[i] - lo[i])])
+        with mpmath.workdps(40):
+            pose = [mpmath.mpf(str(sp.N(e, 45))) for e in a.checkpoints[k[i]].exact]
+            for p in pts:
+                values = f(*[mpmath.mpf(float(t)) for t in p], *pose)
+                for j, v in enumerate(values):
+                    defined = not isinstance(v, mpmath.mpc)
+                    st = ev.status[i, j]
+                    if st == 1:
+                        assert defined and v <= 0, (form, i, j)
+                    elif st == -1:
+                        assert not defined or v > 0, (form, i, j)
+                    if defined:
+                        assert mpmath.mpf(ev.lo[i, j]) <= v <= mpmath.mpf(ev.hi[i, j]), (form, i, j)
+                        checked += 1
+    assert checked > 1000
+    assert np.sum((ev.status != 0) & hard) > share * np.sum(hard)
 
 
 def test_forms_command_prints_the_table_and_plots(tmp_path):
