@@ -97,6 +97,16 @@ class Plan:
         """64-bit words in a constraint mask."""
         return max(1, (len(self.outputs) + 63) // 64)
 
+    @property
+    def n_guards(self) -> int:
+        """Guarded sub-expressions of the derivative-based forms (0 without them)."""
+        return self.guards.n_guards if self.guards else 0
+
+    @property
+    def refine_words(self) -> int:
+        """64-bit words in a mask of constraints or of guarded sub-expressions."""
+        return max(self.words, (self.n_guards + 63) // 64)
+
 
 def _c_names(names: list[str], prefix: str) -> list[str]:
     """C identifiers for parameter names: prefix + the name with other characters replaced."""
