@@ -47,10 +47,11 @@ def locked(path: Path):
 def _templates_digest() -> str:
     h = hashlib.sha256()
     folder = resources.files("templates")
-    for f in sorted(folder.iterdir(), key=lambda f: f.name):
-        if f.name.endswith(".j2"):
-            h.update(f.name.encode())
-            h.update(f.read_bytes())
+    for sub in (folder, folder / "runtime"):
+        for f in sorted(sub.iterdir(), key=lambda f: f.name):
+            if f.name.endswith((".j2", ".h", ".c")):
+                h.update(f.name.encode())
+                h.update(f.read_bytes())
     return h.hexdigest()
 
 

@@ -1,6 +1,6 @@
 """Lowering: sympy expressions -> a straight-line program of interval operations.
 
-Every operation of the program is one call of the interval runtime (`templates/ivruntime.h.j2`) with one
+Every operation of the program is one call of the interval runtime (`templates/runtime/ivruntime.h`) with one
 result, so the C can be printed one operation a line, and the same program can be printed again as a
 double-precision point evaluator. The printer dispatches on the class MRO of each sympy node
 (`_lower_<Class>`); a node without a handler is an error naming the constraint and the sub-expression,

@@ -20,8 +20,6 @@ from .jacobian import AccuracyPlan, accuracy_plan
 from .lowering import Op
 from .schedule import Plan, plan
 
-# Error budget for the C library's elementary functions, in units in the last place (see ivruntime.h).
-LIBM_ULPS = 8
 _WORDS = 8  # declarations per line
 
 
@@ -171,8 +169,7 @@ def generate(arch: Architecture, form: str = "natural") -> Generated:
     env.filters.update(pt_statement=point.statement, pt_operand=point.operand)
     meta = json.dumps(metadata(arch, plan_, acc), sort_keys=True, separators=(",", ":"))
     common = {"version": __version__}
-    runtime = env.get_template("ivruntime.h.j2").render(
-        **common, libm_ulps=LIBM_ULPS, rel=(LIBM_ULPS * 2.0**-52).hex(), abs=(2.0**-1060).hex())
+    runtime = (resources.files("templates") / "runtime" / "ivruntime.h").read_text()
     api = env.get_template("ivd_api.h.j2").render(**common, cdef=False, accuracy=acc is not None)
     cdef = env.get_template("ivd_api.h.j2").render(**common, cdef=True, accuracy=acc is not None)
     module = env.get_template("module.c.j2").render(

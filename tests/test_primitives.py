@@ -1,4 +1,4 @@
-"""Every interval primitive of the C runtime (templates/ivruntime.h.j2) encloses the exact range.
+"""Every interval primitive of the C runtime (templates/runtime/ivruntime.h) encloses the exact range.
 
 One architecture holds one constraint per primitive (g = the primitive applied to the parameters, so
 the module reports the primitive's enclosure as g's lo/hi). Hypothesis draws batches of boxes, the

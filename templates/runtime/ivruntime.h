@@ -1,4 +1,5 @@
-/* ivruntime.h: the interval runtime of ivdesign {{ version }}, shared by every generated module.
+/* ivruntime.h: the interval runtime of ivdesign, shared by every generated module and by the fixed C
+ * (plain C: the same for every architecture; compiled with the interval flags of generator/toolchain.py).
  *
  * An interval is a pair of doubles [lo, hi] with lo <= hi, lo < +inf and hi > -inf; it stands for the
  * closed set of reals between its bounds (infinite bounds mean unbounded). Every function returns an
@@ -46,9 +47,9 @@ typedef struct { double lo, hi; } iv;
 #define IV_MAYBE_UNDEFINED 1u
 #define IV_UNDEFINED 2u
 
-#define IV_LIBM_ULPS {{ libm_ulps }}
-#define IV_REL {{ rel }}   /* IV_LIBM_ULPS ulps, relative: ulp(y) <= |y| * 2^-52 */
-#define IV_ABS {{ abs }}   /* absolute margin for results in the subnormal range */
+#define IV_LIBM_ULPS 8
+#define IV_REL 0x1p-49   /* IV_LIBM_ULPS ulps, relative: ulp(y) <= |y| * 2^-52 */
+#define IV_ABS 0x1p-1060   /* absolute margin for results in the subnormal range */
 #define IV_TRIG_LIMIT 0x1p40
 
 /* Enclosures of pi, pi/2 and 1/pi (lo < value < hi). */
