@@ -110,9 +110,9 @@ class Architecture:
         self.explicit_inverse_jacobian = _explicit_matrix(inverse_jacobian, self.design, self.pose)
         self.error_coordinates, self.error_symbols = _error_coordinates(
             error_coordinates, self.pose, bool(self.actuators), self.explicit_inverse_jacobian is not None)
-        self._inverse_jacobian = _inverse_jacobian(self.actuators, self.error_symbols,
-                                                   self.explicit_inverse_jacobian)
-        self.accuracy = _accuracy(accuracy, self._inverse_jacobian, self.error_coordinates)
+        self.n_actuators = _check_jacobian_shape(self.actuators, self.error_symbols, self.explicit_inverse_jacobian)
+        self._inverse_jacobian: sympy.Matrix | None = None  # derived when asked for (analysis.inverse_jacobian)
+        self.accuracy = _accuracy(accuracy, self.n_actuators, self.error_coordinates)
         self.requirements = _requirements(requirements, self.constraints)
         self.criteria = _criteria(criteria, self.design, self.pose, self.checkpoints)
         self.drawing = _drawing(drawing, self.design, self.pose)
@@ -144,11 +144,15 @@ class Architecture:
     @property
     def has_accuracy(self) -> bool:
         """Whether the module gets an inverse Jacobian and the accuracy entry point."""
-        return self._inverse_jacobian is not None
+        return self.n_actuators > 0
 
     def inverse_jacobian_matrix(self) -> sympy.Matrix | None:
         """J^-1 (rows: actuators, columns: error coordinates): the explicit one, else d rho / d X;
         None without actuators."""
+        if self._inverse_jacobian is None and self.has_accuracy:
+            from .analysis import inverse_jacobian
+
+            self._inverse_jacobian = inverse_jacobian(self)
         return self._inverse_jacobian
 
     def constraint(self, name: str) -> Constraint:
@@ -580,8 +584,11 @@ def _error_coordinates(coords: Any, pose: list[Parameter], derived: bool,
     return names, symbols
 
 
-def _inverse_jacobian(actuators: list[sympy.Expr], coords: list[sympy.Symbol | None],
-                      explicit: sympy.Matrix | None) -> sympy.Matrix | None:
+def _check_jacobian_shape(actuators: list[sympy.Expr], coords: list[sympy.Symbol | None],
+                          explicit: sympy.Matrix | None) -> int:
+    """The number of actuators (rows of J^-1; 0 without accuracy), after checking that J^-1 will be square
+    and, when derived (d rho / d X, analysis.inverse_jacobian), printable: an actuator's derivative with
+    respect to an error coordinate inside |x|, min or max is a sign or a step, which cannot be printed."""
     if explicit is not None:
         if explicit.rows != len(coords):
             raise ArchitectureError(f"is {explicit.rows} x {explicit.cols} but there are {len(coords)} error "
@@ -589,26 +596,26 @@ def _inverse_jacobian(actuators: list[sympy.Expr], coords: list[sympy.Symbol | N
         if actuators and len(actuators) != explicit.rows:
             raise ArchitectureError(f"has {explicit.rows} rows but {len(actuators)} actuators are declared: one "
                                     "row per actuator", item="inverse_jacobian")
-        return explicit
+        return explicit.rows
     if not actuators:
-        return None
+        return 0
     if len(actuators) != len(coords):
         raise ArchitectureError(f"{len(actuators)} actuators and {len(coords)} error coordinates: J^-1 = "
                                 f"d rho / d X would be {len(actuators)} x {len(coords)}, not square (choose "
                                 "error_coordinates, one per actuator)", item="actuators")
-    from .jacobian import derive
+    from .analysis import NOT_SMOOTH
 
-    matrix = derive(actuators, coords)
-    for i in range(matrix.rows):
-        for k in range(matrix.cols):
-            bad = find_unsupported(matrix[i, k])
-            if bad is not None:
-                raise ArchitectureError(f"its derivative with respect to '{coords[k]}' cannot be printed "
-                                        f"({bad[1]}: {bad[0]}); give an explicit inverse_jacobian",
-                                        item=f"actuator {i}")
-    if all(v == 0 for v in matrix):
+    for i, rho in enumerate(actuators):
+        for node in sympy.preorder_traversal(rho):
+            if isinstance(node, NOT_SMOOTH):
+                for x in coords:
+                    if x in node.free_symbols:
+                        raise ArchitectureError(f"its derivative with respect to '{x}' cannot be printed ({node} "
+                                                "has no derivative everywhere); give an explicit inverse_jacobian",
+                                                item=f"actuator {i}")
+    if not any(rho.free_symbols & set(coords) for rho in actuators):
         raise ArchitectureError("depend on no error coordinate: d rho / d X is zero", item="actuators")
-    return matrix
+    return len(actuators)
 
 
 def _positive(value: Any, item: str) -> tuple[sympy.Expr, tuple[float, float]]:
@@ -619,12 +626,12 @@ def _positive(value: Any, item: str) -> tuple[sympy.Expr, tuple[float, float]]:
     return v, (lo, hi)
 
 
-def _accuracy(accuracy: Any, matrix: sympy.Matrix | None, coords: list[str]) -> AccuracyDefaults | None:
+def _accuracy(accuracy: Any, n_act: int, coords: list[str]) -> AccuracyDefaults | None:
     """{"delta_x": {coordinate: bound} or [bounds], "delta_rho": bound or [bounds]}."""
     if accuracy is None:
         return None
     item = "accuracy"
-    if matrix is None:
+    if not n_act:
         raise ArchitectureError("given without actuators or an inverse_jacobian", item=item)
     if not isinstance(accuracy, Mapping):
         raise ArchitectureError("must be a dict {'delta_x': {coordinate: bound}, 'delta_rho': bound}", item=item)
@@ -656,7 +663,6 @@ def _accuracy(accuracy: Any, matrix: sympy.Matrix | None, coords: list[str]) -> 
         raise ArchitectureError("must be a dict {coordinate: bound} or a list of bounds, one per error "
                                 "coordinate", item="accuracy delta_x")
     x_checked = [_positive(v, f"accuracy delta_x of '{c}'") for v, c in zip(values, coords)]
-    n_act = matrix.rows
     dr = accuracy["delta_rho"]
     if isinstance(dr, (list, tuple)):
         if len(dr) != n_act:

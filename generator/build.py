@@ -130,14 +130,14 @@ def build(generated: Generated, *, cache_dir: str | os.PathLike | None = None,
     spec = build_spec(generated, extra_cflags)
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     start = time.perf_counter()
-    module, hit = _obtain(spec, cache)
+    module, hit = obtain_spec(spec, cache)
     if generated.source_sha256:
         write_index(cache, generated.source_sha256, extra_cflags, spec.entry_name, spec.module_name, spec.key,
                     generated.plan.selection)
     return module.with_build_info(cache_hit=hit, seconds=time.perf_counter() - start)
 
 
-def _obtain(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
+def obtain_spec(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
     """(module, cache hit) for a build spec."""
     entry = cache / spec.entry_name
     module = _try_load(entry, spec)

@@ -18,7 +18,9 @@ import mpmath
 import sympy
 from sympy.simplify.fu import TR8, TR10i
 
+from .analysis import domain_guards
 from .errors import ArchitectureError
+from .schedule import Selection
 
 # A rewrite that grows the expression beyond this many times its operation count is not offered, nor
 # one that takes longer than REWRITE_SECONDS (some sympy simplifications take minutes on a robot).
@@ -54,21 +56,6 @@ class Form:
     name: str
     g: sympy.Expr
     equivalence: str  # "symbolic", "numerical" or "identical"
-
-
-def domain_guards(g: sympy.Expr) -> list[sympy.Expr]:
-    """The sub-expressions of g whose argument may leave the real domain (in a canonical order)."""
-    guards = []
-    for node in sympy.preorder_traversal(g):
-        if not node.free_symbols:
-            continue
-        if isinstance(node, (sympy.log, sympy.asin, sympy.acos, sympy.tan)):
-            guards.append(node)
-        elif isinstance(node, sympy.Pow) and node.exp.is_number and (
-                node.exp.is_negative or not node.exp.is_integer):
-            guards.append(node)
-    unique = list(dict.fromkeys(guards))
-    return sorted(unique, key=sympy.default_sort_key)
 
 
 def _rationalize(expr: sympy.Expr) -> sympy.Expr:
@@ -239,8 +226,6 @@ def selection(arch, spec: str = "natural"):
     """What to generate for a form specification: 'natural', 'centered', 'monotone', 'best', a form name
     (the file's alternatives, or a generated rewrite such as 'rationalized'), or NAME+DERIVATIVE
     (a form, refined by derivatives). A constraint without the named form keeps its natural form."""
-    from .schedule import Selection
-
     base, _, deriv = spec.partition("+")
     if base in DERIVATIVE_FORMS and not deriv:
         base, deriv = "natural", base

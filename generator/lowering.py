@@ -314,3 +314,30 @@ def sincos_arguments(exprs: list[sympy.Expr]) -> set[sympy.Expr]:
             elif isinstance(node, sympy.cos) and node.free_symbols:
                 cosines.add(node.args[0])
     return sines & cosines
+
+
+def cse_symbols(taken: set[str]):
+    """Fresh symbols for common subexpressions, named apart from `taken` (the parameters' names)."""
+    prefix = "cse"
+    while any(n.startswith(prefix) for n in taken):
+        prefix = "_" + prefix
+    return sympy.numbered_symbols(prefix)
+
+
+def lower_all(exprs_by_owner: list[list[sympy.Expr]], inputs: dict, taken: set[str], prefix: str,
+              labels: list[str]) -> tuple[Program, list[list[str]]]:
+    """Lower lists of expressions (one list per owner, e.g. per constraint) into one program with their
+    common subexpressions shared (sympy.cse, canonical order): (program, per owner its roots' operands).
+    `labels` name the owners in error messages."""
+    flat = [e for exprs in exprs_by_owner for e in exprs]
+    replacements, reduced = sympy.cse(flat, symbols=cse_symbols(taken), order="canonical")
+    lowerer = Lowerer(inputs, sincos_arguments([e for _, e in replacements] + list(reduced)), prefix=prefix)
+    for symbol, expr in replacements:
+        lowerer.context = "a sub-expression shared by constraints"
+        lowerer.alias(symbol, lowerer.lower(expr))
+    roots, k = [], 0
+    for label, exprs in zip(labels, exprs_by_owner):
+        lowerer.context = label
+        roots.append([lowerer.lower(e) for e in reduced[k:k + len(exprs)]])
+        k += len(exprs)
+    return lowerer.program, roots

@@ -52,7 +52,7 @@ def obtain(recipe: Recipe, *, cache_dir: str | os.PathLike | None = None) -> Com
             raise BuildError(f"{exc}; and the recipe carries no sources to build it here (the cache entry "
                              f"{recipe.folder} predates this version: run `ivdesign gen` with a fresh "
                              f"IVDESIGN_CACHE_DIR)") from None
-    from .build import BuildSpec, _obtain  # only now: building needs the generator (and sympy)
+    from .build import BuildSpec, obtain_spec  # only now: building needs the generator (and sympy)
     from .render import Generated
 
     generated = Generated(recipe.name, dict(recipe.files), recipe.cdef, plan=None, seconds=0.0)
@@ -60,5 +60,5 @@ def obtain(recipe: Recipe, *, cache_dir: str | os.PathLike | None = None) -> Com
     if spec.module_name != recipe.module_name:
         raise BuildError(f"recipe for {recipe.module_name} does not match its key")
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    module, _ = _obtain(spec, cache)
+    module, _ = obtain_spec(spec, cache)
     return module

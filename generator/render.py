@@ -16,8 +16,10 @@ import jinja2
 from . import __version__
 from .architecture import Architecture
 from .constants import c_double
-from .jacobian import AccuracyPlan, accuracy_plan
+from .accuracy import AccuracyPlan, accuracy_plan
+from .forms import selection
 from .lowering import Op
+from .refinement import refined
 from .schedule import Plan, plan
 
 _WORDS = 8  # declarations per line
@@ -159,10 +161,9 @@ def _c_string_chunks(text: str, width: int = 96) -> list[str]:
 def generate(arch: Architecture, form: str = "natural") -> Generated:
     """The C sources for `arch`, its constraints written in `form` (see forms.selection); raises
     UnsupportedExpressionError for an unprintable expression."""
-    from .forms import selection
-
     start = time.perf_counter()
-    plan_ = plan(arch, selection(arch, form))
+    chosen = selection(arch, form)
+    plan_ = refined(arch, chosen, plan(arch, chosen))
     acc = accuracy_plan(arch)
     env = _environment()
     point = _PointNames(plan_)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import logging
 
 from .errors import SolveError
-from .parallel import Setup, Task, _slice_by_name
+from .parallel import Setup, Task, slice_by_name
 
 CONNECT_SECONDS = 20
 
@@ -70,7 +70,7 @@ class Dask:
         return 2 * max(1, sum(self.client.nthreads().values()))
 
     def submit(self, task: Task, seconds: float):
-        return self.client.submit(_slice_by_name, self.setup_future, task, seconds, pure=False)
+        return self.client.submit(slice_by_name, self.setup_future, task, seconds, pure=False)
 
     def wait(self, futures):
         distributed = _distributed()

@@ -137,7 +137,7 @@ def _run_slice(solver: Solver, task: Task, seconds: float):
     return boxes, solver.stats, left
 
 
-def _slice_by_name(setup: Setup, task: Task, seconds: float):
+def slice_by_name(setup: Setup, task: Task, seconds: float):
     """The slice, looked up when it runs (a test may replace `_solve_slice` in the workers)."""
     return globals()["_solve_slice"](setup, task, seconds)
 
@@ -145,7 +145,7 @@ def _slice_by_name(setup: Setup, task: Task, seconds: float):
 def _slice_in_process(task: Task, seconds: float):
     """A slice in a pool process, with the Setup its initializer received (not sent with every task:
     it carries the module's sources)."""
-    return _slice_by_name(_process_setup[0], task, seconds)
+    return slice_by_name(_process_setup[0], task, seconds)
 
 
 # -- where the slices run -------------------------------------------------------------------------

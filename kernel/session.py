@@ -269,7 +269,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
             return
         m = dict(meta, kind=CHECKPOINT_KIND, stats=solver.stats.as_dict(), reason=outcome_reason,
                  seconds=elapsed_before + time.perf_counter() - start)
-        _account(solver, start_volume, m)
+        account(solver, start_volume, m)
         write_npz(checkpoint_path, _work_arrays(solver), m)
 
     with _Signals() as signals:
@@ -304,11 +304,11 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         checkpoint_path.unlink()  # the work is done: the checkpoint would only mislead
     meta.update(kind=RESULTS_KIND, complete=complete, reason=reason, stats=solver.stats.as_dict(),
                 seconds=seconds)
-    _account(solver, start_volume, meta)
+    account(solver, start_volume, meta)
     return Outcome(solver, complete, reason, start_volume, seconds, meta)
 
 
-def _account(solver: Solver, start_volume: float, meta: dict) -> None:
+def account(solver: Solver, start_volume: float, meta: dict) -> None:
     """Record the volumes and counts, and check that nothing was lost."""
     p = solver.paving
     volumes = {c: p.volume(c) for c in CLASSIFIED}

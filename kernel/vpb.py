@@ -130,7 +130,7 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
     """The valid parameter boxes of the requirements in options.require, by one of the three WAYS.
     Returns a session Outcome whose meta records the way and, for the two multi-run ways, each run."""
     from . import requirements as rq
-    from .session import _account, solve
+    from .session import account, solve
 
     if way not in WAYS:
         raise SolveError(f"--vpb: {way!r} (choose from {', '.join(WAYS)})")
@@ -183,5 +183,5 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
     meta["complete"] = complete
     meta["reason"] = "complete" if complete else next(o.reason for o in outcomes if not o.complete)
     meta["stats"] = {k: sum(o.meta["stats"][k] for o in outcomes) for k in last.meta["stats"]}
-    _account(solver, last.start_volume, meta)
+    account(solver, last.start_volume, meta)
     return type(last)(solver, complete, meta["reason"], last.start_volume, seconds, meta)

@@ -1,0 +1,95 @@
+"""Symbolic analyses of an architecture's expressions (sympy): what the plans need to know about them.
+
+- NOT_SMOOTH: the one definition of "a derivative formula does not prove differentiability here".
+- `gradients`: the partial derivatives of expressions, or none where they cannot be enclosed.
+- `domain_guards`: the sub-expressions that may leave the real domain (square roots, logarithms,
+  divisions, ...), which a rewritten form keeps evaluating beside it and the guarded forms split at.
+- `inverse_jacobian`: J^-1 of section 2.3 of the paper, the file's explicit matrix or d rho / d X.
+
+Pure functions of sympy expressions: no code is printed here.
+"""
+from __future__ import annotations
+
+import sympy
+
+from .errors import ArchitectureError
+from .lowering import find_unsupported
+
+# Functions whose derivative formula does not prove differentiability where the function is defined
+# (|x|, min, max and the piecewise functions): an expression with any of them gets no derivative form.
+NOT_SMOOTH = (sympy.Abs, sympy.Min, sympy.Max, sympy.sign, sympy.Heaviside, sympy.floor, sympy.ceiling,
+              sympy.Piecewise, sympy.Derivative, sympy.Subs)
+
+
+def smooth(expr: sympy.Expr) -> bool:
+    """Whether no part of expr is one of the NOT_SMOOTH functions."""
+    return not expr.has(*NOT_SMOOTH)
+
+
+def gradients(exprs: list[sympy.Expr], variables: list[sympy.Symbol]):
+    """Per expression: its nonzero partial derivatives and their variables' indices; and the indices of
+    the expressions whose derivatives cannot all be enclosed (then none of theirs is used)."""
+    derivs, where, rough = [], [], []
+    for j, g in enumerate(exprs):
+        row, pos = [], []
+        if not smooth(g):
+            rough.append(j)
+        else:
+            for v, sym in enumerate(variables):
+                if g.has(sym):
+                    d = sympy.diff(g, sym)
+                    if d == 0:
+                        continue
+                    if find_unsupported(d) is not None or not smooth(d):
+                        rough.append(j)
+                        row, pos = [], []
+                        break
+                    row.append(d)
+                    pos.append(v)
+        derivs.append(row)
+        where.append(pos)
+    return derivs, where, rough
+
+
+def domain_guards(g: sympy.Expr) -> list[sympy.Expr]:
+    """The sub-expressions of g whose argument may leave the real domain (in a canonical order)."""
+    guards = []
+    for node in sympy.preorder_traversal(g):
+        if not node.free_symbols:
+            continue
+        if isinstance(node, (sympy.log, sympy.asin, sympy.acos, sympy.tan)):
+            guards.append(node)
+        elif isinstance(node, sympy.Pow) and node.exp.is_number and (
+                node.exp.is_negative or not node.exp.is_integer):
+            guards.append(node)
+    unique = list(dict.fromkeys(guards))
+    return sorted(unique, key=sympy.default_sort_key)
+
+
+def guard_argument(node: sympy.Expr) -> sympy.Expr:
+    """b in w = f(b): the base of a power, the argument of a function."""
+    return node.base if isinstance(node, sympy.Pow) else node.args[0]
+
+
+def derive(actuators: list[sympy.Expr], coordinates: list[sympy.Symbol]) -> sympy.Matrix:
+    """d rho_i / d X_k: row i for actuator i, column k for error coordinate k."""
+    return sympy.Matrix([[sympy.diff(rho, x) for x in coordinates] for rho in actuators])
+
+
+def inverse_jacobian(arch) -> sympy.Matrix | None:
+    """J^-1 of an architecture (rows: actuators, columns: error coordinates): its explicit matrix, else
+    d rho / d X; None without actuators. Raises ArchitectureError for a derivative that cannot be
+    printed (the architecture's validation refuses the usual causes before)."""
+    if arch.explicit_inverse_jacobian is not None:
+        return arch.explicit_inverse_jacobian
+    if not arch.actuators:
+        return None
+    matrix = derive(arch.actuators, arch.error_symbols)
+    for i in range(matrix.rows):
+        for k in range(matrix.cols):
+            bad = find_unsupported(matrix[i, k])
+            if bad is not None:
+                raise ArchitectureError(f"its derivative with respect to '{arch.error_symbols[k]}' cannot be "
+                                        f"printed ({bad[1]}: {bad[0]}); give an explicit inverse_jacobian",
+                                        item=f"actuator {i}")
+    return matrix
