@@ -15,6 +15,9 @@ parameters none of the programs reads (`design_read`).
 """
 from __future__ import annotations
 
+import multiprocessing
+import os
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import sympy
@@ -76,34 +79,65 @@ class JinvGradient:
 # centred forms (the cut is chosen from them).
 SPLIT_DEPTH = 4
 
+_ROUGH = "rough"  # a derivative that is not smooth where it is defined: no centred form at all
+
+
+def _gradient(task) -> JinvGradient | str | None:
+    """The derivative program of J^-1's entries by one parameter (task: (side, j)), None when J^-1 does
+    not depend on it, _ROUGH when a derivative is not smooth. Reads the job's context (_GRADIENT_JOB)."""
+    side, j = task
+    arch, inputs, matrix, cells, labels, act_labels, err_labels = _GRADIENT_JOB[0]
+    symbols, names, prefix = ((arch.design_symbols, arch.design_names, "ag") if side == "design"
+                              else (arch.pose_symbols, arch.pose_names, "ah"))
+    v, n_err = symbols[j], matrix.shape[1]
+    exprs, slots, comments, glabels = [], [], [], []
+    for (i, k), label in zip(cells, labels):
+        if v not in matrix[i, k].free_symbols:
+            continue
+        d = sympy.diff(matrix[i, k], v)
+        if d == 0:
+            continue
+        if not smooth(d):
+            return _ROUGH
+        exprs.append(d)
+        slots.append(i * n_err + k)
+        comments.append(f"d ({act_labels[i]}, {err_labels[k]}) / d {names[j]}")
+        glabels.append(f"the derivative of the {label} by {names[j]}")
+    if not exprs:
+        return None
+    return JinvGradient(side, j, names[j], sided_program(inputs, exprs, slots, comments, glabels, f"{prefix}{j}_"))
+
+
+_GRADIENT_JOB: list = []  # the context of _gradient, inherited by forked workers
+
+
 def _gradients(arch, inputs: Inputs, matrix: sympy.Matrix, cells: list[tuple[int, int]], labels: list[str],
                act_labels, err_labels) -> tuple[JinvGradient, ...]:
     """The derivative programs of the entries, one per parameter J^-1 depends on; () when an entry is
-    not smooth where it is defined (analysis.NOT_SMOOTH)."""
+    not smooth where it is defined (analysis.NOT_SMOOTH). The parameters' programs are derived (sympy,
+    the longest part of generating a module with accuracy code) by forked processes, one per core: each
+    is a function of the matrix alone, so the result does not depend on how they are shared out."""
     if not all(smooth(matrix[i, k]) for i, k in cells):
         return ()
-    n_err = matrix.shape[1]
-    out = []
-    for side, symbols, names, prefix in (("design", arch.design_symbols, arch.design_names, "ag"),
-                                         ("pose", arch.pose_symbols, arch.pose_names, "ah")):
-        for j, v in enumerate(symbols):
-            exprs, slots, comments, glabels = [], [], [], []
-            for (i, k), label in zip(cells, labels):
-                if v not in matrix[i, k].free_symbols:
-                    continue
-                d = sympy.diff(matrix[i, k], v)
-                if d == 0:
-                    continue
-                if not smooth(d):
-                    return ()
-                exprs.append(d)
-                slots.append(i * n_err + k)
-                comments.append(f"d ({act_labels[i]}, {err_labels[k]}) / d {names[j]}")
-                glabels.append(f"the derivative of the {label} by {names[j]}")
-            if exprs:
-                out.append(JinvGradient(side, j, names[j], sided_program(inputs, exprs, slots, comments, glabels,
-                                                                         f"{prefix}{j}_")))
-    return tuple(out)
+    tasks = [("design", j) for j in range(len(arch.design))] + [("pose", j) for j in range(len(arch.pose))]
+    _GRADIENT_JOB[:] = [(arch, inputs, matrix, cells, labels, act_labels, err_labels)]
+    try:
+        results = _map(_gradient, tasks)
+    finally:
+        _GRADIENT_JOB.clear()
+    if any(r == _ROUGH for r in results):
+        return ()
+    return tuple(r for r in results if r is not None)
+
+
+def _map(fn, tasks: list) -> list:
+    """[fn(t) for t in tasks], by forked processes when the machine has several cores (fork: they inherit
+    the sympy expressions; results come back pickled)."""
+    jobs = min(len(tasks), os.cpu_count() or 1)
+    if jobs < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return [fn(t) for t in tasks]
+    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        return list(pool.map(fn, tasks))
 
 
 def accuracy_plan(arch) -> AccuracyPlan | None:

@@ -1,15 +1,22 @@
-"""Building: generated C -> a compiled cffi module, cached on disk by the hash of everything that
+"""Building: generated C -> a module (a shared library), cached on disk by the hash of everything that
 affects the binary.
 
-- Key: sha256 over the generated sources, the cffi declarations, the compiler and its version, the
-  flags, the Python ABI, the cffi version and ivdesign's version. The module is named from the key
-  (`_iv_<digest16>`), so two different modules never collide in one process.
+A module is linked from object files, each compiled once and cached by its own key, several at a time:
+- the fixed C (generator/runtime.py: bookkeeping, derivative forms, accuracy tests), the same for every
+  architecture: compiled once per toolchain and flags;
+- the generated translation units of the architecture (render.py): the constraints in their form, J^-1
+  and, one per parameter, its derivative programs. A unit that does not change (J^-1 when only a form or
+  a constraint changes) is not compiled again.
+
+- Key of a module: sha256 over the generated units, the fixed C, the compiler and its version, the flags
+  and ivdesign's version. The module is named from it (`_iv_<digest16>`).
 - Cache: $IVDESIGN_CACHE_DIR, else $XDG_CACHE_HOME/ivdesign, else ~/.cache/ivdesign (or `cache_dir=`).
-  One lock file per key (flock, released by the kernel if the process dies); the cache is checked again
-  once the lock is held; the module is built in a scratch folder and moved into place with one rename;
-  a cached module that fails to load is built again.
-- cffi writes the wrapper C; we run the compiler ourselves so its errors come back whole: a
-  `CompilerError` carries the command, the compiler's stderr and the path of the kept source.
+  One lock file per module key (flock, released by the kernel if the process dies); the cache is
+  checked again once the lock is held; the module is linked in a scratch folder and moved into place
+  with one rename; a cached module that fails to load is built again. Objects are written to a
+  temporary name and renamed, so concurrent builds may share them.
+- We run the compiler ourselves so its errors come back whole: a `CompilerError` carries the command,
+  the compiler's stderr and the path of the kept source.
 """
 from __future__ import annotations
 
@@ -19,28 +26,26 @@ import os
 import shutil
 import subprocess
 import sys
-import sysconfig
 import tempfile
+import threading
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-import cffi
-from cffi.recompiler import make_c_source
-
-from . import __version__
+from . import __version__, runtime
 from .cache import default_cache_dir, locked, write_index
 from .errors import BuildError, CompilerError, CompilerNotFoundError
-from .module import CompiledModule, load_module
-from .render import Generated, generate
-from .toolchain import (INTERVAL_FLAGS, OPTIMIZE_FLAGS, WRAPPER_FLAGS, check_flags, compiler_identity,
-                        find_compiler, user_cflags)
+from .module import CompiledModule, library_name, load_module
+from .toolchain import COLD_FLAGS, INTERVAL_FLAGS, OPTIMIZE_FLAGS, check_flags, compiler_identity, find_compiler, user_cflags
+
 
 @dataclass(frozen=True)
 class BuildSpec:
     """Everything that determines the binary, and the key derived from it."""
 
-    generated: Generated
+    name: str                        # the architecture's name (names the cache entry)
+    units: tuple[tuple[str, str], ...]   # generated translation units: (file name, C text)
     cc: tuple[str, ...]
     cflags: tuple[str, ...]
     key: str
@@ -55,32 +60,34 @@ class BuildSpec:
 
     @property
     def entry_name(self) -> str:
-        return f"{self.generated.name}-{self.digest}"
+        return f"{self.name}-{self.digest}"
 
 
-def build_spec(generated: Generated, extra_cflags: list[str] | tuple[str, ...] = ()) -> BuildSpec:
+def toolchain(extra_cflags=()) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """(compiler command, flags) for a build: the interval flags come last (the last flag wins)."""
     cc = find_compiler()
     check_flags(user_cflags(), "IVDESIGN_CFLAGS")
     check_flags(extra_cflags, "extra compiler flags")
-    cflags = OPTIMIZE_FLAGS + tuple(user_cflags()) + tuple(extra_cflags) + INTERVAL_FLAGS
-    h = hashlib.sha256()
-    parts = {
-        "ivdesign": __version__,
-        "cffi": cffi.__version__,
-        "soabi": sysconfig.get_config_var("SOABI") or "",
-        "ext_suffix": sysconfig.get_config_var("EXT_SUFFIX") or "",
-        "python_include": sysconfig.get_paths()["include"],
-        "cc": cc,
-        "cc_identity": compiler_identity(cc),
-        "cflags": list(cflags),
-        "wrapper_flags": list(WRAPPER_FLAGS),
-        "cdef": generated.cdef,
-        "files": sorted(generated.files.items()),
-    }
-    h.update(json.dumps(parts, sort_keys=True).encode())
-    return BuildSpec(generated, tuple(cc), cflags, h.hexdigest())
+    return tuple(cc), OPTIMIZE_FLAGS + tuple(user_cflags()) + tuple(extra_cflags) + INTERVAL_FLAGS
 
 
+def _compilation_key(cc: tuple[str, ...], cflags: tuple[str, ...]) -> dict:
+    return {"ivdesign": __version__, "cc": list(cc), "cc_identity": compiler_identity(list(cc)),
+            "cflags": list(cflags), "runtime": runtime.digest(), "platform": sys.platform}
+
+
+def spec_of(name: str, units: dict[str, str], extra_cflags=(), *, cc=None, cflags=None, key=None) -> BuildSpec:
+    """The build spec of a module from its generated units (the toolchain and flags of this process, unless
+    given, as a Recipe gives them)."""
+    if cc is None:
+        cc, cflags = toolchain(extra_cflags)
+    if key is None:
+        parts = _compilation_key(cc, cflags) | {"units": sorted(units.items())}
+        key = hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+    return BuildSpec(name, tuple(sorted(units.items())), tuple(cc), tuple(cflags), key)
+
+
+# -- compiling ------------------------------------------------------------------------------------------
 def _run(cmd: list[str], cwd: Path, source: Path) -> None:
     try:
         proc = subprocess.run(cmd, cwd=cwd, capture_output=True, text=True)
@@ -90,28 +97,67 @@ def _run(cmd: list[str], cwd: Path, source: Path) -> None:
         raise CompilerError(cmd, proc.stderr + proc.stdout, str(source))
 
 
-def _compile(spec: BuildSpec, folder: Path) -> None:
-    """Write the sources into `folder` and compile them into the module there."""
-    gen = spec.generated
-    for name, text in gen.files.items():
-        (folder / name).write_text(text)
-    ffi = cffi.FFI()
-    ffi.cdef(gen.cdef + "\nconst char *ivd_key(void);\n")
-    preamble = '#include "ivd_api.h"\n' f'const char *ivd_key(void) {{ return "{spec.key}"; }}\n'
-    wrapper = folder / f"{spec.module_name}.c"
-    make_c_source(ffi, spec.module_name, preamble, str(wrapper), verbose=False)
+def _object_path(cache: Path, file_name: str, text: str, cc, cflags) -> Path:
+    parts = _compilation_key(cc, cflags) | {"file": file_name, "text": text}
+    key = hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
+    return cache / "objects" / key[:2] / f"{key[2:34]}.o"
+
+
+def unit_flags(cflags: tuple[str, ...], text: str) -> tuple[str, ...]:
+    """The flags of one translation unit: a unit that includes ivcold.h (long, run less often) is compiled
+    with toolchain.COLD_FLAGS instead of OPTIMIZE_FLAGS (the user's flags still come after)."""
+    if '#include "ivcold.h"' in text and cflags[:len(OPTIMIZE_FLAGS)] == OPTIMIZE_FLAGS:
+        return COLD_FLAGS + cflags[len(OPTIMIZE_FLAGS):]
+    return cflags
+
+
+def _compile_object(cache: Path, scratch: Path, file_name: str, text: str, cc, cflags) -> Path:
+    """The object file of one translation unit: from the cache, or compiled now (in `scratch`)."""
+    cflags = unit_flags(tuple(cflags), text)
+    obj = _object_path(cache, file_name, text, cc, cflags)
+    if obj.is_file():
+        return obj
+    source = scratch / file_name
+    source.write_text(text)
+    out = scratch / (file_name[:-2] + ".o")
+    _run(list(cc) + list(cflags) + ["-fvisibility=hidden", f"-I{runtime.folder()}", "-c", source.name, "-o", out.name],
+         scratch, source)
+    obj.parent.mkdir(parents=True, exist_ok=True)
+    tmp = obj.with_name(f".{obj.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    shutil.copyfile(out, tmp)
+    os.replace(tmp, obj)
+    return obj
+
+
+def compile_units(cache: Path, scratch: Path, units: list[tuple[str, str]], cc, cflags, jobs: int | None = None) -> list[Path]:
+    """Object files of the units (file name, text), compiled `jobs` at a time (default: one per core).
+    A CompilerError names the first unit that failed, generated units before the fixed ones."""
+    jobs = jobs or os.cpu_count() or 1
+    with ThreadPoolExecutor(max_workers=jobs) as pool:
+        futures = [pool.submit(_compile_object, cache, scratch, name, text, cc, cflags) for name, text in units]
+        errors = [f.exception() for f in futures]
+    for exc in errors:
+        if exc is not None:
+            raise exc
+    return [f.result() for f in futures]
+
+
+def fixed_units() -> list[tuple[str, str]]:
+    """The fixed C's translation units (file name, text)."""
+    return [(name, runtime.text(name)) for name in runtime.SOURCES]
+
+
+def _link(spec: BuildSpec, scratch: Path, objects: list[Path]) -> Path:
+    key_c = scratch / "ivd_key.c"
+    key_c.write_text('#include "ivd_api.h"\n' f'const char *ivd_key(void) {{ return "{spec.key}"; }}\n')
     cc = list(spec.cc)
-    module_c = folder / gen.module_file
-    _run(cc + list(spec.cflags) + ["-c", module_c.name, "-o", "module.o"], folder, module_c)
-    include = sysconfig.get_paths()["include"]
-    _run(cc + list(WRAPPER_FLAGS) + [f"-I{include}", "-c", wrapper.name, "-o", "wrapper.o"], folder, wrapper)
-    target = spec.module_name + (sysconfig.get_config_var("EXT_SUFFIX") or ".so")
-    link = cc + ["-shared", "module.o", "wrapper.o", "-o", target, "-lm"]
+    _run(cc + list(spec.cflags) + [f"-I{runtime.folder()}", "-c", key_c.name, "-o", "ivd_key.o"], scratch, key_c)
+    target = scratch / library_name(spec.module_name)
+    link = cc + ["-shared"] + [str(o) for o in objects] + ["ivd_key.o", "-o", target.name, "-lm"]
     if sys.platform == "darwin":
         link[1:1] = ["-undefined", "dynamic_lookup"]
-    _run(link, folder, module_c)
-    for obj in ("module.o", "wrapper.o"):
-        (folder / obj).unlink()
+    _run(link, scratch, scratch / spec.units[0][0] if spec.units else key_c)
+    return target
 
 
 def _try_load(entry: Path, spec: BuildSpec) -> CompiledModule | None:
@@ -121,20 +167,6 @@ def _try_load(entry: Path, spec: BuildSpec) -> CompiledModule | None:
         return load_module(entry, spec.module_name, spec.key)
     except BuildError:
         return None
-
-
-def build(generated: Generated, *, cache_dir: str | os.PathLike | None = None,
-          extra_cflags: list[str] | tuple[str, ...] = ()) -> CompiledModule:
-    """The compiled module for `generated`, from the cache or built now (and indexed by the
-    architecture's source hash, for `cache.find_cached`)."""
-    spec = build_spec(generated, extra_cflags)
-    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
-    start = time.perf_counter()
-    module, hit = obtain_spec(spec, cache)
-    if generated.source_sha256:
-        write_index(cache, generated.source_sha256, extra_cflags, spec.entry_name, spec.module_name, spec.key,
-                    generated.plan.selection)
-    return module.with_build_info(cache_hit=hit, seconds=time.perf_counter() - start)
 
 
 def obtain_spec(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
@@ -155,39 +187,77 @@ def obtain_spec(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
             shutil.rmtree(entry)
         scratch = Path(tempfile.mkdtemp(prefix=f".build-{spec.entry_name}-", dir=cache))
         try:
-            _compile(spec, scratch)
+            objects = compile_units(cache, scratch, list(spec.units) + fixed_units(), spec.cc, spec.cflags)
+            _link(spec, scratch, objects)
         except CompilerError as exc:
             kept = cache / f"failed-{spec.entry_name}"
             shutil.rmtree(kept, ignore_errors=True)
+            for name in runtime.HEADERS:
+                shutil.copyfile(runtime.folder() / name, scratch / name)
             os.replace(scratch, kept)
             source = kept / Path(exc.source).name
             raise CompilerError(exc.command, exc.stderr, str(source)) from None
         except BaseException:
             shutil.rmtree(scratch, ignore_errors=True)
             raise
+        for name, text in spec.units:  # the sources beside the module: what another machine needs (Recipe)
+            (scratch / name).write_text(text)
+        for path in scratch.iterdir():
+            if path.suffix == ".o" or path.name == "ivd_key.c":
+                path.unlink()
         (scratch / "build.json").write_text(json.dumps(
-            {"key": spec.key, "cc": list(spec.cc), "cflags": list(spec.cflags),
-             "ivdesign": __version__, "cffi": cffi.__version__,
-             # what another machine needs to build the same module (see Recipe)
-             "name": spec.generated.name, "files": sorted(spec.generated.files), "cdef": spec.generated.cdef},
-            indent=1) + "\n")
+            {"key": spec.key, "cc": list(spec.cc), "cflags": list(spec.cflags), "ivdesign": __version__,
+             "name": spec.name, "files": [name for name, _ in spec.units]}, indent=1) + "\n")
         os.replace(scratch, entry)
         return load_module(entry, spec.module_name, spec.key), False
 
 
-def write_sources(generated: Generated, folder: str | os.PathLike) -> list[Path]:
-    """Write the generated C where a user can read it (each file replaced atomically)."""
+def build(generated, *, cache_dir: str | os.PathLike | None = None,
+          extra_cflags: list[str] | tuple[str, ...] = ()) -> CompiledModule:
+    """The compiled module for `generated` (render.Generated), from the cache or built now (and indexed
+    by the architecture's source hash, for `cache.find_cached`)."""
+    spec = spec_of(generated.name, generated.files, extra_cflags)
+    cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    start = time.perf_counter()
+    module, hit = obtain_spec(spec, cache)
+    description = generated.description
+    if description is not None:
+        module = module.with_description(description)
+        if description.source_sha256:
+            write_index(cache, module, extra_cflags, generated.plan.selection)
+    return module.with_build_info(cache_hit=hit, seconds=time.perf_counter() - start)
+
+
+def module_sources(module: CompiledModule) -> dict[str, str]:
+    """The generated units a module was built from (kept in its cache entry), main file first."""
+    folder = module.path.parent
+    try:
+        names = json.loads((folder / "build.json").read_text())["files"]
+        files = {name: (folder / name).read_text() for name in names}
+    except (OSError, KeyError, ValueError) as exc:
+        raise BuildError(f"the cache entry {folder} has no sources ({exc}): run `ivdesign gen --regenerate`") from None
+    main = f"{module.meta['name']}.c"
+    return {main: files[main]} | files if main in files else files
+
+
+def write_sources(files: dict[str, str], folder: str | os.PathLike) -> list[Path]:
+    """Write generated units (the first is the main file) where a user can read them, with the fixed C
+    they include (each file replaced atomically): enough to compile the module by hand."""
     folder = Path(folder)
     try:
         folder.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise BuildError(f"cannot create the build folder {folder}: {exc.strerror}") from None
     paths = []
-    for name, text in generated.files.items():
+    every = dict(files) | {name: runtime.text(name) for name in runtime.HEADERS + runtime.SOURCES}
+    for name, text in every.items():
         path = folder / name
         tmp = folder / f".{name}.tmp"
-        tmp.write_text(text)
-        os.replace(tmp, path)
+        try:
+            tmp.write_text(text)
+            os.replace(tmp, path)
+        except OSError as exc:
+            raise BuildError(f"cannot write {path}: {exc.strerror}") from None
         paths.append(path)
     return paths
 
@@ -195,4 +265,6 @@ def write_sources(generated: Generated, folder: str | os.PathLike) -> list[Path]
 def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
                          extra_cflags: list[str] | tuple[str, ...] = (), form: str = "natural") -> CompiledModule:
     """Generate the C for an Architecture (its constraints in `form`) and return its compiled module."""
+    from .render import generate
+
     return build(generate(arch, form), cache_dir=cache_dir, extra_cflags=extra_cflags)

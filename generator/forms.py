@@ -128,9 +128,19 @@ def _rewrites(g: sympy.Expr, symbols: list[sympy.Symbol]) -> dict[str, sympy.Exp
     return out
 
 
+class NotEquivalent(ValueError):
+    """A form that is not the constraint's function; `sampled` when that was found at sampled points of
+    the ranges (so that other ranges might find otherwise)."""
+
+    def __init__(self, message: str, sampled: bool = True):
+        super().__init__(message)
+        self.sampled = sampled
+
+
 def equivalence(g: sympy.Expr, form: sympy.Expr, symbols: list[sympy.Symbol], ranges: dict,
                 samples: int = 60) -> str:
-    """'identical', 'symbolic' or 'numerical'; raises ValueError when the form is not equivalent."""
+    """'identical', 'symbolic' or 'numerical' (only at sampled points of the ranges: then the verdict
+    depends on them); raises NotEquivalent when the form is not equivalent."""
     if form == g:
         return "identical"
     difference = g - form
@@ -161,12 +171,12 @@ def equivalence(g: sympy.Expr, form: sympy.Expr, symbols: list[sympy.Symbol], ra
             if isinstance(a, mpmath.mpc) or isinstance(b, mpmath.mpc):
                 continue  # outside the domain: the guards decide there
             if abs(a - b) > mpmath.mpf(10) ** -30 * (1 + abs(a)):
-                raise ValueError(f"differs at {[float(p) for p in point]}: {float(a)!r} vs {float(b)!r}")
+                raise NotEquivalent(f"differs at {[float(p) for p in point]}: {float(a)!r} vs {float(b)!r}")
             checked += 1
             if checked >= samples:
                 return "numerical"
     if checked == 0:
-        raise ValueError("could not be compared at any point of the box (undefined everywhere sampled)")
+        raise NotEquivalent("could not be compared at any point of the box (undefined everywhere sampled)")
     return "numerical"
 
 
@@ -192,8 +202,15 @@ def candidate_forms(arch, constraint) -> list[Form]:
 def form_of(arch, constraint, name: str) -> Form | None:
     """The form `name` of a constraint: the file's own alternative, or a generated rewrite; None when
     the constraint has no such form (or the rewrite changes nothing)."""
+    return _form_verdict(arch, constraint, name)[0]
+
+
+def _form_verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
+    """form_of's answer, and whether it depends on the parameter ranges (an equivalence decided, either
+    way, only at sampled points)."""
     if name in arch.forms.get(constraint.name, {}):
-        return user_form(arch, constraint, name)
+        form = user_form(arch, constraint, name)
+        return form, form.equivalence == "numerical"
     symbols = [s for s in arch.design_symbols + arch.pose_symbols if constraint.g.has(s)]
     maker = {
         "expanded": lambda g: sympy.expand(g),
@@ -208,18 +225,19 @@ def form_of(arch, constraint, name: str) -> Form | None:
         sym = next((s for s in symbols if s.name == name[len("horner-"):]), None)
         maker = None if sym is None else (lambda g: sympy.horner(g, wrt=sym))
     if maker is None:
-        return None
+        return None, False
     try:
         g = _timed(lambda: maker(constraint.g))
     except (_TooSlow, sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError):
-        return None
+        return None, False
     if g == constraint.g:
-        return None
+        return None, False
     ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
     try:
-        return Form(name, g, equivalence(constraint.g, g, symbols, ranges))
-    except ValueError:
-        return None
+        how = equivalence(constraint.g, g, symbols, ranges)
+    except NotEquivalent as exc:
+        return None, exc.sampled
+    return Form(name, g, how), how == "numerical"
 
 
 def selection(arch, spec: str = "natural"):
@@ -237,16 +255,17 @@ def selection(arch, spec: str = "natural"):
         raise ArchitectureError(f"unknown form {base!r}: neither natural, centered, monotone, best, a "
                                 f"generated rewrite ({', '.join(REWRITES)}) nor one of the file's forms "
                                 f"({', '.join(sorted(known_user)) or 'none'})", item=f"form '{spec}'")
-    gs, guards = [], []
+    gs, guards, dependent = [], [], False
     for c in arch.constraints:
-        form = None if base == "natural" else form_of(arch, c, base)
+        form, depends = (None, False) if base == "natural" else _form_verdict(arch, c, base)
+        dependent |= depends
         if form is None:
             gs.append(c.g)
             guards.append(())
         else:
             gs.append(form.g)
             guards.append(tuple(domain_guards(c.g)))
-    return Selection(spec, tuple(gs), tuple(guards), deriv or None)
+    return Selection(spec, tuple(gs), tuple(guards), deriv or None, dependent)
 
 
 def user_form(arch, constraint, name: str) -> Form:

@@ -7,10 +7,7 @@ per pair: arrays go to C whole.
 from __future__ import annotations
 
 import copy
-import importlib.util
 import json
-import sys
-import sysconfig
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -121,14 +118,19 @@ def _pairing(nd: int, nq: int):
 
 
 class CompiledModule:
-    """The compiled evaluator of one architecture."""
+    """The compiled evaluator of one architecture. `meta` is what the C says about itself (names,
+    constraints, form) merged with the numbers of its `description` (ranges, epsilon, workspace, check
+    points, accuracy bounds: generator/description.py), which a module is used with (`with_description`):
+    the kernel reads both from `meta`."""
 
     def __init__(self, lib, ffi, path: Path, key: str | None):
         self.lib = lib
         self.ffi = ffi
         self.path = Path(path)
         self.key = key
-        self.meta = json.loads(ffi.string(lib.ivd_meta()).decode())
+        self.shape = json.loads(ffi.string(lib.ivd_meta()).decode())
+        self.meta = self.shape
+        self.description = None
         self.design_names = [p["name"] for p in self.meta["design"]]
         self.pose_names = [p["name"] for p in self.meta["pose"]]
         self.constraint_names = [c["name"] for c in self.meta["constraints"]]
@@ -144,6 +146,15 @@ class CompiledModule:
         self.has_accuracy = acc is not None
         self.error_names: list[str] = list(acc["error_coordinates"]) if acc else []
         self.n_actuators = int(acc["rows"]) if acc else 0
+
+    def with_description(self, description) -> "CompiledModule":
+        """A view of this module with the numbers of an architecture (description.Description); BuildError
+        when it does not fit (other parameters)."""
+        description.check(self.shape)
+        view = copy.copy(self)
+        view.description = description
+        view.meta = description.meta(self.shape)
+        return view
 
     def with_build_info(self, *, cache_hit: bool, seconds: float) -> "CompiledModule":
         """A view of this module that says how this build request was served."""
@@ -344,27 +355,45 @@ class CompiledModule:
 
 
 _loaded: dict[str, CompiledModule] = {}
+_ffi = None
+
+
+def library_name(module_name: str) -> str:
+    """The file name of a module's shared library."""
+    return module_name + ".so"
+
+
+def _interface():
+    """One cffi FFI (ABI mode) with the declarations of ivd_api.h, shared by every module of the process."""
+    global _ffi
+    if _ffi is None:
+        import cffi
+
+        from .runtime import cdef
+
+        ffi = cffi.FFI()
+        ffi.cdef(cdef())
+        _ffi = ffi
+    return _ffi
 
 
 def load_module(folder: str | Path, module_name: str, key: str | None = None) -> CompiledModule:
-    """Load a built module from its cache folder; raises BuildError if it does not load or is not
-    the module expected (a different key)."""
+    """Load a built module (a shared library) from its cache folder; raises BuildError if it does not
+    load or is not the module expected (a different key)."""
     folder = Path(folder)
-    path = folder / (module_name + (sysconfig.get_config_var("EXT_SUFFIX") or ".so"))
+    path = folder / library_name(module_name)
     if module_name in _loaded:
         return _loaded[module_name]
+    ffi = _interface()
     try:
-        spec = importlib.util.spec_from_file_location(module_name, path)
-        if spec is None or spec.loader is None:
-            raise ImportError(f"no loader for {path}")
-        ext = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(ext)
-    except (ImportError, OSError) as exc:
+        if not path.is_file():
+            raise OSError("no such file")
+        lib = ffi.dlopen(str(path))
+        found = ffi.string(lib.ivd_key()).decode()
+    except (OSError, AttributeError) as exc:
         raise BuildError(f"cannot load the compiled module {path}: {exc}") from None
-    found = ext.ffi.string(ext.lib.ivd_key()).decode()
     if key is not None and found != key:
         raise BuildError(f"the compiled module {path} is not the one expected (key {found[:16]})")
-    module = CompiledModule(ext.lib, ext.ffi, path, found)
-    sys.modules.pop(module_name, None)
+    module = CompiledModule(lib, ffi, path, found)
     _loaded[module_name] = module
     return module

@@ -1,6 +1,6 @@
 """How a process obtains a module it was not given: cluster workers (kernel/parallel.py) get a Recipe
-with the module's key, and load it from a shared cache or build it once into their own. Importing this
-needs neither sympy nor the generator unless a worker has to build.
+with the module's key and description, and load it from a shared cache or build it once into their own
+from the generated sources it carries. Neither needs sympy.
 """
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .cache import default_cache_dir
+from .description import Description
 from .errors import BuildError
 from .module import CompiledModule, load_module
 
@@ -26,25 +27,31 @@ class Recipe:
     folder: str
     name: str = ""
     files: tuple[tuple[str, str], ...] = ()
-    cdef: str = ""
     cc: tuple[str, ...] = ()
     cflags: tuple[str, ...] = ()
+    description: str = ""    # the numbers the module is used with (description.Description, JSON)
 
 
 def recipe_of(module: CompiledModule) -> Recipe:
     folder = module.path.parent
     name = module.path.name.split(".")[0]
+    description = module.description.to_json() if module.description is not None else ""
     try:
         info = json.loads((folder / "build.json").read_text())
         files = tuple((f, (folder / f).read_text()) for f in info["files"])
-        return Recipe(module.key, name, str(folder), info["name"], files, info["cdef"], tuple(info["cc"]),
-                      tuple(info["cflags"]))
+        return Recipe(module.key, name, str(folder), info["name"], files, tuple(info["cc"]), tuple(info["cflags"]),
+                      description)
     except (OSError, KeyError, ValueError):  # an entry from before recipes: a shared cache only
-        return Recipe(module.key, name, str(folder))
+        return Recipe(module.key, name, str(folder), description=description)
 
 
 def obtain(recipe: Recipe, *, cache_dir: str | os.PathLike | None = None) -> CompiledModule:
-    """The module of a recipe (see Recipe); BuildError if neither way works."""
+    """The module of a recipe (see Recipe), with its description; BuildError if neither way works."""
+    module = _module_of(recipe, cache_dir)
+    return module.with_description(Description.from_json(recipe.description)) if recipe.description else module
+
+
+def _module_of(recipe: Recipe, cache_dir) -> CompiledModule:
     try:
         return load_module(recipe.folder, recipe.module_name, recipe.key)
     except BuildError as exc:
@@ -52,11 +59,9 @@ def obtain(recipe: Recipe, *, cache_dir: str | os.PathLike | None = None) -> Com
             raise BuildError(f"{exc}; and the recipe carries no sources to build it here (the cache entry "
                              f"{recipe.folder} predates this version: run `ivdesign gen` with a fresh "
                              f"IVDESIGN_CACHE_DIR)") from None
-    from .build import BuildSpec, obtain_spec  # only now: building needs the generator (and sympy)
-    from .render import Generated
+    from .build import obtain_spec, spec_of  # only now: building needs the compiler
 
-    generated = Generated(recipe.name, dict(recipe.files), recipe.cdef, plan=None, seconds=0.0)
-    spec = BuildSpec(generated, recipe.cc, recipe.cflags, recipe.key)
+    spec = spec_of(recipe.name, dict(recipe.files), cc=recipe.cc, cflags=recipe.cflags, key=recipe.key)
     if spec.module_name != recipe.module_name:
         raise BuildError(f"recipe for {recipe.module_name} does not match its key")
     cache = Path(cache_dir) if cache_dir is not None else default_cache_dir()

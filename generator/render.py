@@ -16,7 +16,8 @@ import jinja2
 from . import __version__
 from .architecture import Architecture
 from .constants import c_double
-from .accuracy import AccuracyPlan, accuracy_plan
+from .description import Description, describe
+from .accuracy import accuracy_plan
 from .forms import selection
 from .lowering import Op
 from .refinement import refined
@@ -27,19 +28,21 @@ _WORDS = 8  # declarations per line
 
 @dataclass(frozen=True)
 class Generated:
-    """The C sources of one module, ready to be written and compiled."""
+    """The generated C of one module, ready to be written and compiled: its translation units (the fixed C
+    they include and link with is generator/runtime.py's)."""
 
     name: str
-    files: dict[str, str]  # file name -> text: the module, the runtime header, the API header
-    cdef: str  # the declarations cffi needs
-    plan: Plan
+    files: dict[str, str]  # file name -> text: the constraints (name.c), J^-1 and its derivative programs
+    plan: Plan | None
     seconds: float
-    source_sha256: str | None = None
-    accuracy: AccuracyPlan | None = None
+    description: Description | None = None   # the numbers the C does not hold
+    accuracy: bool = False                   # J^-1's units are among the files
+    range_dependent: bool = False            # the C depends on the ranges (forms.selection)
 
     @property
     def module_file(self) -> str:
         return f"{self.name}.c"
+
 
 
 def _c_comment(text: str) -> str:
@@ -111,32 +114,15 @@ def _environment() -> jinja2.Environment:
     return env
 
 
-def _accuracy_meta(arch: Architecture, acc: AccuracyPlan) -> dict:
-    defaults = arch.accuracy
-    return {
-        "actuators": [str(rho) for rho in arch.actuators],
-        "error_coordinates": list(arch.error_coordinates),
-        "inverse_jacobian": "explicit" if acc.explicit else "derived",
-        "rows": acc.n_act,
-        "operations": acc.n_ops,
-        "delta_x": None if defaults is None else [
-            {"name": c, "value": str(v), "lo": b[0], "hi": b[1]}
-            for c, v, b in zip(arch.error_coordinates, defaults.delta_x, defaults.delta_x_bounds)],
-        "delta_rho": None if defaults is None else [
-            {"value": str(v), "lo": b[0], "hi": b[1]} for v, b in zip(defaults.delta_rho, defaults.delta_rho_bounds)],
-    }
-
-
-def metadata(arch: Architecture, plan_: Plan, acc: AccuracyPlan | None = None) -> dict:
-    """What a compiled module says about itself (read back by `CompiledModule.meta`); the key
-    "accuracy" only for modules with an inverse Jacobian."""
+def metadata(arch: Architecture, plan_: Plan, accuracy: dict | None = None) -> dict:
+    """What a compiled module says about itself (`CompiledModule.meta`, with the numbers of its
+    description.Description): only what shapes its C, so that editing a range, an epsilon or a check point
+    does not change it. The key "accuracy" (AccuracyUnits.meta) only for modules with an inverse Jacobian."""
     meta = {
         "name": arch.name,
         "ivdesign": __version__,
-        "source_sha256": arch.source_sha256,
-        "design": [{"name": p.name, "lo": p.lo, "hi": p.hi, "epsilon": p.epsilon} for p in arch.design],
-        "pose": [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in arch.pose],
-        "checkpoints": [{"name": c.name, "lo": list(c.lo), "hi": list(c.hi)} for c in arch.checkpoints],
+        "design": [{"name": p.name} for p in arch.design],
+        "pose": [{"name": p.name} for p in arch.pose],
         "constraints": [{"name": o.name, "text": o.text, "g": o.g_text, "kind": o.kind,
                          "strict": o.strict,
                          # how often each parameter occurs in g: a pose parameter occurring once cannot
@@ -146,11 +132,35 @@ def metadata(arch: Architecture, plan_: Plan, acc: AccuracyPlan | None = None) -
         "operations": plan_.n_ops,
         "form": plan_.selection,
     }
-    if acc is not None:
-        meta["accuracy"] = _accuracy_meta(arch, acc)
-    if arch.requirements is not None:
-        meta["requirements"] = arch.requirements
+    if accuracy is not None:
+        meta["accuracy"] = accuracy
     return meta
+
+
+@dataclass(frozen=True)
+class AccuracyUnits:
+    """The translation units of J^-1 and of its derivative programs, and what the module says of them.
+    They depend on neither the form nor the constraints, so they are generated once per J^-1 (the
+    cache keeps them: signature.jinv_key)."""
+
+    files: dict[str, str]
+    meta: dict
+
+
+def accuracy_units(arch: Architecture) -> AccuracyUnits | None:
+    """J^-1's units for `arch` (None without actuators nor an explicit J^-1)."""
+    acc = accuracy_plan(arch)
+    if acc is None:
+        return None
+    env = _environment()
+    common = {"version": __version__, "name": arch.name}
+    files = {f"{arch.name}_accuracy.c": env.get_template("accuracy.c.j2").render(**common, acc=acc)}
+    for g in acc.gradients:
+        files[f"{arch.name}_jinv_{g.cname}.c"] = env.get_template("jinv_gradient.c.j2").render(**common, acc=acc, g=g)
+    meta = {"actuators": [str(rho) for rho in arch.actuators], "error_coordinates": list(arch.error_coordinates),
+            "inverse_jacobian": "explicit" if acc.explicit else "derived", "rows": acc.n_act,
+            "operations": acc.n_ops}
+    return AccuracyUnits(files, meta)
 
 
 def _c_string_chunks(text: str, width: int = 96) -> list[str]:
@@ -158,24 +168,23 @@ def _c_string_chunks(text: str, width: int = 96) -> list[str]:
     return ["".join(escape.get(ch, ch) for ch in text[i:i + width]) for i in range(0, len(text), width)]
 
 
-def generate(arch: Architecture, form: str = "natural") -> Generated:
+def generate(arch: Architecture, form: str = "natural", *, accuracy: AccuracyUnits | None = None) -> Generated:
     """The C sources for `arch`, its constraints written in `form` (see forms.selection); raises
-    UnsupportedExpressionError for an unprintable expression."""
+    UnsupportedExpressionError for an unprintable expression. `accuracy`: J^-1's units when already
+    generated (else generated here)."""
     start = time.perf_counter()
     chosen = selection(arch, form)
     plan_ = refined(arch, chosen, plan(arch, chosen))
-    acc = accuracy_plan(arch)
+    if accuracy is None:
+        accuracy = accuracy_units(arch)
     env = _environment()
     point = _PointNames(plan_)
     env.filters.update(pt_statement=point.statement, pt_operand=point.operand)
-    meta = json.dumps(metadata(arch, plan_, acc), sort_keys=True, separators=(",", ":"))
-    common = {"version": __version__}
-    runtime = (resources.files("templates") / "runtime" / "ivruntime.h").read_text()
-    api = env.get_template("ivd_api.h.j2").render(**common, cdef=False, accuracy=acc is not None)
-    cdef = env.get_template("ivd_api.h.j2").render(**common, cdef=True, accuracy=acc is not None)
-    module = env.get_template("module.c.j2").render(
-        **common, name=arch.name, plan=plan_, acc=acc, meta_chunks=_c_string_chunks(meta),
-        source_name=(arch.file or "<memory>").replace("\\", "/").rsplit("/", 1)[-1],
-        source_sha256=arch.source_sha256 or "-")
-    files = {f"{arch.name}.c": module, "ivruntime.h": runtime, "ivd_api.h": api}
-    return Generated(arch.name, files, cdef, plan_, time.perf_counter() - start, arch.source_sha256, acc)
+    meta = json.dumps(metadata(arch, plan_, accuracy.meta if accuracy else None), sort_keys=True,
+                      separators=(",", ":"))
+    files = {f"{arch.name}.c": env.get_template("module.c.j2").render(
+        version=__version__, name=arch.name, plan=plan_, meta_chunks=_c_string_chunks(meta))}
+    if accuracy is not None:
+        files.update(accuracy.files)
+    return Generated(arch.name, files, plan_, time.perf_counter() - start, describe(arch), accuracy is not None,
+                     chosen.range_dependent)

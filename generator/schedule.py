@@ -94,6 +94,7 @@ class Selection:
     gs: tuple[sympy.Expr, ...]
     guards: tuple[tuple[sympy.Expr, ...], ...]
     derivatives: str | None = None
+    range_dependent: bool = False   # a form accepted or refused at sampled points of the ranges only
 
 
 def natural(arch: Architecture) -> Selection:

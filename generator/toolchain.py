@@ -13,9 +13,12 @@ import subprocess
 from .errors import BuildError, CompilerNotFoundError
 
 OPTIMIZE_FLAGS = ("-O2",)
+# Generated code that is long and run less often (J^-1 and its derivative programs, which also call the
+# primitives rather than inline them: templates/runtime/ivcold.h): compiled at -O1, about twice as fast
+# to compile, with 6% more instructions executed in the accuracy tests on the wrist.
+COLD_FLAGS = ("-O1",)
 INTERVAL_FLAGS = ("-fPIC", "-std=c99", "-frounding-math", "-fno-fast-math", "-ffp-contract=off",
                   "-fno-math-errno")
-WRAPPER_FLAGS = ("-O2", "-fPIC")
 UNSAFE_FLAGS = ("-ffast-math", "-Ofast", "-ffinite-math-only", "-fno-rounding-math", "-fassociative-math",
                 "-freciprocal-math", "-fno-signed-zeros", "-funsafe-math-optimizations", "-fno-trapping-math",
                 "-ffp-contract=fast", "-ffp-contract=on", "-mdaz-ftz", "-ffp-model=fast")

@@ -110,42 +110,44 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _compile(args: argparse.Namespace):
-    """Load, validate, generate and compile: everything that can fail, before anything is written."""
-    from generator import generate, load_architecture
-    from generator.build import build
+def _obtain(args: argparse.Namespace, regenerate: bool = False):
+    """The compiled module of FILE in --form, by the one way every command obtains it (generator.pipeline):
+    everything that can fail happens before anything is written."""
+    from generator.pipeline import obtain_module
 
-    arch = load_architecture(args.file)
-    generated = generate(arch)
     cflags = args.cflags.split() if getattr(args, "cflags", None) else []
-    module = build(generated, cache_dir=args.cache_dir, extra_cflags=cflags)
-    return arch, generated, module
+    return obtain_module(args.file, getattr(args, "form", None) or "natural", extra_cflags=cflags,
+                         cache_dir=args.cache_dir, regenerate=regenerate)
 
 
 def cmd_gen(args: argparse.Namespace) -> int:
-    from generator.build import write_sources
+    from generator import pipeline
+    from generator.build import module_sources, write_sources
 
     start = time.perf_counter()
-    arch, generated, module = _compile(args)
-    folder = Path(args.build_dir) if args.build_dir else Path("build") / arch.name
-    paths = write_sources(generated, folder)
+    got = _obtain(args, regenerate=args.regenerate)
+    module = got.module
+    meta = module.meta
+    files = got.generated.files if got.generated is not None else module_sources(module)
+    folder = Path(args.build_dir) if args.build_dir else Path("build") / meta["name"]
+    paths = write_sources(files, folder)
     kinds = {}
-    for c in arch.constraints:
-        kinds[c.kind] = kinds.get(c.kind, 0) + 1
+    for c in meta["constraints"]:
+        kinds[c["kind"]] = kinds.get(c["kind"], 0) + 1
     q = args.quiet
-    _say(q, f"ivdesign gen: {arch.name} ({_shown(Path(arch.file))})")
-    _say(q, f"  parameters     {len(arch.design)} design ({', '.join(arch.design_names)}), "
-            f"{len(arch.pose)} pose ({', '.join(arch.pose_names) or 'none'})")
-    _say(q, f"  constraints    {len(arch.constraints)} ("
+    _say(q, f"ivdesign gen: {meta['name']} ({_shown(got.file)}), form {meta['form']}")
+    _say(q, f"  parameters     {module.n_design} design ({', '.join(module.design_names)}), "
+            f"{module.n_pose} pose ({', '.join(module.pose_names) or 'none'})")
+    _say(q, f"  constraints    {module.n_constraints} ("
             + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) + ")")
-    _say(q, f"  operations     {generated.plan.n_ops} after common-subexpression elimination")
-    _say(q, f"  generated C    {_shown(paths[0])}  (with {', '.join(p.name for p in paths[1:])})")
+    _say(q, f"  operations     {meta['operations']} after common-subexpression elimination"
+            + (f" (and {meta['accuracy']['operations']} for J^-1)" if module.has_accuracy else ""))
+    _say(q, f"  generated C    {_shown(paths[0])}  (and {len(files) - 1} more unit(s), with the fixed C)")
     _say(q, f"  module         {module.path}")
-    _say(q, f"  generation     {generated.seconds:.2f} s")
-    if module.cache_hit:
-        _say(q, f"  compilation    cache hit: module reused ({module.build_seconds:.2f} s)")
-    else:
-        _say(q, f"  compilation    {module.build_seconds:.2f} s")
+    _say(q, f"  cache          {pipeline.WAYS[got.way]}")
+    for stage, label in (("load", "loading"), ("generate", "generation"), ("compile", "compilation")):
+        if stage in got.seconds:
+            _say(q, f"  {label:14s} {got.seconds[stage]:.2f} s")
     _say(q, f"  total          {time.perf_counter() - start:.2f} s")
     return 0
 
@@ -155,12 +157,13 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
     from generator.module import SATISFIED, UNDECIDED, VIOLATED
 
-    arch, _, module = _compile(args)
+    got = _obtain(args)
+    module = got.module
     dlo, dhi = parse_box(args.design, module.meta["design"], "--design")
     qlo, qhi = parse_box(args.pose, module.meta["pose"], "--pose")
     ev = module.evaluate(np.array(dlo), np.array(dhi), np.array(qlo), np.array(qhi))
     words = {VIOLATED: "violated", UNDECIDED: "undecided", SATISFIED: "satisfied"}
-    print(f"ivdesign eval: {arch.name}, one (design box, pose box) pair "
+    print(f"ivdesign eval: {module.meta['name']}, one (design box, pose box) pair, form {module.meta['form']} "
           f"(module {'cached' if module.cache_hit else 'built'})")
     print("  design box: " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.design_names, dlo, dhi)))
     if module.pose_names:
@@ -180,25 +183,8 @@ def cmd_eval(args: argparse.Namespace) -> int:
 
 
 def _solve_module(args: argparse.Namespace):
-    """The compiled module for FILE: from the cache index when the file is unchanged (no sympy, no
-    code generation), else generated and compiled now."""
-    from generator.cache import find_cached
-    from generator.locate import resolve, source_digest
-
-    path = resolve(args.file)
-    cflags = args.cflags.split() if args.cflags else []
-    form = getattr(args, "form", "natural")
-    module = find_cached(source_digest(path), cache_dir=args.cache_dir, extra_cflags=cflags, form=form)
-    if module is not None:
-        return path, module, "compiled module reused from the cache (no code generated)"
-    from generator import generate, load_architecture
-    from generator.build import build
-
-    start = time.perf_counter()
-    arch = load_architecture(args.file)
-    module = build(generate(arch, form), cache_dir=args.cache_dir, extra_cflags=cflags)
-    how = "found in the cache" if module.cache_hit else "compiled"
-    return path, module, f"code generated and module {how} ({time.perf_counter() - start:.1f} s)"
+    got = _obtain(args)
+    return got.file, got.module, got.how
 
 
 def _parse_delta_x(text):
@@ -540,6 +526,10 @@ def build_parser() -> argparse.ArgumentParser:
     common(p)
     p.add_argument("--build-dir", metavar="DIR", default=None,
                    help="where to write the generated C (default: build/<name>/ under the current folder)")
+    p.add_argument("--form", default="natural", metavar="FORM", help="how the constraints are enclosed (see solve)")
+    p.add_argument("--regenerate", action="store_true",
+                   help="generate the C again even when the cache has the module (after changing a file the "
+                        "architecture file imports: the cache knows only the file's own bytes)")
     p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
     p.set_defaults(func=cmd_gen)
 
@@ -552,6 +542,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "a 'deg' suffix); parameters left out take their whole allowed range")
     p.add_argument("--pose", metavar="BOX", default=None,
                    help="the pose box, written the same way; left-out parameters span the workspace")
+    p.add_argument("--form", default="natural", metavar="FORM", help="how the constraints are enclosed (see solve)")
     p.set_defaults(func=cmd_eval)
 
     p = sub.add_parser(

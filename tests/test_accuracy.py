@@ -101,8 +101,8 @@ def test_meta_lists_actuators_error_coordinates_and_defaults(wrist):
 
 def test_modules_without_actuators_have_no_accuracy_code():
     gen = generate(load_architecture("planar_3rpr"))
-    assert "ivd_accuracy" not in gen.cdef and all("ivd_accuracy" not in t for t in gen.files.values())
-    assert gen.accuracy is None
+    assert list(gen.files) == ["planar_3rpr.c"] and "ivd_accuracy" not in gen.files["planar_3rpr.c"]
+    assert gen.accuracy is False
 
 
 def test_call_time_overrides_and_their_errors(wrist):

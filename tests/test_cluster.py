@@ -101,7 +101,7 @@ def test_a_worker_without_the_cache_builds_the_module_from_its_recipe(wrist, tmp
     from generator.recipe import recipe_of
 
     recipe = dataclasses.replace(recipe_of(wrist), folder=str(tmp_path / "not-there"))
-    assert recipe.files and recipe.cdef
+    assert recipe.files and any(name == 'active_wrist_accuracy.c' for name, _ in recipe.files)
     (tmp_path / "recipe.json").write_text(json.dumps(dataclasses.asdict(recipe)))
     script = (
         "import json, sys, numpy as np\n"

@@ -390,7 +390,7 @@ IV_INLINE iv iv_atan(iv x)
  * register computations against these calls): the module runs it in a separate, non-inlined function. */
 typedef struct { int round; uint64_t control; } iv_fpstate;
 
-static iv_fpstate iv_enter(int round)
+static __attribute__((unused)) iv_fpstate iv_enter(int round)
 {
     iv_fpstate saved;
     saved.round = fegetround();
@@ -409,7 +409,7 @@ static iv_fpstate iv_enter(int round)
     return saved;
 }
 
-static void iv_leave(iv_fpstate saved)
+static __attribute__((unused)) void iv_leave(iv_fpstate saved)
 {
 #if defined(__x86_64__) || defined(__SSE2__)
     _mm_setcsr((unsigned)saved.control);

@@ -1,3 +1,9 @@
+/* bookkeeping.c: the solver's passes over (design box, pose piece) pairs between two evaluations. Plain C,
+ * the same in every module (compiled once per toolchain with the interval flags, linked into every module).
+ */
+#include <math.h>
+
+#include "ivd_api.h"
 
 /* ---------------------------------------------------------------------------------------------------
  * The solver's bookkeeping between two evaluations (the same in every module: nothing here depends on
@@ -21,7 +27,7 @@
  *   axis = the first maximum of score; worth = width > varpi[axis], allowed, and coarse next to the
  *   design box: width / range[axis] > factor * design_rel[owner].
  * The arithmetic is numpy's (one subtraction, one division, one product or sum, round-to-nearest). */
-void ivd_pose_axes(size_t k, size_t ns, size_t stride, size_t words, const int64_t *owner,
+IVD_EXPORT void ivd_pose_axes(size_t k, size_t ns, size_t stride, size_t words, const int64_t *owner,
                    const int64_t *piece, const double *tlo, const double *thi, const uint8_t *inside,
                    const double *varpi, const double *range, double factor, const double *design_rel,
                    const uint64_t *mask, const uint64_t *prefer, const uint64_t *monotone,
@@ -59,7 +65,7 @@ void ivd_pose_axes(size_t k, size_t ns, size_t stride, size_t words, const int64
  *                            cut, 3 cut, and a candidate for the counterexample test (inside the
  *                            workspace, box fresh)
  * counts (3): pairs kept, pairs cut, candidates. */
-void ivd_triage(size_t k, size_t words, const int64_t *owner, const int64_t *piece, const uint8_t *inside,
+IVD_EXPORT void ivd_triage(size_t k, size_t words, const int64_t *owner, const int64_t *piece, const uint8_t *inside,
                 const int8_t *cls, const uint8_t *splittable, const uint8_t *fresh, const uint64_t *mask,
                 const uint64_t *und, int scan_on, uint8_t *infeasible, uint8_t *must_bisect,
                 uint64_t *new_mask, int8_t *action, int64_t *counts)
@@ -102,7 +108,7 @@ void ivd_triage(size_t k, size_t words, const int64_t *owner, const int64_t *pie
  * (lower ones first); half h survives when half_kept[h], and the survivors have the table indices
  * half_piece[0..] in that order. count[o] (m, zeroed here) receives each box's number of pairs.
  * Returns the number of pairs written. */
-size_t ivd_regroup(size_t k, size_t words, size_t m, const int64_t *owner, const int64_t *piece,
+IVD_EXPORT size_t ivd_regroup(size_t k, size_t words, size_t m, const int64_t *owner, const int64_t *piece,
                    const uint64_t *new_mask, const int8_t *action, size_t cut, const uint8_t *half_kept,
                    const int64_t *half_piece, size_t total, int64_t *out_owner, int64_t *out_piece,
                    uint64_t *out_mask, int64_t *count)
@@ -149,7 +155,7 @@ size_t ivd_regroup(size_t k, size_t words, size_t m, const int64_t *owner, const
 /* The pairs of the boxes kept (new_index[o] >= 0, increasing with o), each box's run written `copies`
  * times, copy r owned by copies * new_index[o] + r: copies = 1 selects boxes, copies = 2 gives both halves
  * of bisected boxes their parent's pairs. Returns the number of pairs written (at most total). */
-size_t ivd_inherit(size_t k, size_t words, const int64_t *owner, const int64_t *piece, const uint64_t *mask,
+IVD_EXPORT size_t ivd_inherit(size_t k, size_t words, const int64_t *owner, const int64_t *piece, const uint64_t *mask,
                    const int64_t *new_index, int copies, size_t total, int64_t *out_owner, int64_t *out_piece,
                    uint64_t *out_mask)
 {

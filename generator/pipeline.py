@@ -1,0 +1,92 @@
+"""From an architecture file to a loaded module, by the cheapest way that gives the right one.
+
+1. The file is unchanged since a module was made from it (cache index by the file's bytes): the module
+   and its description are loaded; the file is not run, sympy is not imported.
+2. The file changed, but not what shapes the C (signature.shape_key: only ranges, epsilon, the
+   workspace, check points, accuracy bounds, criteria or drawings were edited): the file runs (it is
+   Python, with sympy) and its new numbers are used with the module already built.
+3. Otherwise the C is generated (J^-1's units are taken from the cache when only the constraints or the
+   form changed) and compiled: units already compiled are not compiled again.
+Every command that needs a module (gen, eval, solve, verify) obtains it here.
+"""
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from .cache import cache_folder, find_cached, find_shape, find_units, write_index, write_shape, write_units
+from .locate import resolve, source_digest
+from .module import CompiledModule
+
+WAYS = {
+    "index": "cache hit: the file is unchanged, nothing generated",
+    "shape": "cache hit: only numbers changed, nothing generated or compiled",
+    "cache": "cache hit after generating the code",
+    "built": "code generated and compiled",
+}
+
+
+@dataclass
+class Obtained:
+    """A module, and how it was obtained (`way`: a key of WAYS; `seconds` by stage)."""
+
+    module: CompiledModule
+    file: Path
+    way: str
+    arch: object = None            # the Architecture, when the file was run
+    generated: object = None       # render.Generated, when the C was generated
+    seconds: dict = field(default_factory=dict)
+
+    @property
+    def how(self) -> str:
+        total = sum(self.seconds.values())
+        return WAYS[self.way] + (f" ({total:.1f} s)" if self.way in ("cache", "built") else "")
+
+
+def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflags=(), cache_dir=None,
+                  regenerate: bool = False) -> Obtained:
+    """The module of an architecture file in a form (see the module doc). `regenerate` skips both indexes
+    (for a file whose helpers changed: the index knows only the file's own bytes)."""
+    path = resolve(file)
+    cache = cache_folder(cache_dir)
+    extra_cflags = tuple(extra_cflags)
+    seconds: dict[str, float] = {}
+    start = time.perf_counter()
+    if not regenerate:
+        module = find_cached(source_digest(path), cache_dir=cache, extra_cflags=extra_cflags, form=form)
+        if module is not None:
+            return Obtained(module, path, "index", seconds={"load": time.perf_counter() - start})
+    from . import signature
+    from .build import build
+    from .description import describe
+    from .loader import load_architecture
+    from .render import AccuracyUnits, accuracy_units, generate
+
+    arch = load_architecture(file)
+    description = describe(arch)
+    shape = signature.shape_key(arch, form)
+    ranges = signature.ranges_key(description)
+    seconds["load"] = time.perf_counter() - start
+    if not regenerate:
+        module = find_shape(cache, shape, description, ranges, extra_cflags)
+        if module is not None:
+            write_index(cache, module, extra_cflags, form)
+            return Obtained(module, path, "shape", arch, seconds=seconds)
+    start = time.perf_counter()
+    accuracy = None
+    jkey = signature.jinv_key(arch)
+    if jkey is not None:
+        found = None if regenerate else find_units(cache, jkey)
+        if found is not None:
+            accuracy = AccuracyUnits(found["files"], found["meta"])
+        else:
+            accuracy = accuracy_units(arch)
+            write_units(cache, jkey, accuracy.files, accuracy.meta)
+    generated = generate(arch, form, accuracy=accuracy)
+    seconds["generate"] = time.perf_counter() - start
+    module = build(generated, cache_dir=cache, extra_cflags=extra_cflags)
+    seconds["compile"] = module.build_seconds or 0.0
+    write_shape(cache, shape, module, generated.range_dependent, ranges, extra_cflags)
+    return Obtained(module, path, "cache" if module.cache_hit else "built", arch, generated, seconds)
