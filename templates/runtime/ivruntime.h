@@ -382,6 +382,55 @@ IV_INLINE iv iv_atan(iv x)
     return iv_make(iv_fmax(iv_libm_lo(atan(x.lo)), -IV_HALF_PI_HI), iv_fmin(iv_libm_hi(atan(x.hi)), IV_HALF_PI_HI));
 }
 
+/* ---- atan2 ---------------------------------------------------------------------------------- */
+/* atan2(y, x): the angle of the point (x, y), in (-pi, pi] (pi on the negative x axis, y = 0 being
+ * taken as +0), undefined at (0, 0). Off the branch cut (x < 0, y = 0, where the angle jumps from pi
+ * to -pi from below), the angles of a box form an arc whose ends are the angles of corners: a corner
+ * at (0, 0) has none and is skipped; a corner infinite in both coordinates stands for every direction
+ * of its quadrant. Each corner's angle comes from the C library, widened as the other functions.
+ * A box with points on both sides of the cut (x < 0 with y < 0 and with y >= 0) gives [-pi, pi].
+ * Domain: IV_MAYBE_UNDEFINED when the box holds (0, 0) and other points, IV_UNDEFINED when it is that
+ * point alone (the result is then [-pi, pi], no information). */
+IV_INLINE void iv_atan2_corner(double y, double x, double *lo, double *hi)
+{
+    if (y == 0.0 && x == 0.0) return;
+    if (isinf(y) && isinf(x)) { /* the quadrant's directions */
+        const double qlo = y > 0.0 ? (x > 0.0 ? 0.0 : 0.5 * IV_PI_LO) : (x > 0.0 ? -IV_HALF_PI_HI : -IV_PI_HI);
+        const double qhi = y > 0.0 ? (x > 0.0 ? IV_HALF_PI_HI : IV_PI_HI) : (x > 0.0 ? 0.0 : -0.5 * IV_PI_LO);
+        *lo = iv_fmin(*lo, qlo);
+        *hi = iv_fmax(*hi, qhi);
+        return;
+    }
+    const double a = atan2(y == 0.0 ? 0.0 : y, x); /* y = -0 would give -pi for x < 0 */
+    *lo = iv_fmin(*lo, iv_libm_lo(a));
+    *hi = iv_fmax(*hi, iv_libm_hi(a));
+}
+
+IV_INLINE iv iv_atan2(iv y, iv x, unsigned *dom)
+{
+    if (y.lo <= 0.0 && y.hi >= 0.0 && x.lo <= 0.0 && x.hi >= 0.0) {
+        if (y.lo == 0.0 && y.hi == 0.0 && x.lo == 0.0 && x.hi == 0.0) {
+            *dom |= IV_UNDEFINED;
+            return iv_make(-IV_PI_HI, IV_PI_HI);
+        }
+        *dom |= IV_MAYBE_UNDEFINED;
+    }
+    if (x.lo < 0.0 && y.lo < 0.0 && y.hi >= 0.0) return iv_make(-IV_PI_HI, IV_PI_HI); /* across the cut */
+    double lo = INFINITY, hi = -INFINITY;
+    iv_atan2_corner(y.lo, x.lo, &lo, &hi);
+    iv_atan2_corner(y.lo, x.hi, &lo, &hi);
+    iv_atan2_corner(y.hi, x.lo, &lo, &hi);
+    iv_atan2_corner(y.hi, x.hi, &lo, &hi);
+    /* the half planes and quadrants the box lies in bound its angles (off the cut, the lower half plane
+     * y <= 0 has angles in [-pi, 0]) */
+    double qlo = y.lo >= 0.0 ? 0.0 : -IV_PI_HI, qhi = (y.hi <= 0.0 && y.lo < 0.0) ? 0.0 : IV_PI_HI;
+    if (x.lo >= 0.0) { qlo = iv_fmax(qlo, -IV_HALF_PI_HI); qhi = iv_fmin(qhi, IV_HALF_PI_HI); }
+    if (x.hi <= 0.0 && y.lo >= 0.0) qlo = 0.5 * IV_PI_LO;
+    if (x.hi <= 0.0 && y.hi < 0.0) qhi = -0.5 * IV_PI_LO;
+    return iv_make(iv_fmax(lo, qlo), iv_fmin(hi, qhi));
+}
+/* ---- end of atan2 --------------------------------------------------------------------------- */
+
 /* ---- the floating-point state of a batch ---------------------------------------------------- */
 /* Upward rounding, and gradual underflow: flush-to-zero and denormals-are-zero (which any library built
  * with -ffast-math may have switched on in this process) would round tiny bounds to 0 on the wrong side.
@@ -456,6 +505,11 @@ IV_INLINE double pt_tan(double x) { return tan(x); }
 IV_INLINE double pt_asin(double x) { return asin(x); }
 IV_INLINE double pt_acos(double x) { return acos(x); }
 IV_INLINE double pt_atan(double x) { return atan(x); }
+/* atan2 in (-pi, pi] (y = -0 taken as +0), NaN at (0, 0) where it is undefined. */
+IV_INLINE double pt_atan2(double y, double x)
+{
+    return (y == 0.0 && x == 0.0) ? NAN : atan2(y == 0.0 ? 0.0 : y, x);
+}
 IV_INLINE double pt_abs(double x) { return fabs(x); }
 IV_INLINE double pt_min(double x, double y) { return x < y ? x : y; }
 IV_INLINE double pt_max(double x, double y) { return x > y ? x : y; }
