@@ -1,0 +1,109 @@
+"""`ivdesign list`, `gen` and `eval`: the bundled architectures, the generated C, one box pair."""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from .common import add_file_arguments, cflags, parse_box, say, shown
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("list", help="list the bundled architectures")
+    p.set_defaults(func=run_list)
+
+    p = subparsers.add_parser("gen", help="generate and compile the C interval code of an architecture",
+                              description="Validate FILE, generate its C interval code, compile it (or reuse the "
+                                          "cached module) and write the C where you can read it.")
+    add_file_arguments(p)
+    p.add_argument("--build-dir", metavar="DIR", default=None,
+                   help="where to write the generated C (default: build/<name>/ under the current folder)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run_gen)
+
+    p = subparsers.add_parser("eval", help="enclose every constraint over one design box and one pose box",
+                              description="Evaluate the guaranteed enclosure [lower, upper] of every constraint g "
+                                          "(g <= 0 means satisfied) over one design box and one pose box.")
+    add_file_arguments(p)
+    p.add_argument("--design", metavar="BOX", default=None,
+                   help="NAME=LO:HI or NAME=VALUE items separated by commas (angles in radians, or with "
+                        "a 'deg' suffix); parameters left out take their whole allowed range")
+    p.add_argument("--pose", metavar="BOX", default=None,
+                   help="the pose box, written the same way; left-out parameters span the workspace")
+    p.set_defaults(func=run_eval)
+
+
+def run_list(args: argparse.Namespace) -> int:
+    from generator.loader import bundled_architectures
+
+    for name, path in bundled_architectures().items():
+        print(f"{name:20s} {path}")
+    return 0
+
+
+def _compile(args: argparse.Namespace):
+    """Load, validate, generate and compile: everything that can fail, before anything is written."""
+    from generator import generate, load_architecture
+    from generator.build import build
+
+    arch = load_architecture(args.file)
+    generated = generate(arch)
+    module = build(generated, cache_dir=args.cache_dir, extra_cflags=cflags(args))
+    return arch, generated, module
+
+
+def run_gen(args: argparse.Namespace) -> int:
+    from generator.build import write_sources
+
+    start = time.perf_counter()
+    arch, generated, module = _compile(args)
+    folder = Path(args.build_dir) if args.build_dir else Path("build") / arch.name
+    paths = write_sources(generated, folder)
+    kinds = {}
+    for c in arch.constraints:
+        kinds[c.kind] = kinds.get(c.kind, 0) + 1
+    q = args.quiet
+    say(q, f"ivdesign gen: {arch.name} ({shown(Path(arch.file))})")
+    say(q, f"  parameters     {len(arch.design)} design ({', '.join(arch.design_names)}), "
+           f"{len(arch.pose)} pose ({', '.join(arch.pose_names) or 'none'})")
+    say(q, f"  constraints    {len(arch.constraints)} ("
+           + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) + ")")
+    say(q, f"  operations     {generated.plan.n_ops} after common-subexpression elimination")
+    say(q, f"  generated C    {shown(paths[0])}  (with {', '.join(p.name for p in paths[1:])})")
+    say(q, f"  module         {module.path}")
+    say(q, f"  generation     {generated.seconds:.2f} s")
+    if module.cache_hit:
+        say(q, f"  compilation    cache hit: module reused ({module.build_seconds:.2f} s)")
+    else:
+        say(q, f"  compilation    {module.build_seconds:.2f} s")
+    say(q, f"  total          {time.perf_counter() - start:.2f} s")
+    return 0
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from generator.module import SATISFIED, UNDECIDED, VIOLATED
+
+    arch, _, module = _compile(args)
+    dlo, dhi = parse_box(args.design, module.meta["design"], "--design")
+    qlo, qhi = parse_box(args.pose, module.meta["pose"], "--pose")
+    ev = module.evaluate(np.array(dlo), np.array(dhi), np.array(qlo), np.array(qhi))
+    words = {VIOLATED: "violated", UNDECIDED: "undecided", SATISFIED: "satisfied"}
+    print(f"ivdesign eval: {arch.name}, one (design box, pose box) pair "
+          f"(module {'cached' if module.cache_hit else 'built'})")
+    print("  design box: " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.design_names, dlo, dhi)))
+    if module.pose_names:
+        print("  pose box:   " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.pose_names, qlo, qhi)))
+    width = max(len(n) for n in module.constraint_names)
+    print(f"  {'constraint':{width}s}  {'g lower':>14s}  {'g upper':>14s}  status (g <= 0)")
+    for j, name in enumerate(module.constraint_names):
+        lo, hi, status = ev.lo[0, j], ev.hi[0, j], int(ev.status[0, j])
+        note = ""
+        if status == VIOLATED and np.isnan(lo):
+            note = " (undefined on the whole box: cannot be assembled)"
+        elif status == UNDECIDED and hi <= 0:
+            note = " (undefined on part of the box)"
+        print(f"  {name:{width}s}  {lo:14.6g}  {hi:14.6g}  {words[status]}{note}")
+    print(f"  pair: {words[int(ev.pair[0])]}")
+    return 0

@@ -1,0 +1,219 @@
+"""`ivdesign sample`, `verify` and `select`: choosing designs from the valid boxes of a results file."""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+from pathlib import Path
+
+from generator import __version__
+
+from ..errors import UsageError
+from .common import add_file_arguments, parse_box, results_architecture, shown, solve_module
+
+HOW = ["centres", "random", "grid"]
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "sample", help="draw designs from the valid boxes of a results file (CSV)",
+        description="Designs from the feasible (valid) boxes of a results file of `ivdesign solve`: box centres, "
+                    "random points (seeded) or a grid in each box. With --tolerance, only designs whose whole "
+                    "tolerance box lies inside the union of the valid boxes (robust to manufacturing errors). "
+                    "Writes a CSV: a '#' line with what was done, a header of parameter names, one design per row.")
+    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    p.add_argument("--how", choices=HOW, default="centres",
+                   help="box centres (default), --per-box random points, or a --grid of points per parameter")
+    p.add_argument("--per-box", type=int, default=10, metavar="N", help="random designs per box (default 10)")
+    p.add_argument("--grid", type=int, default=3, metavar="K", help="grid points per parameter and box (default 3)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--tolerance", metavar="default|NAME=V,...", default=None,
+                   help="keep only designs whose tolerance box is valid: 'default' is epsilon/2 for every "
+                        "parameter, NAME=V,... sets some (the others epsilon/2)")
+    p.add_argument("--category", choices=["feasible", "neglected", "infeasible"], default="feasible",
+                   help="which boxes to sample (default: feasible)")
+    p.add_argument("--out", metavar="FILE", default=None, help="CSV file (default RESULTS-samples.csv)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no summary")
+    p.set_defaults(func=run_sample)
+
+    p = subparsers.add_parser(
+        "verify", help="check chosen designs over the whole workspace box",
+        description="Each design (a design box of zero width) is solved on the whole workspace box, the pose box "
+                    "bisected down to varpi: certified (every constraint holds at every pose), violated (with a pose "
+                    "box at every pose of which a constraint fails), or undecided. Exit status 0 when all are "
+                    "certified, 1 otherwise. Verifies designs found on check points or segments (section 8).")
+    add_file_arguments(p)
+    p.add_argument("--design", metavar="NAME=V,...", default=None,
+                   help="one design: a value for every design parameter (angles in rad or with deg)")
+    p.add_argument("--designs", metavar="CSV", default=None, help="designs in a CSV, e.g. from ivdesign sample")
+    p.add_argument("--limit", type=int, default=None, metavar="N", help="only the first N designs of --designs")
+    p.add_argument("--varpi", type=float, default=None, metavar="F",
+                   help="pose threshold as a fraction of each pose range (default 1/8)")
+    p.add_argument("--require", metavar="LIST", default=None, help="the requirements to check (see solve)")
+    p.add_argument("--form", default="natural", metavar="FORM", help="enclosure form (see solve)")
+    p.set_defaults(func=run_verify)
+
+    p = subparsers.add_parser(
+        "select", help="rank sampled valid designs on the file's relaxable criteria",
+        description="Designs sampled from the valid boxes (or --samples CSV) evaluated on the architecture's "
+                    "criteria (and the built-in conditioning of J^-1 for files with actuators): the sorted list of "
+                    "each criterion, the designs in the top --fraction of every list, the smallest fraction for "
+                    "which such a design exists, and the Pareto-optimal set (section 7 of the paper). Finds the "
+                    "architecture from the results file (checked by its hash), or --arch FILE.")
+    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
+    p.add_argument("--samples", metavar="CSV", default=None, help="designs from ivdesign sample (default: sample now)")
+    p.add_argument("--how", choices=HOW, default="centres", help="sampling (see sample)")
+    p.add_argument("--per-box", type=int, default=1, metavar="N", help="random designs per box (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--tolerance", metavar="default|NAME=V,...", default=None, help="see sample")
+    p.add_argument("--fraction", type=float, default=0.1, metavar="F",
+                   help="the top fraction of each sorted list (default 0.1)")
+    p.add_argument("--show", type=int, default=5, metavar="N", help="rows shown per table (default 5)")
+    p.add_argument("--out", metavar="FILE", default=None, help="CSV of every design (default RESULTS-select.csv)")
+    p.set_defaults(func=run_select)
+
+
+def run_sample(args: argparse.Namespace) -> int:
+    from kernel.sample import sample
+
+    results = Path(args.results)
+    designs, box, info = sample(results, how=args.how, per_box=args.per_box, grid=args.grid, seed=args.seed,
+                                tolerance=args.tolerance, category=args.category)
+    out = Path(args.out) if args.out else results.with_name(results.stem + "-samples.csv")
+    info["ivdesign"] = __version__
+    tmp = out.with_name(f".{out.name}.tmp")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "w") as f:
+            f.write("# ivdesign sample " + json.dumps(info) + "\n")
+            f.write(",".join(info["design_names"] + ["box"]) + "\n")
+            for row, b in zip(designs, box):
+                f.write(",".join(repr(float(v)) for v in row) + f",{int(b)}\n")
+        os.replace(tmp, out)
+    except OSError as exc:
+        raise UsageError(f"{out}: cannot write the samples ({exc.strerror})") from None
+    if not args.quiet:
+        kept = f"{info['kept']:,} of {info['drawn']:,} designs"
+        why = " (whole tolerance box inside the valid boxes)" if info["tolerance"] else ""
+        print(f"ivdesign sample: {kept}{why} from the {args.category} boxes of {shown(results)}")
+        print(f"  samples  {shown(out)}  (one design per row; angles in radians; loads with "
+              "numpy.loadtxt(..., delimiter=',', skiprows=2))")
+    return 0
+
+
+def run_verify(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from kernel.verify import verify
+
+    if bool(args.design) == bool(args.designs):
+        raise UsageError("give the designs to verify: --design NAME=V,... or --designs CSV")
+    _, module, _ = solve_module(args)
+    names = module.design_names
+    if args.design:
+        lo, hi = parse_box(args.design, module.meta["design"], "--design")
+        missing = [n for n, a, b in zip(names, lo, hi) if a != b]
+        if missing:
+            raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
+        designs = np.array([lo])
+    else:
+        path = Path(args.designs)
+        try:
+            lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
+        except OSError as exc:
+            raise UsageError(f"{path}: cannot read the designs ({exc.strerror})") from None
+        header = [h.strip() for h in lines[0].split(",")] if lines else []
+        if any(n not in header for n in names):
+            raise UsageError(f"{path}: the header must name the parameters {', '.join(names)}")
+        cols = [header.index(n) for n in names]
+        try:
+            designs = np.array([[float(ln.split(",")[c]) for c in cols] for ln in lines[1:]]).reshape(-1, len(names))
+        except (ValueError, IndexError):
+            raise UsageError(f"{path}: a row is not a list of numbers under the header") from None
+        if args.limit is not None:
+            designs = designs[:args.limit]
+    verdicts = verify(module, designs, varpi=args.varpi, require=args.require)
+    pose_names = module.pose_names
+    print(f"ivdesign verify: {module.meta['name']}, {len(verdicts)} design(s) over the whole workspace box")
+    for v in verdicts:
+        text = ", ".join(f"{n}={x:.6g}" for n, x in zip(names, v.design))
+        line = f"  {v.status:9s} {text}"
+        if v.status == "violated":
+            line += "\n            at every pose of " + ", ".join(
+                f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(pose_names, v.pose_lo, v.pose_hi))
+        print(line)
+    counts = {s: sum(v.status == s for v in verdicts) for s in ("certified", "violated", "undecided")}
+    print("  " + ", ".join(f"{c} {n}" for c, n in counts.items()))
+    return 0 if counts["violated"] == 0 and counts["undecided"] == 0 else 1
+
+
+def run_select(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from generator.criteria import evaluate
+    from kernel import ranking
+    from kernel.paving import read_npz
+    from kernel.sample import sample
+
+    results = Path(args.results)
+    _, meta = read_npz(results, "results file")
+    arch = results_architecture(results, meta, args.arch)
+    names = arch.design_names
+    if args.samples:
+        data = np.loadtxt(args.samples, delimiter=",", skiprows=2, ndmin=2)
+        designs = data[:, :len(names)]
+    else:
+        designs, _, _ = sample(results, how=args.how, per_box=args.per_box, seed=args.seed, tolerance=args.tolerance)
+    if len(designs) == 0:
+        raise UsageError(f"{results}: no designs to choose from")
+    crit = evaluate(arch, designs)
+    if not crit:
+        raise UsageError(f"{arch.name}: declares no criteria (criteria={{name: (expression, 'min' or 'max')}} in "
+                         "the architecture file)")
+    cnames = list(crit)
+    values = np.column_stack([crit[c][0] for c in cnames])
+    dirs = [crit[c][1] for c in cnames]
+    if not 0 < args.fraction <= 1:
+        raise UsageError(f"--fraction must be in (0, 1], not {args.fraction}")
+    top = ranking.top_intersection(values, dirs, args.fraction)
+    f_min, best = ranking.smallest_fraction(values, dirs)
+    front = ranking.pareto(values, dirs)
+    rk = ranking.ranks(values, dirs)
+
+    def row(i):
+        return ", ".join(f"{n}={x:.5g}" for n, x in zip(names, designs[i])) + " | " + ", ".join(
+            f"{c}={v:.5g}" for c, v in zip(cnames, values[i]))
+
+    print(f"ivdesign select: {len(designs):,} designs of {results.name}, criteria "
+          + ", ".join(f"{c} ({d})" for c, d in zip(cnames, dirs)))
+    for k, c in enumerate(cnames):
+        order = np.argsort(rk[:, k])[:args.show]
+        print(f"  best by {c}:")
+        for i in order:
+            print(f"    {row(i)}")
+    print(f"  in the top {args.fraction:.0%} of every list: {len(top):,} designs")
+    for i in top[:args.show]:
+        print(f"    {row(i)}")
+    print(f"  smallest fraction with a design in every list's top: {f_min:.2%} ({len(best)} design(s))")
+    for i in best[:args.show]:
+        print(f"    {row(i)}")
+    print(f"  Pareto-optimal: {len(front):,} designs")
+    for i in front[:args.show]:
+        print(f"    {row(i)}")
+    out = Path(args.out) if args.out else results.with_name(results.stem + "-select.csv")
+    info = {"results": str(results), "architecture": arch.name, "criteria": dict(zip(cnames, dirs)),
+            "fraction": args.fraction, "smallest_fraction": f_min, "ivdesign": __version__,
+            "samples": args.samples, "seed": None if args.samples else args.seed}
+    in_top = np.zeros(len(designs), dtype=bool)
+    in_top[top] = True
+    on_front = np.zeros(len(designs), dtype=bool)
+    on_front[front] = True
+    with open(out, "w") as f:
+        f.write("# ivdesign select " + json.dumps(info) + "\n")
+        f.write(",".join(names + cnames + [f"rank_{c}" for c in cnames] + ["in_top", "pareto"]) + "\n")
+        for i in range(len(designs)):
+            f.write(",".join([repr(float(x)) for x in designs[i]] + [repr(float(v)) for v in values[i]]
+                             + [str(int(r)) for r in rk[i]] + [str(int(in_top[i])), str(int(on_front[i]))]) + "\n")
+    print(f"  table  {shown(out)}")
+    return 0

@@ -1,0 +1,130 @@
+"""What the sub-commands share: the FILE/--cache-dir/--cflags arguments, number and box parsing,
+paths as shown to a user, the compiled module of FILE, and the architecture of a results file."""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import time
+from pathlib import Path
+
+from generator.errors import IvdesignError
+
+from ..errors import UsageError
+
+
+def add_file_arguments(p: argparse.ArgumentParser) -> None:
+    """FILE and the options that say where its compiled module lives and how it is compiled."""
+    p.add_argument("file", metavar="FILE", help="architecture file, or the name of a bundled one")
+    p.add_argument("--cache-dir", metavar="DIR", default=None,
+                   help="cache of compiled modules (default: $IVDESIGN_CACHE_DIR or ~/.cache/ivdesign)")
+    p.add_argument("--cflags", metavar="FLAGS", default=None,
+                   help="extra C compiler flags, e.g. '-march=native' (also $IVDESIGN_CFLAGS)")
+
+
+def cflags(args: argparse.Namespace) -> list[str]:
+    return args.cflags.split() if getattr(args, "cflags", None) else []
+
+
+def number(text: str, item: str) -> float:
+    """A finite number, in radians when written with a 'deg' suffix."""
+    text = text.strip()
+    scale = 1.0
+    if text.endswith("deg"):
+        text, scale = text[:-3], math.pi / 180
+    try:
+        value = float(text) * scale
+    except ValueError:
+        raise UsageError(f"{item}: {text!r} is not a number (write 12.5, 1e3 or 15deg)") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{item}: {text!r} is not finite")
+    return value
+
+
+def positive(text: str, what: str) -> float:
+    v = number(text, what)
+    if not v > 0:
+        raise UsageError(f"{what}: must be a positive number, not {text}")
+    return v
+
+
+def parse_box(spec: str | None, params: list[dict], option: str) -> tuple[list[float], list[float]]:
+    """NAME=LO:HI (or NAME=VALUE) items separated by commas; unnamed parameters take their full range."""
+    lo = [p["lo"] for p in params]
+    hi = [p["hi"] for p in params]
+    if not spec:
+        return lo, hi
+    names = [p["name"] for p in params]
+    for item in spec.split(","):
+        if not item.strip():
+            continue
+        if "=" not in item:
+            raise UsageError(f"{option}: {item!r} should read NAME=LO:HI or NAME=VALUE")
+        name, value = (s.strip() for s in item.split("=", 1))
+        if name not in names:
+            raise UsageError(f"{option}: {name!r} is not a parameter here (parameters: {', '.join(names)})")
+        k = names.index(name)
+        if ":" in value:
+            a, b = value.split(":", 1)
+            lo[k], hi[k] = number(a, f"{option} {name}"), number(b, f"{option} {name}")
+        else:
+            lo[k] = hi[k] = number(value, f"{option} {name}")
+        if lo[k] > hi[k]:
+            raise UsageError(f"{option} {name}: reversed range {lo[k]:g} > {hi[k]:g}")
+    return lo, hi
+
+
+def say(quiet: bool, text: str = "") -> None:
+    if not quiet:
+        print(text)
+
+
+def shown(path: Path) -> str:
+    """A path relative to the current folder when it lies below it, else absolute."""
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:
+        return str(path)
+    return str(path) if rel.startswith("..") else rel
+
+
+def solve_module(args: argparse.Namespace):
+    """The compiled module for FILE: from the cache index when the file is unchanged (no sympy, no
+    code generation), else generated and compiled now."""
+    from generator.cache import find_cached
+    from generator.locate import resolve, source_digest
+
+    path = resolve(args.file)
+    flags = cflags(args)
+    form = getattr(args, "form", "natural")
+    module = find_cached(source_digest(path), cache_dir=args.cache_dir, extra_cflags=flags, form=form)
+    if module is not None:
+        return path, module, "compiled module reused from the cache (no code generated)"
+    from generator import generate, load_architecture
+    from generator.build import build
+
+    start = time.perf_counter()
+    arch = load_architecture(args.file)
+    module = build(generate(arch, form), cache_dir=args.cache_dir, extra_cflags=flags)
+    how = "found in the cache" if module.cache_hit else "compiled"
+    return path, module, f"code generated and module {how} ({time.perf_counter() - start:.1f} s)"
+
+
+def results_architecture(results: Path, meta: dict, arch_option: str | None):
+    """The architecture a results file was made from: the file its meta records (or --arch), checked
+    against the recorded source hash."""
+    from generator import load_architecture
+    from generator.locate import resolve, source_digest
+
+    recorded = (meta.get("source") or {}).get("file")
+    where = arch_option or recorded
+    if not where:
+        raise UsageError(f"{results}: records no architecture file; give it with --arch FILE")
+    try:
+        path = resolve(where)
+    except IvdesignError:
+        raise UsageError(f"{results}: its architecture file {where} is not there (moved?); give it with --arch FILE") from None
+    if source_digest(path) != meta.get("source_sha256"):
+        raise UsageError(f"{results}: the architecture file {path} changed since the run (its hash differs); "
+                         "solve again, or give the original with --arch FILE")
+    return load_architecture(str(path))

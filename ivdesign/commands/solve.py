@@ -1,0 +1,169 @@
+"""`ivdesign solve`: the feasible design boxes of an architecture, with limits, checkpoints and resume."""
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+from pathlib import Path
+
+from ..errors import UsageError
+from .common import add_file_arguments, positive, shown, solve_module
+
+EPILOG = """\
+pose sets:
+  box       the whole workspace box (the requirement itself; the slowest)
+  points    the architecture's check points
+  segments  the check segments joining every pair of check points (section 8)
+
+results: an .npz file (numpy.load, no pickle): feasible_lo, feasible_hi, neglected_lo, ...,
+design_names, and meta (JSON: architecture, epsilon, pose set, volumes, statistics)."""
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "solve", help="find the feasible design boxes (every design satisfies every constraint at every pose)",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+        description="Bisect the allowed design box into boxes proved feasible (every design in them "
+                    "satisfies every constraint at every pose of the pose set), boxes proved infeasible, "
+                    "and neglected boxes (narrower than epsilon, undecided), as in section 4.2 of Hao & "
+                    "Merlet (2005). Builds the compiled module when the cache lacks it.",
+        epilog=EPILOG)
+    add_file_arguments(p)
+    p.add_argument("--poses", choices=["box", "points", "segments"], default=None,
+                   help="the pose set (default: box)")
+    p.add_argument("--eps-scale", type=float, default=1.0, metavar="K",
+                   help="multiply every epsilon of the architecture by K (default 1)")
+    p.add_argument("--form", default="natural", metavar="FORM",
+                   help="how the constraints are enclosed: natural (as written, the default), centered "
+                        "(mean-value form), monotone (monotonicity), best (all of them intersected), a "
+                        "rewrite such as rationalized (see `ivdesign forms`), or REWRITE+best")
+    p.add_argument("--varpi", type=float, default=None, metavar="F",
+                   help="pose threshold as a fraction of each pose range (default 1/8 for box, 1/32 for "
+                        "segments)")
+    p.add_argument("--out", metavar="FILE", default=None,
+                   help="results file (default results/<name>-<poses>.npz)")
+    p.add_argument("--jobs", type=int, default=None, metavar="N",
+                   help=f"processes to use (default 1; this machine has {os.cpu_count()} cores); the paving "
+                        "is the same whatever N; with --dask local, the number of workers (default: "
+                        "the number of cores)")
+    p.add_argument("--scheduler", metavar="ADDRESS", default=None,
+                   help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: none, no "
+                        "network); its workers need ivdesign installed")
+    p.add_argument("--dask", choices=["local"], default=None,
+                   help="'local': start a Dask cluster of local worker processes for this run")
+    p.add_argument("--require", metavar="LIST", default=None,
+                   help="the requirements to meet, comma-separated: constraint groups of the architecture "
+                        "file (e.g. workspace) and, for files with actuators=, accuracy and singularity; "
+                        "NAME@points checks one at the check points only (default: every constraint)")
+    p.add_argument("--vpb", choices=["simultaneous", "sequential", "intersection"], default="simultaneous",
+                   help="how several requirements are combined into valid boxes (section 6 of the paper): "
+                        "all in one run (default), each run on the feasible boxes of the previous one, or "
+                        "each on its own and the results intersected")
+    p.add_argument("--accuracy-test", choices=["certified", "paper"], default="certified",
+                   help="certified (default): proves the pose error bound through an enclosure of J; "
+                        "paper: the paper's F_a (a necessary condition only)")
+    p.add_argument("--delta-x", metavar="NAME=V,...", default=None,
+                   help="pose error bounds per error coordinate (mm, rad), overriding the file's")
+    p.add_argument("--delta-rho", metavar="V", default=None,
+                   help="actuator sensor error bound (one number, or V1,V2,... per actuator)")
+    p.add_argument("--time-limit", type=float, default=None, metavar="S",
+                   help="stop after S seconds, saving the pending work")
+    p.add_argument("--max-boxes", type=int, default=None, metavar="N",
+                   help="stop after testing N design boxes, saving the pending work")
+    p.add_argument("--checkpoint", metavar="FILE", default=None,
+                   help="checkpoint file (default: the results path with .checkpoint.npz)")
+    p.add_argument("--checkpoint-every", type=float, default=60.0, metavar="S",
+                   help="write a checkpoint every S seconds (default 60)")
+    p.add_argument("--resume", metavar="FILE", default=None, help="continue from a checkpoint")
+    p.add_argument("--refine", metavar="PREVIOUS", default=None,
+                   help="solve again only the neglected boxes of a previous results file, with epsilon "
+                        "multiplied by --eps-scale")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    p.set_defaults(func=run)
+
+
+def _parse_delta_x(text):
+    if text is None:
+        return None
+    out = {}
+    for part in text.split(","):
+        name, eq, value = part.partition("=")
+        if not eq:
+            raise UsageError(f"--delta-x wants NAME=VALUE,..., not {part!r}")
+        out[name.strip()] = positive(value, f"--delta-x {name.strip()}")
+    return out
+
+
+def _parse_delta_rho(text):
+    if text is None:
+        return None
+    values = [positive(v, "--delta-rho") for v in text.split(",")]
+    return values[0] if len(values) == 1 else values
+
+
+def run(args: argparse.Namespace) -> int:
+    from kernel.progress import Progress
+    from kernel.session import Options, write_results
+    from kernel.vpb import solve_valid
+
+    start = time.perf_counter()
+    path, module, how = solve_module(args)
+    name = module.meta["name"]
+    if args.dask and args.scheduler:
+        raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
+    if args.resume and args.poses is not None:
+        raise UsageError("--poses cannot be changed on --resume: the checkpoint carries its pose set")
+    poses = args.poses or "box"
+    out = Path(args.out) if args.out else Path("results") / f"{name}-{poses}.npz"
+    checkpoint = Path(args.checkpoint) if args.checkpoint else out.with_name(
+        out.name[:-4] + ".checkpoint.npz" if out.name.endswith(".npz") else out.name + ".checkpoint.npz")
+    options = Options(poses=poses, eps_scale=args.eps_scale, varpi=args.varpi, time_limit=args.time_limit,
+                      jobs=args.jobs if args.jobs is not None else (
+                          (os.cpu_count() or 2) if args.dask == "local" else 1),
+                      scheduler="local" if args.dask == "local" else args.scheduler,
+                      require=args.require, accuracy_test=args.accuracy_test,
+                      delta_x=_parse_delta_x(args.delta_x), delta_rho=_parse_delta_rho(args.delta_rho),
+                      max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
+                      resume=Path(args.resume) if args.resume else None,
+                      refine=Path(args.refine) if args.refine else None,
+                      source={"file": str(Path(path).resolve()), "name": name})
+    if args.resume:
+        out = Path(args.out) if args.out else out  # same default name
+    with Progress(enabled=not args.quiet) as bar:
+        outcome = solve_valid(module, options, args.vpb, progress=bar.update)
+    written = write_results(outcome, out)
+    m = outcome.meta
+    if not args.quiet:
+        _summary(m, module, name, how, outcome, written, start)
+    if not outcome.complete:
+        print(f"ivdesign solve: stopped ({outcome.reason}); the pending work is in {shown(checkpoint)}: "
+              f"continue with --resume {shown(checkpoint)}", file=sys.stderr)
+        return 130 if outcome.reason == "interrupted" else 0
+    return 0
+
+
+def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start: float) -> None:
+    from kernel.poses import PoseSet
+
+    total = m["apb_volume"]
+    pose_text = PoseSet(m["poses"]["kind"], module.meta, None).describe_text()
+    print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}, form {module.meta['form']}")
+    print(f"  module               {how}")
+    if m["engine"] != "serial":
+        print(f"  ran on               {m['engine']}")
+    print(f"  requirements         {', '.join(m['requirements'])}"
+          + (f" (valid boxes, {m['vpb']} way)" if len(m["requirements"]) > 1 else "")
+          + (f"; accuracy test: {m['accuracy_test']}" if m.get("accuracy_test") else ""))
+    for run in m.get("runs", []):
+        v = run["volumes"]
+        print(f"    {run['requirement']:18s} on {run['poses']}: {run['boxes_tested']:,} boxes tested, feasible "
+              f"{v['feasible'] / total:.1%}, neglected {v['neglected'] / total:.1%}, infeasible "
+              f"{v['infeasible'] / total:.1%} ({run['seconds']:.2f} s)")
+    st = m["stats"]
+    print(f"  design boxes tested  {st['boxes_tested']:,} ({st['pair_evaluations']:,} box-pair evaluations)")
+    for c in ("feasible", "neglected", "infeasible", "pending"):
+        v = m["volumes"][c]
+        print(f"  {c:20s} {m['counts'][c]:,} boxes, volume {v:.6g} ({v / total:.1%} of the allowed box)")
+    print(f"  seconds              {outcome.seconds:.2f} solving, {time.perf_counter() - start:.2f} in all")
+    print(f"  results              {shown(written)}")
