@@ -100,3 +100,33 @@ def test_help_and_list(tmp_path):
     assert "gen" in help_text and "eval" in help_text and "Python and run when loaded" in help_text
     assert "active_wrist" in ivdesign("list", cwd=tmp_path).stdout
     assert ivdesign("--version", cwd=tmp_path).stdout.startswith("ivdesign ")
+
+
+SQUARE = textwrap.dedent("""\
+    import sympy as sp
+    from generator import Architecture
+    a, q = sp.symbols("a q")
+    architecture = Architecture(name="clisquare", design={a: (-1, 1)}, epsilon={a: 0.5}, pose={q: (0, 1)},
+                                constraints={"f": a**2 + a + q <= 4},
+                                forms={"f": {"square": (a + sp.Rational(1, 2))**2 - sp.Rational(17, 4) + q}})
+    """)
+
+
+def _row(result: subprocess.CompletedProcess, name: str) -> list[str]:
+    return next(line.split() for line in result.stdout.splitlines() if line.split()[:1] == [name])
+
+
+def test_eval_form_is_solves_form_and_shares_its_module(tmp_path):
+    """--form square encloses x^2 + x on [-1, 1] as (x + 1/2)^2 - 1/4: [-1/4, 2], not the natural [-1, 2];
+    the module built by `solve --form square` is the one eval finds (same cache index)."""
+    (tmp_path / "sq.py").write_text(SQUARE)
+    natural = ivdesign("eval", "sq.py", "--pose", "q=0", cwd=tmp_path)
+    assert natural.returncode == 0, natural.stderr
+    assert [float(v) for v in _row(natural, "f")[1:3]] == [-5.0, -2.0]
+    assert "(module built)" in natural.stdout
+    assert ivdesign("solve", "sq.py", "--form", "square", "-q", "--out", "r.npz", cwd=tmp_path).returncode == 0
+    square = ivdesign("eval", "sq.py", "--pose", "q=0", "--form", "square", cwd=tmp_path)
+    assert square.returncode == 0, square.stderr
+    assert [float(v) for v in _row(square, "f")[1:3]] == [-4.25, -2.0]
+    assert "(module cached, form square)" in square.stdout
+    assert_clean_error(ivdesign("eval", "sq.py", "--form", "cubed", cwd=tmp_path), "unknown form 'cubed'")

@@ -5,7 +5,7 @@ import argparse
 import time
 from pathlib import Path
 
-from .common import add_file_arguments, cflags, parse_box, say, shown
+from .common import FORM_HELP, add_file_arguments, cflags, compiled_module, parse_box, say, shown
 
 
 def add_parser(subparsers) -> None:
@@ -30,6 +30,7 @@ def add_parser(subparsers) -> None:
                         "a 'deg' suffix); parameters left out take their whole allowed range")
     p.add_argument("--pose", metavar="BOX", default=None,
                    help="the pose box, written the same way; left-out parameters span the workspace")
+    p.add_argument("--form", default="natural", metavar="FORM", help=FORM_HELP + " (as solve --form)")
     p.set_defaults(func=run_eval)
 
 
@@ -42,7 +43,8 @@ def run_list(args: argparse.Namespace) -> int:
 
 
 def _compile(args: argparse.Namespace):
-    """Load, validate, generate and compile: everything that can fail, before anything is written."""
+    """Load, validate, generate and compile (always: gen prints the generation's figures and writes
+    the C), everything that can fail, before anything is written."""
     from generator import generate, load_architecture
     from generator.build import build
 
@@ -85,13 +87,14 @@ def run_eval(args: argparse.Namespace) -> int:
 
     from generator.module import SATISFIED, UNDECIDED, VIOLATED
 
-    arch, _, module = _compile(args)
+    _, module, _ = compiled_module(args)
     dlo, dhi = parse_box(args.design, module.meta["design"], "--design")
     qlo, qhi = parse_box(args.pose, module.meta["pose"], "--pose")
     ev = module.evaluate(np.array(dlo), np.array(dhi), np.array(qlo), np.array(qhi))
     words = {VIOLATED: "violated", UNDECIDED: "undecided", SATISFIED: "satisfied"}
-    print(f"ivdesign eval: {arch.name}, one (design box, pose box) pair "
-          f"(module {'cached' if module.cache_hit else 'built'})")
+    form = "" if module.meta["form"] == "natural" else f", form {module.meta['form']}"
+    print(f"ivdesign eval: {module.meta['name']}, one (design box, pose box) pair "
+          f"(module {'cached' if module.cache_hit else 'built'}{form})")
     print("  design box: " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.design_names, dlo, dhi)))
     if module.pose_names:
         print("  pose box:   " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.pose_names, qlo, qhi)))

@@ -9,7 +9,7 @@ from pathlib import Path
 from generator import __version__
 
 from ..errors import UsageError
-from .common import add_file_arguments, parse_box, results_architecture, shown, solve_module
+from .common import add_file_arguments, compiled_module, parse_box, results_architecture, shown
 
 HOW = ["centres", "random", "grid"]
 
@@ -109,7 +109,7 @@ def run_verify(args: argparse.Namespace) -> int:
 
     if bool(args.design) == bool(args.designs):
         raise UsageError("give the designs to verify: --design NAME=V,... or --designs CSV")
-    _, module, _ = solve_module(args)
+    _, module, _ = compiled_module(args)
     names = module.design_names
     if args.design:
         lo, hi = parse_box(args.design, module.meta["design"], "--design")

@@ -88,15 +88,21 @@ def shown(path: Path) -> str:
     return str(path) if rel.startswith("..") else rel
 
 
-def solve_module(args: argparse.Namespace):
-    """The compiled module for FILE: from the cache index when the file is unchanged (no sympy, no
-    code generation), else generated and compiled now."""
+FORM_HELP = ("how the constraints are enclosed: natural (as written, the default), centered (mean-value form), "
+             "monotone (monotonicity), best (all of them intersected), a rewrite such as rationalized (see "
+             "`ivdesign forms`), or REWRITE+best")
+
+
+def compiled_module(args: argparse.Namespace, form: str | None = None):
+    """(architecture path, compiled module, how it was obtained) for FILE in `form` (default --form,
+    else natural): from the cache index when the file is unchanged (no sympy, no code generation),
+    else generated and compiled now. The one way every command but `gen` obtains its module."""
     from generator.cache import find_cached
     from generator.locate import resolve, source_digest
 
+    form = form or getattr(args, "form", None) or "natural"
     path = resolve(args.file)
     flags = cflags(args)
-    form = getattr(args, "form", "natural")
     module = find_cached(source_digest(path), cache_dir=args.cache_dir, extra_cflags=flags, form=form)
     if module is not None:
         return path, module, "compiled module reused from the cache (no code generated)"

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import add_file_arguments, positive, shown, solve_module
+from .common import FORM_HELP, add_file_arguments, compiled_module, positive, shown
 
 EPILOG = """\
 pose sets:
@@ -34,10 +34,7 @@ def add_parser(subparsers) -> None:
                    help="the pose set (default: box)")
     p.add_argument("--eps-scale", type=float, default=1.0, metavar="K",
                    help="multiply every epsilon of the architecture by K (default 1)")
-    p.add_argument("--form", default="natural", metavar="FORM",
-                   help="how the constraints are enclosed: natural (as written, the default), centered "
-                        "(mean-value form), monotone (monotonicity), best (all of them intersected), a "
-                        "rewrite such as rationalized (see `ivdesign forms`), or REWRITE+best")
+    p.add_argument("--form", default="natural", metavar="FORM", help=FORM_HELP)
     p.add_argument("--varpi", type=float, default=None, metavar="F",
                    help="pose threshold as a fraction of each pose range (default 1/8 for box, 1/32 for "
                         "segments)")
@@ -108,7 +105,7 @@ def run(args: argparse.Namespace) -> int:
     from kernel.vpb import solve_valid
 
     start = time.perf_counter()
-    path, module, how = solve_module(args)
+    path, module, how = compiled_module(args)
     name = module.meta["name"]
     if args.dask and args.scheduler:
         raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
