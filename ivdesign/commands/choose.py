@@ -2,12 +2,11 @@
 from __future__ import annotations
 
 import argparse
-import json
-import os
 from pathlib import Path
 
 from generator import __version__
 
+from ..designs import read_designs, write_csv
 from ..errors import UsageError
 from .common import add_file_arguments, compiled_module, parse_box, results_architecture, shown
 
@@ -82,17 +81,8 @@ def run_sample(args: argparse.Namespace) -> int:
                                 tolerance=args.tolerance, category=args.category)
     out = Path(args.out) if args.out else results.with_name(results.stem + "-samples.csv")
     info["ivdesign"] = __version__
-    tmp = out.with_name(f".{out.name}.tmp")
-    try:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        with open(tmp, "w") as f:
-            f.write("# ivdesign sample " + json.dumps(info) + "\n")
-            f.write(",".join(info["design_names"] + ["box"]) + "\n")
-            for row, b in zip(designs, box):
-                f.write(",".join(repr(float(v)) for v in row) + f",{int(b)}\n")
-        os.replace(tmp, out)
-    except OSError as exc:
-        raise UsageError(f"{out}: cannot write the samples ({exc.strerror})") from None
+    write_csv(out, info, info["design_names"] + ["box"], ([*row, int(b)] for row, b in zip(designs, box)),
+              command="sample")
     if not args.quiet:
         kept = f"{info['kept']:,} of {info['drawn']:,} designs"
         why = " (whole tolerance box inside the valid boxes)" if info["tolerance"] else ""
@@ -118,19 +108,9 @@ def run_verify(args: argparse.Namespace) -> int:
             raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
         designs = np.array([lo])
     else:
-        path = Path(args.designs)
-        try:
-            lines = [ln for ln in path.read_text().splitlines() if ln.strip() and not ln.startswith("#")]
-        except OSError as exc:
-            raise UsageError(f"{path}: cannot read the designs ({exc.strerror})") from None
-        header = [h.strip() for h in lines[0].split(",")] if lines else []
-        if any(n not in header for n in names):
-            raise UsageError(f"{path}: the header must name the parameters {', '.join(names)}")
-        cols = [header.index(n) for n in names]
-        try:
-            designs = np.array([[float(ln.split(",")[c]) for c in cols] for ln in lines[1:]]).reshape(-1, len(names))
-        except (ValueError, IndexError):
-            raise UsageError(f"{path}: a row is not a list of numbers under the header") from None
+        designs = read_designs(args.designs, names)
+        if len(designs) == 0:
+            raise UsageError(f"{args.designs}: no designs under its header")
         if args.limit is not None:
             designs = designs[:args.limit]
     verdicts = verify(module, designs, varpi=args.varpi, require=args.require)
@@ -161,8 +141,7 @@ def run_select(args: argparse.Namespace) -> int:
     arch = results_architecture(results, meta, args.arch)
     names = arch.design_names
     if args.samples:
-        data = np.loadtxt(args.samples, delimiter=",", skiprows=2, ndmin=2)
-        designs = data[:, :len(names)]
+        designs = read_designs(args.samples, names)
     else:
         designs, _, _ = sample(results, how=args.how, per_box=args.per_box, seed=args.seed, tolerance=args.tolerance)
     if len(designs) == 0:
@@ -209,11 +188,8 @@ def run_select(args: argparse.Namespace) -> int:
     in_top[top] = True
     on_front = np.zeros(len(designs), dtype=bool)
     on_front[front] = True
-    with open(out, "w") as f:
-        f.write("# ivdesign select " + json.dumps(info) + "\n")
-        f.write(",".join(names + cnames + [f"rank_{c}" for c in cnames] + ["in_top", "pareto"]) + "\n")
-        for i in range(len(designs)):
-            f.write(",".join([repr(float(x)) for x in designs[i]] + [repr(float(v)) for v in values[i]]
-                             + [str(int(r)) for r in rk[i]] + [str(int(in_top[i])), str(int(on_front[i]))]) + "\n")
+    header = names + cnames + [f"rank_{c}" for c in cnames] + ["in_top", "pareto"]
+    rows = ([*designs[i], *values[i], *rk[i], in_top[i], on_front[i]] for i in range(len(designs)))
+    write_csv(out, info, header, rows, command="select")
     print(f"  table  {shown(out)}")
     return 0
