@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from test_cli import assert_clean_error, ivdesign
 
@@ -96,3 +97,82 @@ def test_sigterm_writes_a_checkpoint_and_exits_cleanly(tmp_path):
     _, meta = load(tmp_path / "run.npz")
     assert meta["complete"]
     assert abs(sum(meta["volumes"].values()) - meta["apb_volume"]) <= 1e-9 * meta["apb_volume"]
+
+
+def same_paving(a: Path, b: Path) -> bool:
+    """The same boxes in every category (the order of the rows may differ)."""
+    x, _ = load(a)
+    y, _ = load(b)
+    for c in ("feasible", "neglected", "infeasible", "pending"):
+        p, q = (np.hstack([d[f"{c}_lo"], d[f"{c}_hi"]]) for d in (x, y))
+        if p.shape != q.shape or not np.array_equal(p[np.lexsort(p.T)], q[np.lexsort(q.T)]):
+            return False
+    return True
+
+
+def test_repeating_an_interrupted_command_with_resume_added(tmp_path):
+    """The README's way: the same command again, with --resume FILE added, until it completes; options
+    repeated as they were (--eps-scale 1.0 for 1) are accepted; the paving is an uninterrupted run's."""
+    whole = ivdesign("solve", "active_wrist", "--poses", "points", "-q", "--out", "whole.npz", cwd=tmp_path)
+    assert whole.returncode == 0, whole.stderr
+    command = ("solve", "active_wrist", "--poses", "points", "--time-limit", "0.3", "-q")
+    checkpoint = tmp_path / "results" / "active_wrist-points.checkpoint.npz"
+    first = ivdesign(*command, "--eps-scale", "1", cwd=tmp_path)
+    assert first.returncode == 0 and "stopped (time limit)" in first.stderr, first.stderr
+    assert "--resume results/active_wrist-points.checkpoint.npz" in first.stderr and checkpoint.is_file()
+    for _ in range(40):
+        again = ivdesign(*command, "--eps-scale", "1.0", "--form", "natural", "--accuracy-test", "certified",
+                         "--resume", "results/active_wrist-points.checkpoint.npz", cwd=tmp_path)
+        assert again.returncode == 0, again.stderr
+        if not checkpoint.exists():
+            break
+        assert "stopped (time limit)" in again.stderr
+    assert again.stderr == "" and not checkpoint.exists()
+    _, meta = load(tmp_path / "results" / "active_wrist-points.npz")
+    assert meta["complete"] and meta["poses"]["kind"] == "points" and meta["eps_scale"] == 1.0
+    assert same_paving(tmp_path / "results" / "active_wrist-points.npz", tmp_path / "whole.npz")
+
+
+@pytest.mark.parametrize("changed, words", [
+    (("--poses", "segments"), "--poses segments differs from the checkpoint's --poses points"),
+    (("--eps-scale", "3"), "--eps-scale 3 differs from the checkpoint's --eps-scale 2"),
+    (("--form", "best"), "--form best differs from the checkpoint's --form natural"),
+    (("--require", "strokes"), "--require strokes differs from the checkpoint's --require (not given: every constraint)"),
+    (("--delta-x", "x=0.5"), "--delta-x x=0.5 differs from the checkpoint's --delta-x (not given: the file's bounds)"),
+    (("--delta-rho", "0.2"), "--delta-rho 0.2 differs from the checkpoint's --delta-rho (not given"),
+    (("--refine", "whole.npz"), "--refine whole.npz: the checkpoint was not made by a --refine run"),
+])
+def test_resume_refuses_a_changed_option_naming_both_values(stopped_run, changed, words):
+    folder, checkpoint = stopped_run
+    before = (checkpoint.read_bytes(), (folder / "part.npz").read_bytes())
+    result = ivdesign("solve", "active_wrist", "--poses", "points", *changed, "-q", "--out", "part.npz",
+                      "--resume", checkpoint.name, cwd=folder)
+    assert_clean_error(result, words)
+    assert (checkpoint.read_bytes(), (folder / "part.npz").read_bytes()) == before, "nothing overwritten"
+
+
+@pytest.fixture(scope="module")
+def stopped_run(tmp_path_factory):
+    """A run on the check points at epsilon x 2 stopped after 500 boxes: part.npz and its checkpoint."""
+    folder = tmp_path_factory.mktemp("stopped")
+    result = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", "-q", "--out", "part.npz",
+                      "--max-boxes", "500", cwd=folder)
+    assert result.returncode == 0 and "stopped (box limit)" in result.stderr, result.stderr
+    return folder, folder / "part.checkpoint.npz"
+
+
+def test_resuming_a_refinement_with_its_command_repeated(tmp_path):
+    """`--refine PREVIOUS --eps-scale K` interrupted, then repeated with --resume: the refinement's paving."""
+    coarse = ("solve", "planar_3rpr", "--poses", "points", "-q")
+    assert ivdesign(*coarse, "--eps-scale", "4", "--out", "p.npz", cwd=tmp_path).returncode == 0
+    refine = (*coarse, "--refine", "p.npz", "--eps-scale", "0.3")
+    assert ivdesign(*refine, "--out", "whole.npz", cwd=tmp_path).returncode == 0
+    stopped = ivdesign(*refine, "--out", "q.npz", "--max-boxes", "300", cwd=tmp_path)
+    assert "stopped (box limit)" in stopped.stderr, stopped.stderr
+    assert_clean_error(ivdesign(*refine[:-1], "0.25", "--out", "q.npz", "--resume", "q.checkpoint.npz", cwd=tmp_path),
+                       "--eps-scale 0.25 differs from the checkpoint's --eps-scale 0.3")
+    resumed = ivdesign(*refine, "--out", "q.npz", "--resume", "q.checkpoint.npz", cwd=tmp_path)
+    assert resumed.returncode == 0 and resumed.stderr == "", resumed.stderr
+    _, meta = load(tmp_path / "q.npz")
+    assert meta["complete"] and meta["eps_scale"] == 4 * 0.3 and meta["refined_from"]["file"] == "p.npz"
+    assert same_paving(tmp_path / "q.npz", tmp_path / "whole.npz")

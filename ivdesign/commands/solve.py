@@ -8,7 +8,8 @@ import time
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import FORM_HELP, add_file_arguments, compiled_module, positive, shown
+from .common import FORM_HELP, add_file_arguments, compiled_module, shown
+from .resume import DEFAULTS, given_problem, resumed_problem
 
 EPILOG = """\
 pose sets:
@@ -32,9 +33,9 @@ def add_parser(subparsers) -> None:
     add_file_arguments(p)
     p.add_argument("--poses", choices=["box", "points", "segments"], default=None,
                    help="the pose set (default: box)")
-    p.add_argument("--eps-scale", type=float, default=1.0, metavar="K",
+    p.add_argument("--eps-scale", type=float, default=None, metavar="K",
                    help="multiply every epsilon of the architecture by K (default 1)")
-    p.add_argument("--form", default="natural", metavar="FORM", help=FORM_HELP)
+    p.add_argument("--form", default=None, metavar="FORM", help=FORM_HELP)
     p.add_argument("--varpi", type=float, default=None, metavar="F",
                    help="pose threshold as a fraction of each pose range (default 1/8 for box, 1/32 for "
                         "segments)")
@@ -57,7 +58,7 @@ def add_parser(subparsers) -> None:
                    help="how several requirements are combined into valid boxes (section 6 of the paper): "
                         "all in one run (default), each run on the feasible boxes of the previous one, or "
                         "each on its own and the results intersected")
-    p.add_argument("--accuracy-test", choices=["certified", "paper"], default="certified",
+    p.add_argument("--accuracy-test", choices=["certified", "paper"], default=None,
                    help="certified (default): proves the pose error bound through an enclosure of J; "
                         "paper: the paper's F_a (a necessary condition only)")
     p.add_argument("--delta-x", metavar="NAME=V,...", default=None,
@@ -72,31 +73,15 @@ def add_parser(subparsers) -> None:
                    help="checkpoint file (default: the results path with .checkpoint.npz)")
     p.add_argument("--checkpoint-every", type=float, default=60.0, metavar="S",
                    help="write a checkpoint every S seconds (default 60)")
-    p.add_argument("--resume", metavar="FILE", default=None, help="continue from a checkpoint")
+    p.add_argument("--resume", metavar="FILE", default=None,
+                   help="continue from a checkpoint: repeat the interrupted command with --resume FILE added "
+                        "(--poses, --eps-scale, --varpi, --require, --accuracy-test, --delta-x, --delta-rho, "
+                        "--form and --refine may be left out, or given as they were)")
     p.add_argument("--refine", metavar="PREVIOUS", default=None,
                    help="solve again only the neglected boxes of a previous results file, with epsilon "
                         "multiplied by --eps-scale")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     p.set_defaults(func=run)
-
-
-def _parse_delta_x(text):
-    if text is None:
-        return None
-    out = {}
-    for part in text.split(","):
-        name, eq, value = part.partition("=")
-        if not eq:
-            raise UsageError(f"--delta-x wants NAME=VALUE,..., not {part!r}")
-        out[name.strip()] = positive(value, f"--delta-x {name.strip()}")
-    return out
-
-
-def _parse_delta_rho(text):
-    if text is None:
-        return None
-    values = [positive(v, "--delta-rho") for v in text.split(",")]
-    return values[0] if len(values) == 1 else values
 
 
 def run(args: argparse.Namespace) -> int:
@@ -105,28 +90,28 @@ def run(args: argparse.Namespace) -> int:
     from kernel.vpb import solve_valid
 
     start = time.perf_counter()
-    path, module, how = compiled_module(args)
-    name = module.meta["name"]
     if args.dask and args.scheduler:
         raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
-    if args.resume and args.poses is not None:
-        raise UsageError("--poses cannot be changed on --resume: the checkpoint carries its pose set")
-    poses = args.poses or "box"
-    out = Path(args.out) if args.out else Path("results") / f"{name}-{poses}.npz"
+    problem = given_problem(args)
+    refine = Path(args.refine) if args.refine else None
+    if args.resume:
+        problem, refine = resumed_problem(problem, Path(args.resume), refine)
+    problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
+    path, module, how = compiled_module(args, problem["form"])
+    name = module.meta["name"]
+    out = Path(args.out) if args.out else Path("results") / f"{name}-{problem['poses']}.npz"
     checkpoint = Path(args.checkpoint) if args.checkpoint else out.with_name(
         out.name[:-4] + ".checkpoint.npz" if out.name.endswith(".npz") else out.name + ".checkpoint.npz")
-    options = Options(poses=poses, eps_scale=args.eps_scale, varpi=args.varpi, time_limit=args.time_limit,
+    options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
+                      time_limit=args.time_limit,
                       jobs=args.jobs if args.jobs is not None else (
                           (os.cpu_count() or 2) if args.dask == "local" else 1),
                       scheduler="local" if args.dask == "local" else args.scheduler,
-                      require=args.require, accuracy_test=args.accuracy_test,
-                      delta_x=_parse_delta_x(args.delta_x), delta_rho=_parse_delta_rho(args.delta_rho),
+                      require=problem["require"], accuracy_test=problem["accuracy_test"],
+                      delta_x=problem["delta_x"], delta_rho=problem["delta_rho"],
                       max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
-                      resume=Path(args.resume) if args.resume else None,
-                      refine=Path(args.refine) if args.refine else None,
+                      resume=Path(args.resume) if args.resume else None, refine=refine,
                       source={"file": str(Path(path).resolve()), "name": name})
-    if args.resume:
-        out = Path(args.out) if args.out else out  # same default name
     with Progress(enabled=not args.quiet) as bar:
         outcome = solve_valid(module, options, args.vpb, progress=bar.update)
     written = write_results(outcome, out)
