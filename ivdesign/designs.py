@@ -1,4 +1,5 @@
-"""Design files: the CSV tables that `sample` and `select` write and that `verify` and `select` read.
+"""Design files: the CSV tables that `sample` and `select` write and that `verify` and `select` read
+(and the atomic writer that `report` uses too).
 
 A design file is one line `# ivdesign <command> {json}` saying what made it, a header of column names,
 then one design per row (angles in radians), so that it loads with plain numpy:
@@ -8,6 +9,7 @@ columns by the header, so any CSV with those names works (a hand-written one too
 """
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -28,20 +30,18 @@ def _cell(value) -> str:
     return repr(float(value))
 
 
-def write_csv(path: str | os.PathLike, info: dict, header: list[str], rows: Iterable[Sequence], *,
-              command: str) -> Path:
-    """Write `# ivdesign COMMAND {info}`, the header and the rows to `path`, atomically; a folder or
-    file that cannot be written is a UsageError naming the file."""
+def write_atomically(path: str | os.PathLike, chunks: Iterable[str]) -> Path:
+    """Write the text `chunks` to `path` through a temporary file in the same folder and one rename:
+    readers never see a partial file, and a failure leaves the old one. An OSError is a UsageError
+    naming the file."""
     path = Path(path)
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "w") as f:
-            f.write(f"# ivdesign {command} {json.dumps(info)}\n")
-            f.write(",".join(header) + "\n")
-            for row in rows:
-                f.write(",".join(_cell(v) for v in row) + "\n")
+            for chunk in chunks:
+                f.write(chunk)
         os.replace(tmp, path)
         tmp = None
     except OSError as exc:
@@ -53,6 +53,13 @@ def write_csv(path: str | os.PathLike, info: dict, header: list[str], rows: Iter
             except OSError:
                 pass
     return path
+
+
+def write_csv(path: str | os.PathLike, info: dict, header: list[str], rows: Iterable[Sequence], *,
+              command: str) -> Path:
+    """Write `# ivdesign COMMAND {info}`, the header and the rows to `path`, atomically."""
+    head = [f"# ivdesign {command} {json.dumps(info)}\n", ",".join(header) + "\n"]
+    return write_atomically(path, itertools.chain(head, (",".join(_cell(v) for v in row) + "\n" for row in rows)))
 
 
 def read_designs(path: str | os.PathLike, names: list[str]) -> np.ndarray:

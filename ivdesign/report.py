@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .designs import write_atomically
+
 COLOURS = {"infeasible": "#d62728", "neglected": "#f2b134", "feasible": "#2ca02c", "pending": "#7f7f7f"}
 ORDER = ("infeasible", "neglected", "feasible")
 
@@ -187,10 +189,7 @@ def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str
     text = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>ivdesign report</title><style>"
             "body{font-family:sans-serif;max-width:1100px;margin:auto}td,th{padding:2px 8px;text-align:left}"
             "img{max-width:100%}</style></head><body>" + "\n".join(body) + "</body></html>\n")
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
-    return path
+    return write_atomically(path, [text])
 
 
 def parse_pairs(text: str | None, names: list[str]) -> list[tuple[int, int]]:

@@ -8,7 +8,7 @@ from generator import __version__
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
-from .common import add_file_arguments, compiled_module, parse_box, results_architecture, shown
+from .common import add_file_arguments, check_writable, compiled_module, parse_box, results_architecture, shown
 
 HOW = ["centres", "random", "grid"]
 
@@ -77,9 +77,11 @@ def run_sample(args: argparse.Namespace) -> int:
     from kernel.sample import sample
 
     results = Path(args.results)
+    out = Path(args.out) if args.out else results.with_name(results.stem + "-samples.csv")
+    if results.is_file():  # (else sample() says so; the default folder of `out` is then missing too)
+        check_writable(out, "samples")
     designs, box, info = sample(results, how=args.how, per_box=args.per_box, grid=args.grid, seed=args.seed,
                                 tolerance=args.tolerance, category=args.category)
-    out = Path(args.out) if args.out else results.with_name(results.stem + "-samples.csv")
     info["ivdesign"] = __version__
     write_csv(out, info, info["design_names"] + ["box"], ([*row, int(b)] for row, b in zip(designs, box)),
               command="sample")
@@ -138,6 +140,8 @@ def run_select(args: argparse.Namespace) -> int:
 
     results = Path(args.results)
     _, meta = read_npz(results, "results file")
+    out = Path(args.out) if args.out else results.with_name(results.stem + "-select.csv")
+    check_writable(out, "table")
     arch = results_architecture(results, meta, args.arch)
     names = arch.design_names
     if args.samples:
@@ -180,7 +184,6 @@ def run_select(args: argparse.Namespace) -> int:
     print(f"  Pareto-optimal: {len(front):,} designs")
     for i in front[:args.show]:
         print(f"    {row(i)}")
-    out = Path(args.out) if args.out else results.with_name(results.stem + "-select.csv")
     info = {"results": str(results), "architecture": arch.name, "criteria": dict(zip(cnames, dirs)),
             "fraction": args.fraction, "smallest_fraction": f_min, "ivdesign": __version__,
             "samples": args.samples, "seed": None if args.samples else args.seed}

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import tempfile
 import time
 from pathlib import Path
 
@@ -72,6 +73,38 @@ def parse_box(spec: str | None, params: list[dict], option: str) -> tuple[list[f
         if lo[k] > hi[k]:
             raise UsageError(f"{option} {name}: reversed range {lo[k]:g} > {hi[k]:g}")
     return lo, hi
+
+
+def check_writable(path: Path, what: str) -> None:
+    """Before any work: fail now, in one line naming `path`, if the `what` cannot be written there
+    (rather than after the work). See check_folder."""
+    if path.is_dir():
+        raise UsageError(f"{path}: is a folder; give a file name for the {what}")
+    check_folder(path.parent, what, path)
+
+
+def check_folder(folder: Path, what: str, path: Path | None = None) -> None:
+    """`folder` can hold the `what`: missing folders are created, a temporary file is made and
+    removed in it, and the folders created are removed again (the writer creates them; a command
+    that fails later leaves nothing behind). The error names `path`, else the folder."""
+    name = path if path is not None else folder
+    blocker = next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
+    if blocker is not None:
+        raise UsageError(f"{name}: cannot write the {what}: {blocker} is a file, not a folder")
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".ivdesign-check.", suffix=".tmp", dir=folder)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise UsageError(f"{name}: cannot write the {what} there ({exc.strerror or exc})") from None
+    finally:
+        for p in missing:  # the deepest first
+            try:
+                p.rmdir()
+            except OSError:
+                pass
 
 
 def say(quiet: bool, text: str = "") -> None:

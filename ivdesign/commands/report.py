@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import parse_box, results_architecture, shown
+from .common import check_writable, parse_box, results_architecture, shown
 
 
 def add_parser(subparsers) -> None:
@@ -34,6 +34,8 @@ def run(args: argparse.Namespace) -> int:
     arrays, meta = read_npz(results, "results file")
     if meta.get("kind") != "ivdesign results":
         raise UsageError(f"{results}: not an ivdesign results file")
+    out = Path(args.out) if args.out else results.with_suffix(".html")
+    check_writable(out, "report")
     try:
         pairs = parse_pairs(args.pair, list(meta["design_names"]))
     except ValueError as exc:
@@ -55,7 +57,6 @@ def run(args: argparse.Namespace) -> int:
     if arch is not None and arch.drawing is None:
         notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
     figs = figures(arrays, meta, pairs=pairs, max_boxes=args.max_boxes, arch=arch, design=design)
-    out = Path(args.out) if args.out else results.with_suffix(".html")
     write_report(out, arrays, meta, figs, notes)
     print(f"ivdesign report: {len(figs)} figures in {shown(out)}")
     for n in notes:

@@ -8,7 +8,7 @@ import time
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import FORM_HELP, add_file_arguments, compiled_module, shown
+from .common import FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown
 from .resume import DEFAULTS, given_problem, resumed_problem
 
 EPILOG = """\
@@ -94,6 +94,13 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
     problem = given_problem(args)
     refine = Path(args.refine) if args.refine else None
+    # the results and checkpoint can be written: checked before the work, not after it
+    if args.out:
+        check_writable(Path(args.out), "results file")
+    else:
+        check_folder(Path("results"), "results file")
+    if args.checkpoint and args.vpb == "simultaneous":
+        check_writable(Path(args.checkpoint), "checkpoint")
     if args.resume:
         problem, refine = resumed_problem(problem, Path(args.resume), refine)
     problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
@@ -102,6 +109,9 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else Path("results") / f"{name}-{problem['poses']}.npz"
     checkpoint = Path(args.checkpoint) if args.checkpoint else out.with_name(
         out.name[:-4] + ".checkpoint.npz" if out.name.endswith(".npz") else out.name + ".checkpoint.npz")
+    check_writable(out, "results file")
+    if args.vpb == "simultaneous":
+        check_writable(checkpoint, "checkpoint")
     options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
                       time_limit=args.time_limit,
                       jobs=args.jobs if args.jobs is not None else (
