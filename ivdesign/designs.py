@@ -30,6 +30,12 @@ def _cell(value) -> str:
     return repr(float(value))
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def write_atomically(path: str | os.PathLike, chunks: Iterable[str]) -> Path:
     """Write the text `chunks` to `path` through a temporary file in the same folder and one rename:
     readers never see a partial file, and a failure leaves the old one. An OSError is a UsageError
@@ -39,6 +45,7 @@ def write_atomically(path: str | os.PathLike, chunks: Iterable[str]) -> Path:
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+        os.chmod(tmp, 0o666 & ~_umask())  # as open() would make it (mkstemp makes it private)
         with os.fdopen(fd, "w") as f:
             for chunk in chunks:
                 f.write(chunk)

@@ -4,6 +4,8 @@ it; and `verify --designs`, `select --samples` read through it from the command 
 from __future__ import annotations
 
 import json
+import os
+import stat
 
 import numpy as np
 import pytest
@@ -25,6 +27,9 @@ def test_written_files_load_with_numpy_and_read_back_by_name(tmp_path):
     assert data.tolist() == [[0.1, 1e-300, 3, 1], [-2.5, 1 / 3, 0, 0]]  # repr: every double round-trips
     assert read_designs(path, ["flag", "a"]).tolist() == [[1, 0.1], [0, -2.5]]
     assert [p.name for p in path.parent.iterdir()] == ["d.csv"], "no temporary file left"
+    umask = os.umask(0o022)
+    os.umask(umask)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask, "readable as a file written with open()"
 
 
 def test_a_failed_write_leaves_the_old_file(tmp_path):
