@@ -2,12 +2,14 @@
 
 - the run: architecture, pose set, epsilon, requirements, volumes and counts, versions;
 - a bar of the shares of the allowed box (feasible, neglected, infeasible, pending);
-- 2-D projections of the paving onto pairs of design parameters (feasible green, neglected amber,
-  infeasible red, drawn in that order from the back: a point of the plane is green where some feasible
-  box projects onto it), as a matrix of every pair, and one larger figure per --pair;
+- where the good designs are, per pair (a, b) of design parameters: the share of the designs with
+  those values of a and b (the other parameters anywhere in their ranges) that is feasible, neglected
+  or infeasible, on a grid of cells (ivdesign/shares.py, exact): the feasible share as a heat map with
+  contours of the infeasible share for every pair, and one panel per category for each --pair;
 - with criteria in the architecture file: the criteria of the box centres of the valid boxes as a
-  scatter, with the Pareto-optimal designs marked.
-Each projected rectangle is drawn once; beyond --max-boxes of a category, the largest ones.
+  scatter, with the Pareto-optimal designs marked;
+- with a drawing in the architecture file: one design drawn at up to four check points.
+Each figure comes with a caption that says how to read it.
 """
 from __future__ import annotations
 
@@ -20,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .designs import write_atomically
+from .shares import CATEGORIES, all_pairs, shares
 
 COLOURS = {"infeasible": "#d62728", "neglected": "#f2b134", "feasible": "#2ca02c", "pending": "#7f7f7f"}
 ORDER = ("infeasible", "neglected", "feasible")
@@ -34,24 +37,107 @@ def _png(fig) -> str:
     return base64.b64encode(buf.getvalue()).decode()
 
 
-def _project(ax, boxes: dict, i: int, j: int, names, apb_lo, apb_hi, max_boxes: int) -> None:
-    from matplotlib.collections import PolyCollection
+def _percent_axis(cbar) -> None:
+    cbar.set_ticks([0, 25, 50, 75, 100])
+    cbar.set_ticklabels(["0%", "25%", "50%", "75%", "100%"])
 
-    for c in ORDER:
-        lo, hi = boxes[c]
-        # many boxes share a projection: draw each rectangle once (the largest first if still too many)
-        rect = np.unique(np.column_stack([lo[:, i], hi[:, i], lo[:, j], hi[:, j]]), axis=0) if len(lo) else np.empty((0, 4))
-        if len(rect) > max_boxes:
-            rect = rect[np.argsort(-(rect[:, 1] - rect[:, 0]) * (rect[:, 3] - rect[:, 2]), kind="stable")[:max_boxes]]
-        if len(rect):
-            x0, x1, y0, y1 = rect.T
-            verts = np.stack([np.stack([x0, y0], 1), np.stack([x1, y0], 1), np.stack([x1, y1], 1),
-                              np.stack([x0, y1], 1)], axis=1)
-            ax.add_collection(PolyCollection(verts, facecolors=COLOURS[c], edgecolors="none", label=c))
-    ax.set_xlim(apb_lo[i], apb_hi[i])
-    ax.set_ylim(apb_lo[j], apb_hi[j])
-    ax.set_xlabel(names[i])
-    ax.set_ylabel(names[j])
+
+def _share_panel(ax, share: np.ndarray, a: int, b: int, names, apb_lo, apb_hi, cmap: str):
+    """A heat map of one category's share over the (a, b) cells (share indexed [a-bin, b-bin])."""
+    im = ax.imshow(100 * share.T, origin="lower", extent=(apb_lo[a], apb_hi[a], apb_lo[b], apb_hi[b]),
+                   aspect="auto", cmap=cmap, vmin=0, vmax=100, interpolation="nearest")
+    ax.set_xlabel(names[a])
+    ax.set_ylabel(names[b])
+    return im
+
+
+def _contours(ax, share: np.ndarray, a: int, b: int, apb_lo, apb_hi) -> None:
+    """Lines where the infeasible share is 10%, 50% (thick) and 90%."""
+    import warnings
+
+    g = share.shape[0]
+    xa = apb_lo[a] + (np.arange(g) + 0.5) * (apb_hi[a] - apb_lo[a]) / g
+    xb = apb_lo[b] + (np.arange(g) + 0.5) * (apb_hi[b] - apb_lo[b]) / g
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a share that never crosses a level draws no line
+        ax.contour(xa, xb, 100 * share.T, levels=[10, 50, 90], colors=COLOURS["infeasible"],
+                   linewidths=[0.6, 1.4, 0.6])
+
+
+UNITS = ("Axes: the design parameters in the architecture file's own units; angles in radians (the file "
+         "declares no units, so none is converted).")
+MATRIX_CAPTION = (
+    "Each panel is the plane of two design parameters over their allowed ranges, cut into {g} x {g} cells. "
+    "Colour: the share of the designs with those two values (every other parameter anywhere in its allowed "
+    "range) that lie in feasible boxes, from 0 (white) to 100% (dark green). Red lines: where the infeasible "
+    "share is 10%, 50% (thick) and 90%; the rest of a cell is neglected (undecided at epsilon) or pending. "
+    "Why this and not a projection of the boxes: a projection is green wherever a single feasible box lies "
+    "above a point, which on the active wrist is almost everywhere; the share says how much of the remaining "
+    "design space still works at that point, so the dark cells are where to choose the two parameters, and "
+    "the red lines mark where choosing them already rules out much of the rest. " + UNITS)
+PAIR_CAPTION = (
+    "The same {g} x {g} cells of the ({a}, {b}) plane, one panel per category: the share of the designs with "
+    "those values of {a} and {b} (every other parameter anywhere in its range) that is feasible, neglected "
+    "(undecided at epsilon: a finer epsilon or a tighter form may decide it) and infeasible; in every cell "
+    "they add up to 100% (with the pending share of an unfinished run). The cross marks the cell with the "
+    "largest feasible share. " + UNITS)
+
+
+def _share_matrix(sh: dict, names, apb_lo, apb_hi, grid: int):
+    import matplotlib.pyplot as plt
+
+    d = len(names)
+    fig, axes = plt.subplots(d - 1, d - 1, figsize=(2.4 * (d - 1) + 1.2, 2.4 * (d - 1)), squeeze=False,
+                             constrained_layout=True)
+    im = None
+    for r in range(1, d):
+        for c in range(d - 1):
+            ax = axes[r - 1][c]
+            if c >= r:
+                ax.axis("off")
+                continue
+            im = _share_panel(ax, sh[(c, r)]["feasible"], c, r, names, apb_lo, apb_hi, "Greens")
+            _contours(ax, sh[(c, r)]["infeasible"], c, r, apb_lo, apb_hi)
+            if r != d - 1:
+                ax.set_xlabel("")
+            if c != 0:
+                ax.set_ylabel("")
+    label = "feasible share of the designs with these two values"
+    if d >= 3:  # the colour scale and the lines' legend in the empty upper-right panel
+        key = axes[0][d - 2]
+        cbar = fig.colorbar(im, cax=key.inset_axes([0.0, 0.62, 1.0, 0.12]), orientation="horizontal", label=label)
+        from matplotlib.lines import Line2D
+
+        key.legend([Line2D([], [], color=COLOURS["infeasible"], linewidth=w) for w in (1.4, 0.6)],
+                   ["infeasible share 50%", "infeasible share 10%, 90%"], loc="lower center", frameon=False,
+                   fontsize=8)
+    else:
+        cbar = fig.colorbar(im, ax=axes, shrink=0.8, label=label)
+    _percent_axis(cbar)
+    fig.suptitle(f"where the feasible designs are ({grid} x {grid} cells a pair)")
+    return fig
+
+
+def _pair_figure(sh: dict, a: int, b: int, names, apb_lo, apb_hi, grid: int):
+    import matplotlib.pyplot as plt
+
+    shown = [("feasible", "Greens"), ("neglected", "Oranges"), ("infeasible", "Reds")]
+    if sh.get("pending") is not None and sh["pending"].max() > 0:
+        shown.append(("pending", "Greys"))
+    fig, axes = plt.subplots(1, len(shown), figsize=(4.6 * len(shown), 4.2), squeeze=False,
+                             constrained_layout=True)
+    f = sh["feasible"]
+    ga, gb = np.unravel_index(int(np.argmax(f)), f.shape)
+    at_a = apb_lo[a] + (ga + 0.5) * (apb_hi[a] - apb_lo[a]) / grid
+    at_b = apb_lo[b] + (gb + 0.5) * (apb_hi[b] - apb_lo[b]) / grid
+    for ax, (c, cmap) in zip(axes[0], shown):
+        im = _share_panel(ax, sh[c], a, b, names, apb_lo, apb_hi, cmap)
+        ax.plot([at_a], [at_b], marker="x", color="black", markersize=9)
+        ax.set_title(f"{c} share")
+        _percent_axis(fig.colorbar(im, ax=ax, shrink=0.85))
+    fig.suptitle(f"({names[a]}, {names[b]}): largest feasible share {f[ga, gb]:.0%} at {names[a]} = {at_a:.4g}, "
+                 f"{names[b]} = {at_b:.4g}")
+    return fig
 
 
 def drawing_figure(arch, design: np.ndarray, title: str):
@@ -84,9 +170,10 @@ def drawing_figure(arch, design: np.ndarray, title: str):
     return fig
 
 
-def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arch=None,
-            design=None) -> list[tuple[str, str]]:
-    """[(title, base64 PNG)]: the figures of the report."""
+def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
+            design=None) -> list[tuple[str, str, str]]:
+    """[(title, base64 PNG, caption)]: the figures of the report; `grid` cells per parameter for the
+    shares."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -95,7 +182,7 @@ def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arc
     names = list(meta["design_names"])
     apb_lo, apb_hi = np.array(meta["apb_lo"]), np.array(meta["apb_hi"])
     boxes = {c: (arrays.get(f"{c}_lo", np.empty((0, len(names)))), arrays.get(f"{c}_hi", np.empty((0, len(names)))))
-             for c in ORDER}
+             for c in CATEGORIES}
     out = []
     total = meta["apb_volume"]
     fig, ax = plt.subplots(figsize=(7, 1.2))
@@ -108,30 +195,17 @@ def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arc
     ax.set_yticks([])
     ax.legend(ncol=4, loc="upper center", bbox_to_anchor=(0.5, -0.3), frameon=False)
     ax.set_title("shares of the allowed box")
-    out.append(("Shares of the allowed box", _png(fig)))
+    out.append(("Shares of the allowed box", _png(fig),
+                "The volume of each category as a share of the allowed design box."))
     d = len(names)
+    sh = shares(boxes, apb_lo, apb_hi, all_pairs(d), grid)
     if d >= 2:
-        fig, axes = plt.subplots(d - 1, d - 1, figsize=(2.4 * (d - 1), 2.4 * (d - 1)), squeeze=False)
-        for r in range(1, d):
-            for c in range(d - 1):
-                ax = axes[r - 1][c]
-                if c >= r:
-                    ax.axis("off")
-                    continue
-                _project(ax, boxes, c, r, names, apb_lo, apb_hi, max_boxes)
-                if r != d - 1:
-                    ax.set_xlabel("")
-                if c != 0:
-                    ax.set_ylabel("")
-        fig.suptitle("projections of the paving onto every pair of design parameters")
-        fig.tight_layout()
-        out.append(("Projections onto every pair", _png(fig)))
+        out.append(("Where the feasible designs are: every pair", _png(_share_matrix(sh, names, apb_lo, apb_hi, grid)),
+                    MATRIX_CAPTION.format(g=grid)))
     for i, j in pairs or []:
-        fig, ax = plt.subplots(figsize=(6, 5))
-        _project(ax, boxes, i, j, names, apb_lo, apb_hi, max_boxes)
-        ax.legend(loc="upper right")
-        ax.set_title(f"paving projected onto ({names[i]}, {names[j]})")
-        out.append((f"Projection onto {names[i]}, {names[j]}", _png(fig)))
+        pair = sh[(i, j)] if i < j else {c: v.T for c, v in sh[(j, i)].items()}
+        out.append((f"Shares over {names[i]}, {names[j]}", _png(_pair_figure(pair, i, j, names, apb_lo, apb_hi, grid)),
+                    PAIR_CAPTION.format(g=grid, a=names[i], b=names[j])))
     if arch is not None and arch.criteria and len(boxes["feasible"][0]):
         from generator.criteria import evaluate
         from kernel.ranking import pareto
@@ -149,7 +223,10 @@ def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arc
             ax.set_ylabel(f"{cn[1]} ({crit[cn[1]][1]})")
             ax.legend()
             ax.set_title("criteria of the valid designs" + (f" (Pareto over {', '.join(cn)})" if len(cn) > 2 else ""))
-            out.append(("Criteria and Pareto front", _png(fig)))
+            out.append(("Criteria and Pareto front", _png(fig),
+                        "Grey: the centre of every feasible box, placed by its first two criteria; blue: the "
+                        "Pareto-optimal ones (no other centre is as good on every criterion and better on one). "
+                        "Criteria are point evaluations, for ranking, not certified bounds."))
             if design is None:
                 design, why = centres[front[0]], "a Pareto-optimal design"
     if arch is not None and arch.drawing is not None and (design is not None or len(boxes["feasible"][0])):
@@ -161,11 +238,12 @@ def figures(arrays: dict, meta: dict, *, pairs=None, max_boxes: int = 20000, arc
             why = "the design given"
         text = ", ".join(f"{n}={v:.4g}" for n, v in zip(names, design))
         out.append(("Drawing of a design", _png(drawing_figure(arch, np.asarray(design, dtype=float),
-                                                               f"{why}: {text}"))))
+                                                               f"{why}: {text}")),
+                    f"The architecture's drawing of {why} ({text}) at up to four of its check points."))
     return out
 
 
-def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str]], notes: list[str]) -> Path:
+def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str, str]], notes: list[str]) -> Path:
     v, total = meta["volumes"], meta["apb_volume"]
     rows = "".join(f"<tr><td>{c}</td><td>{meta['counts'][c]:,}</td><td>{v[c]:.6g}</td><td>{v[c] / total:.1%}</td></tr>"
                    for c in ("feasible", "neglected", "infeasible", "pending"))
@@ -183,12 +261,13 @@ def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str
             "<h2>Paving</h2><table><tr><th>category</th><th>boxes</th><th>volume</th><th>share</th></tr>" + rows + "</table>"]
     for n in notes:
         body.append(f"<p><em>{html.escape(n)}</em></p>")
-    for title, png in figs:
-        body.append(f"<h2>{html.escape(title)}</h2><img alt=\"{html.escape(title)}\" src=\"data:image/png;base64,{png}\">")
+    for title, png, caption in figs:
+        body.append(f"<h2>{html.escape(title)}</h2><figure><img alt=\"{html.escape(title)}\" "
+                    f"src=\"data:image/png;base64,{png}\"><figcaption>{html.escape(caption)}</figcaption></figure>")
     body.append("<h2>Run metadata</h2><pre>" + html.escape(json.dumps(meta, indent=1)[:20000]) + "</pre>")
     text = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>ivdesign report</title><style>"
             "body{font-family:sans-serif;max-width:1100px;margin:auto}td,th{padding:2px 8px;text-align:left}"
-            "img{max-width:100%}</style></head><body>" + "\n".join(body) + "</body></html>\n")
+            "img{max-width:100%}figure{margin:0}figcaption{max-width:900px;font-size:90%;color:#333}</style></head><body>" + "\n".join(body) + "</body></html>\n")
     return write_atomically(path, [text])
 
 

@@ -1,5 +1,6 @@
-"""`ivdesign report`: one self-contained HTML file with a PNG of each figure type (shares, the matrix of
-projections, a --pair projection, the criteria with the Pareto front)."""
+"""`ivdesign report`: one self-contained HTML file with a PNG of each figure type (shares of the allowed
+box, the matrix of each pair's feasible share, a --pair figure of every category's share, the criteria
+with the Pareto front, a drawing), each with its caption."""
 from __future__ import annotations
 
 import base64
@@ -19,8 +20,9 @@ def test_report_renders_every_figure_type(tmp_path):
     assert result.returncode == 0, result.stderr
     text = (tmp_path / "r.html").read_text()
     titles = re.findall(r'<img alt="([^"]+)"', text)
-    assert titles == ["Shares of the allowed box", "Projections onto every pair", "Projection onto a, b",
+    assert titles == ["Shares of the allowed box", "Where the feasible designs are: every pair", "Shares over a, b",
                       "Criteria and Pareto front", "Drawing of a design"]
+    assert len(re.findall(r"<figcaption>[^<]+</figcaption>", text)) == len(titles)
     for png in re.findall(r"base64,([A-Za-z0-9+/=]+)", text):
         data = base64.b64decode(png)
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 2000

@@ -11,14 +11,18 @@ from .common import check_writable, parse_box, results_architecture, shown
 def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "report", help="write one self-contained HTML report of a results file, with figures",
-        description="The run's facts and volumes, the shares of the allowed box, projections of the paving onto "
-                    "every pair of design parameters (feasible green, neglected amber, infeasible red), larger "
-                    "projections for --pair, and the criteria of the valid designs with the Pareto front.")
+        description="The run's facts and volumes, the shares of the allowed box, where the good designs are: "
+                    "for every pair (a, b) of design parameters, the share of the designs with those values of a "
+                    "and b (the others anywhere in their ranges) that is feasible (a heat map) and infeasible "
+                    "(contour lines), on a grid of cells over the allowed ranges, and the feasible, neglected and "
+                    "infeasible shares in panels of their own for --pair; the criteria of the valid designs with "
+                    "the Pareto front, and a drawing of a design.")
     p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
     p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
-    p.add_argument("--pair", metavar="A:B,...", default=None, help="larger projections, e.g. R:l,alpha:beta")
-    p.add_argument("--max-boxes", type=int, default=20000, metavar="N",
-                   help="draw at most the N largest boxes of each category (default 20000)")
+    p.add_argument("--pair", metavar="A:B,...", default=None,
+                   help="a larger figure of each pair's feasible, neglected and infeasible shares, e.g. R:l,alpha:beta")
+    p.add_argument("--grid", type=int, default=40, metavar="G",
+                   help="cells per parameter of the share figures (default 40: 40 x 40 cells a pair)")
     p.add_argument("--design", metavar="NAME=V,...", default=None,
                    help="the design to draw (default: a Pareto-optimal one, else the largest feasible box's centre)")
     p.add_argument("--out", metavar="FILE", default=None, help="HTML file (default RESULTS.html)")
@@ -40,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
         pairs = parse_pairs(args.pair, list(meta["design_names"]))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
+    if not 2 <= args.grid <= 500:
+        raise UsageError(f"--grid must be a whole number from 2 to 500, not {args.grid}")
     notes = []
     arch = None
     try:
@@ -56,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
         design = lo
     if arch is not None and arch.drawing is None:
         notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
-    figs = figures(arrays, meta, pairs=pairs, max_boxes=args.max_boxes, arch=arch, design=design)
+    figs = figures(arrays, meta, pairs=pairs, grid=args.grid, arch=arch, design=design)
     write_report(out, arrays, meta, figs, notes)
     print(f"ivdesign report: {len(figs)} figures in {shown(out)}")
     for n in notes:
