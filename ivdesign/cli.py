@@ -63,6 +63,10 @@ def main(argv: list[str] | None = None) -> int:
     except IvdesignError as exc:
         print(f"ivdesign: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file the system refused (disk full, permissions) after the checks
+        where = f"{exc.filename}: " if exc.filename else ""
+        print(f"ivdesign: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print("ivdesign: interrupted", file=sys.stderr)
         return 130

@@ -102,7 +102,11 @@ def resumed_problem(given: dict, checkpoint: Path, refine: Path | None) -> tuple
     _, meta = read_npz(checkpoint, "checkpoint")
     if meta.get("kind") != CHECKPOINT_KIND:
         raise UsageError(f"{checkpoint}: not an ivdesign checkpoint")
-    recorded = _recorded(meta)
+    try:
+        recorded = _recorded(meta)
+    except (KeyError, TypeError):
+        raise UsageError(f"{checkpoint}: a checkpoint this version of ivdesign cannot read (its options are "
+                         "not recorded); solve again without --resume") from None
     given = dict(given)
     if refine is not None:
         _check_refine(meta, refine, given.pop("eps_scale"))
