@@ -130,3 +130,25 @@ def test_eval_form_is_solves_form_and_shares_its_module(tmp_path):
     assert [float(v) for v in _row(square, "f")[1:3]] == [-4.25, -2.0]
     assert "(module cached, form square)" in square.stdout
     assert_clean_error(ivdesign("eval", "sq.py", "--form", "cubed", cwd=tmp_path), "unknown form 'cubed'")
+
+
+def test_every_command_explains_itself(capsys):
+    """Each sub-command's --help (now assembled from ivdesign/commands/) keeps its defaults and units."""
+    import pytest
+
+    from ivdesign.cli import main
+
+    expected = {"list": ["shipped with ivdesign"], "gen": ["--build-dir", "default: build/<name>/"],
+                "eval": ["'deg'", "--form"], "solve": ["(default: box)", "(default 1)", "--resume FILE added",
+                                                      "pose sets:", "numpy.load"],
+                "forms": ["(default 20)"], "sample": ["(default 10)", "epsilon/2"],
+                "verify": ["Exit status 0"], "select": ["(default 0.1)", "--arch FILE"],
+                "report": ["(default 40", "RESULTS.html"]}
+    for command, words in expected.items():
+        with pytest.raises(SystemExit) as done:
+            main([command, "--help"])
+        assert done.value.code == 0
+        text = " ".join(capsys.readouterr().out.split())
+        assert text.startswith(f"usage: ivdesign {command}")
+        for w in words:
+            assert w in text, (command, w)

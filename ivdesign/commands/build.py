@@ -9,7 +9,9 @@ from .common import FORM_HELP, add_file_arguments, cflags, compiled_module, pars
 
 
 def add_parser(subparsers) -> None:
-    p = subparsers.add_parser("list", help="list the bundled architectures")
+    p = subparsers.add_parser("list", help="list the bundled architectures",
+                              description="The architecture files shipped with ivdesign, by name and path: any "
+                                          "command takes such a name as FILE.")
     p.set_defaults(func=run_list)
 
     p = subparsers.add_parser("gen", help="generate and compile the C interval code of an architecture",

@@ -8,7 +8,8 @@ from generator import __version__
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
-from .common import add_file_arguments, check_writable, compiled_module, parse_box, results_architecture, shown
+from .common import (add_file_arguments, add_results_arguments, check_writable, compiled_module, parse_box,
+                     results_architecture, shown)
 
 HOW = ["centres", "random", "grid"]
 
@@ -20,7 +21,7 @@ def add_parser(subparsers) -> None:
                     "random points (seeded) or a grid in each box. With --tolerance, only designs whose whole "
                     "tolerance box lies inside the union of the valid boxes (robust to manufacturing errors). "
                     "Writes a CSV: a '#' line with what was done, a header of parameter names, one design per row.")
-    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    add_results_arguments(p, arch=False)
     p.add_argument("--how", choices=HOW, default="centres",
                    help="box centres (default), --per-box random points, or a --grid of points per parameter")
     p.add_argument("--per-box", type=int, default=10, metavar="N", help="random designs per box (default 10)")
@@ -59,8 +60,7 @@ def add_parser(subparsers) -> None:
                     "each criterion, the designs in the top --fraction of every list, the smallest fraction for "
                     "which such a design exists, and the Pareto-optimal set (section 7 of the paper). Finds the "
                     "architecture from the results file (checked by its hash), or --arch FILE.")
-    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
-    p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
+    add_results_arguments(p, arch=True)
     p.add_argument("--samples", metavar="CSV", default=None, help="designs from ivdesign sample (default: sample now)")
     p.add_argument("--how", choices=HOW, default="centres", help="sampling (see sample)")
     p.add_argument("--per-box", type=int, default=1, metavar="N", help="random designs per box (default 1)")

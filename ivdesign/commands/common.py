@@ -23,6 +23,13 @@ def add_file_arguments(p: argparse.ArgumentParser) -> None:
                    help="extra C compiler flags, e.g. '-march=native' (also $IVDESIGN_CFLAGS)")
 
 
+def add_results_arguments(p: argparse.ArgumentParser, *, arch: bool) -> None:
+    """RESULTS (a results file of solve) and, for commands that need its architecture, --arch."""
+    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    if arch:
+        p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
+
+
 def cflags(args: argparse.Namespace) -> list[str]:
     return args.cflags.split() if getattr(args, "cflags", None) else []
 

@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import check_writable, parse_box, results_architecture, shown
+from .common import add_results_arguments, check_writable, parse_box, results_architecture, shown
 
 
 def add_parser(subparsers) -> None:
@@ -17,8 +17,7 @@ def add_parser(subparsers) -> None:
                     "(contour lines), on a grid of cells over the allowed ranges, and the feasible, neglected and "
                     "infeasible shares in panels of their own for --pair; the criteria of the valid designs with "
                     "the Pareto front, and a drawing of a design.")
-    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
-    p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
+    add_results_arguments(p, arch=True)
     p.add_argument("--pair", metavar="A:B,...", default=None,
                    help="a larger figure of each pair's feasible, neglected and infeasible shares, e.g. R:l,alpha:beta")
     p.add_argument("--grid", type=int, default=40, metavar="G",
