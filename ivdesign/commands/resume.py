@@ -93,9 +93,9 @@ def _differs(option: str, given: str, recorded: str) -> UsageError:
                       "to continue the checkpoint's problem, or solve again without --resume")
 
 
-def resumed_problem(given: dict, checkpoint: Path, refine: Path | None) -> tuple[dict, Path | None]:
-    """(the problem to solve, the --refine file for the session: None) when resuming `checkpoint`: its
-    own options, after checking that every option given agrees with them (UsageError otherwise)."""
+def resumed_problem(given: dict, checkpoint: Path, refine: Path | None) -> dict:
+    """The problem to solve when resuming `checkpoint`: its own options (a refinement included), after
+    checking that every option given, and --refine, agree with them (UsageError otherwise)."""
     from kernel.paving import read_npz
     from kernel.session import CHECKPOINT_KIND
 
@@ -116,7 +116,7 @@ def resumed_problem(given: dict, checkpoint: Path, refine: Path | None) -> tuple
         if not _same(key, value, recorded[key]):
             option = "--" + key.replace("_", "-")
             raise _differs(option, _text(key, value), _text(key, recorded[key]))
-    return recorded, None  # the session continues the checkpoint's problem (a refinement included)
+    return recorded
 
 
 def _check_refine(meta: dict, refine: Path, eps_scale: float | None) -> None:

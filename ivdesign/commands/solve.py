@@ -102,7 +102,8 @@ def run(args: argparse.Namespace) -> int:
     if args.checkpoint and args.vpb == "simultaneous":
         check_writable(Path(args.checkpoint), "checkpoint")
     if args.resume:
-        problem, refine = resumed_problem(problem, Path(args.resume), refine)
+        problem = resumed_problem(problem, Path(args.resume), refine)
+        refine = None  # the checkpoint carries the refinement it belongs to
     problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
     path, module, how = compiled_module(args, problem["form"])
     name = module.meta["name"]
