@@ -171,6 +171,7 @@ def _try_load(entry: Path, spec: BuildSpec) -> CompiledModule | None:
 
 def obtain_spec(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
     """(module, cache hit) for a build spec."""
+    cache = Path(os.path.abspath(cache))  # the compiler runs in a scratch folder
     entry = cache / spec.entry_name
     module = _try_load(entry, spec)
     if module is not None:

@@ -13,7 +13,7 @@ import hashlib
 from importlib import resources
 from pathlib import Path
 
-HEADERS = ("ivruntime.h", "ivd_api.h", "ivfixed.h", "ivcold.h")
+HEADERS = ("ivruntime.h", "ivd_api.h", "ivfixed.h", "ivcold.h", "ivcontract.h")
 SOURCES = ("bookkeeping.c", "refine.c", "accuracy.c", "prims.c")
 
 

@@ -1,0 +1,109 @@
+"""`ivdesign list`, `gen` and `eval`: the bundled architectures, the generated C, one box pair."""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from .common import FORM_HELP, add_file_arguments, compiled_module, obtained, parse_box, say, shown
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser("list", help="list the bundled architectures",
+                              description="The architecture files shipped with ivdesign, by name and path: any "
+                                          "command takes such a name as FILE.")
+    p.set_defaults(func=run_list)
+
+    p = subparsers.add_parser("gen", help="generate and compile the C interval code of an architecture",
+                              description="Validate FILE, generate its C interval code, compile it (or reuse the "
+                                          "cached module) and write the C where you can read it.")
+    add_file_arguments(p)
+    p.add_argument("--build-dir", metavar="DIR", default=None,
+                   help="where to write the generated C (default: build/<name>/ under the current folder)")
+    p.add_argument("--form", default="natural", metavar="FORM", help=FORM_HELP + " (as solve --form)")
+    p.add_argument("--regenerate", action="store_true",
+                   help="generate the C again even when the cache has the module (after changing a file the "
+                        "architecture file imports: the cache knows only the file's own bytes)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(func=run_gen)
+
+    p = subparsers.add_parser("eval", help="enclose every constraint over one design box and one pose box",
+                              description="Evaluate the guaranteed enclosure [lower, upper] of every constraint g "
+                                          "(g <= 0 means satisfied) over one design box and one pose box.")
+    add_file_arguments(p)
+    p.add_argument("--design", metavar="BOX", default=None,
+                   help="NAME=LO:HI or NAME=VALUE items separated by commas (angles in radians, or with "
+                        "a 'deg' suffix); parameters left out take their whole allowed range")
+    p.add_argument("--pose", metavar="BOX", default=None,
+                   help="the pose box, written the same way; left-out parameters span the workspace")
+    p.add_argument("--form", default="natural", metavar="FORM", help=FORM_HELP + " (as solve --form)")
+    p.set_defaults(func=run_eval)
+
+
+def run_list(args: argparse.Namespace) -> int:
+    from generator.loader import bundled_architectures
+
+    for name, path in bundled_architectures().items():
+        print(f"{name:20s} {path}")
+    return 0
+
+
+def run_gen(args: argparse.Namespace) -> int:
+    from generator import pipeline
+    from generator.build import module_sources, write_sources
+
+    start = time.perf_counter()
+    got = obtained(args, regenerate=args.regenerate)
+    module, meta = got.module, got.module.meta
+    files = got.generated.files if got.generated is not None else module_sources(module)
+    folder = Path(args.build_dir) if args.build_dir else Path("build") / meta["name"]
+    paths = write_sources(files, folder)
+    kinds: dict[str, int] = {}
+    for c in meta["constraints"]:
+        kinds[c["kind"]] = kinds.get(c["kind"], 0) + 1
+    q = args.quiet
+    say(q, f"ivdesign gen: {meta['name']} ({shown(got.file)}), form {meta['form']}")
+    say(q, f"  parameters     {module.n_design} design ({', '.join(module.design_names)}), "
+           f"{module.n_pose} pose ({', '.join(module.pose_names) or 'none'})")
+    say(q, f"  constraints    {module.n_constraints} ("
+           + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) + ")")
+    say(q, f"  operations     {meta['operations']} after common-subexpression elimination"
+           + (f" (and {meta['accuracy']['operations']} for J^-1)" if module.has_accuracy else ""))
+    say(q, f"  generated C    {shown(paths[0])}  ({len(files)} unit(s), with the fixed C they include)")
+    say(q, f"  module         {module.path}")
+    say(q, f"  cache          {pipeline.WAYS[got.way]}")
+    for stage, label in (("load", "loading"), ("generate", "generation"), ("compile", "compilation")):
+        if stage in got.seconds:
+            say(q, f"  {label:14s} {got.seconds[stage]:.2f} s")
+    say(q, f"  total          {time.perf_counter() - start:.2f} s")
+    return 0
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from generator.module import SATISFIED, UNDECIDED, VIOLATED
+
+    _, module, _ = compiled_module(args)
+    dlo, dhi = parse_box(args.design, module.meta["design"], "--design")
+    qlo, qhi = parse_box(args.pose, module.meta["pose"], "--pose")
+    ev = module.evaluate(np.array(dlo), np.array(dhi), np.array(qlo), np.array(qhi))
+    words = {VIOLATED: "violated", UNDECIDED: "undecided", SATISFIED: "satisfied"}
+    form = "" if module.meta["form"] == "natural" else f", form {module.meta['form']}"
+    print(f"ivdesign eval: {module.meta['name']}, one (design box, pose box) pair "
+          f"(module {'cached' if module.cache_hit else 'built'}{form})")
+    print("  design box: " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.design_names, dlo, dhi)))
+    if module.pose_names:
+        print("  pose box:   " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.pose_names, qlo, qhi)))
+    width = max(len(n) for n in module.constraint_names)
+    print(f"  {'constraint':{width}s}  {'g lower':>14s}  {'g upper':>14s}  status (g <= 0)")
+    for j, name in enumerate(module.constraint_names):
+        lo, hi, status = ev.lo[0, j], ev.hi[0, j], int(ev.status[0, j])
+        note = ""
+        if status == VIOLATED and np.isnan(lo):
+            note = " (undefined on the whole box: cannot be assembled)"
+        elif status == UNDECIDED and hi <= 0:
+            note = " (undefined on part of the box)"
+        print(f"  {name:{width}s}  {lo:14.6g}  {hi:14.6g}  {words[status]}{note}")
+    print(f"  pair: {words[int(ev.pair[0])]}")
+    return 0

@@ -1,0 +1,168 @@
+"""What the sub-commands share: the FILE/--cache-dir/--cflags arguments, number and box parsing,
+paths as shown to a user, the compiled module of FILE, and the architecture of a results file."""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import tempfile
+import time
+from pathlib import Path
+
+from generator.errors import IvdesignError
+
+from ..errors import UsageError
+
+
+def add_file_arguments(p: argparse.ArgumentParser) -> None:
+    """FILE and the options that say where its compiled module lives and how it is compiled."""
+    p.add_argument("file", metavar="FILE", help="architecture file, or the name of a bundled one")
+    p.add_argument("--cache-dir", metavar="DIR", default=None,
+                   help="cache of compiled modules (default: $IVDESIGN_CACHE_DIR or ~/.cache/ivdesign)")
+    p.add_argument("--cflags", metavar="FLAGS", default=None,
+                   help="extra C compiler flags, e.g. '-march=native' (also $IVDESIGN_CFLAGS)")
+
+
+def add_results_arguments(p: argparse.ArgumentParser, *, arch: bool) -> None:
+    """RESULTS (a results file of solve) and, for commands that need its architecture, --arch."""
+    p.add_argument("results", metavar="RESULTS", help="a results file (.npz) of ivdesign solve")
+    if arch:
+        p.add_argument("--arch", metavar="FILE", default=None, help="the architecture file, if it moved")
+
+
+def cflags(args: argparse.Namespace) -> list[str]:
+    return args.cflags.split() if getattr(args, "cflags", None) else []
+
+
+def number(text: str, item: str) -> float:
+    """A finite number, in radians when written with a 'deg' suffix."""
+    text = text.strip()
+    scale = 1.0
+    if text.endswith("deg"):
+        text, scale = text[:-3], math.pi / 180
+    try:
+        value = float(text) * scale
+    except ValueError:
+        raise UsageError(f"{item}: {text!r} is not a number (write 12.5, 1e3 or 15deg)") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{item}: {text!r} is not finite")
+    return value
+
+
+def positive(text: str, what: str) -> float:
+    v = number(text, what)
+    if not v > 0:
+        raise UsageError(f"{what}: must be a positive number, not {text}")
+    return v
+
+
+def parse_box(spec: str | None, params: list[dict], option: str) -> tuple[list[float], list[float]]:
+    """NAME=LO:HI (or NAME=VALUE) items separated by commas; unnamed parameters take their full range."""
+    lo = [p["lo"] for p in params]
+    hi = [p["hi"] for p in params]
+    if not spec:
+        return lo, hi
+    names = [p["name"] for p in params]
+    for item in spec.split(","):
+        if not item.strip():
+            continue
+        if "=" not in item:
+            raise UsageError(f"{option}: {item!r} should read NAME=LO:HI or NAME=VALUE")
+        name, value = (s.strip() for s in item.split("=", 1))
+        if name not in names:
+            raise UsageError(f"{option}: {name!r} is not a parameter here (parameters: {', '.join(names)})")
+        k = names.index(name)
+        if ":" in value:
+            a, b = value.split(":", 1)
+            lo[k], hi[k] = number(a, f"{option} {name}"), number(b, f"{option} {name}")
+        else:
+            lo[k] = hi[k] = number(value, f"{option} {name}")
+        if lo[k] > hi[k]:
+            raise UsageError(f"{option} {name}: reversed range {lo[k]:g} > {hi[k]:g}")
+    return lo, hi
+
+
+def check_writable(path: Path, what: str) -> None:
+    """Before any work: fail now, in one line naming `path`, if the `what` cannot be written there
+    (rather than after the work). See check_folder."""
+    if path.is_dir():
+        raise UsageError(f"{path}: is a folder; give a file name for the {what}")
+    check_folder(path.parent, what, path)
+
+
+def check_folder(folder: Path, what: str, path: Path | None = None) -> None:
+    """`folder` can hold the `what`: missing folders are created, a temporary file is made and
+    removed in it, and the folders created are removed again (the writer creates them; a command
+    that fails later leaves nothing behind). The error names `path`, else the folder."""
+    name = path if path is not None else folder
+    blocker = next((p for p in (folder, *folder.parents) if p.exists() and not p.is_dir()), None)
+    if blocker is not None:
+        raise UsageError(f"{name}: cannot write the {what}: {blocker} is a file, not a folder")
+    missing = [p for p in (folder, *folder.parents) if not p.exists()]
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".ivdesign-check.", suffix=".tmp", dir=folder)
+        os.close(fd)
+        os.unlink(tmp)
+    except OSError as exc:
+        raise UsageError(f"{name}: cannot write the {what} there ({exc.strerror or exc})") from None
+    finally:
+        for p in missing:  # the deepest first
+            try:
+                p.rmdir()
+            except OSError:
+                pass
+
+
+def say(quiet: bool, text: str = "") -> None:
+    if not quiet:
+        print(text)
+
+
+def shown(path: Path) -> str:
+    """A path relative to the current folder when it lies below it, else absolute."""
+    try:
+        rel = os.path.relpath(path)
+    except ValueError:
+        return str(path)
+    return str(path) if rel.startswith("..") else rel
+
+
+FORM_HELP = ("how the constraints are enclosed: natural (as written, the default), centered (mean-value form), "
+             "monotone (monotonicity), best (all of them intersected), a rewrite such as rationalized (see "
+             "`ivdesign forms`), or REWRITE+best")
+
+
+def obtained(args: argparse.Namespace, form: str | None = None, regenerate: bool = False):
+    """The module of FILE in `form` (default --form, else natural) and how it was obtained
+    (generator.pipeline.Obtained): the one way every command obtains its module."""
+    from generator.pipeline import obtain_module
+
+    form = form or getattr(args, "form", None) or "natural"
+    return obtain_module(args.file, form, extra_cflags=cflags(args), cache_dir=args.cache_dir, regenerate=regenerate)
+
+
+def compiled_module(args: argparse.Namespace, form: str | None = None):
+    """(architecture path, compiled module, how it was obtained) for FILE (see `obtained`)."""
+    got = obtained(args, form)
+    return got.file, got.module, got.how
+
+
+def results_architecture(results: Path, meta: dict, arch_option: str | None):
+    """The architecture a results file was made from: the file its meta records (or --arch), checked
+    against the recorded source hash."""
+    from generator import load_architecture
+    from generator.locate import resolve, source_digest
+
+    recorded = (meta.get("source") or {}).get("file")
+    where = arch_option or recorded
+    if not where:
+        raise UsageError(f"{results}: records no architecture file; give it with --arch FILE")
+    try:
+        path = resolve(where)
+    except IvdesignError:
+        raise UsageError(f"{results}: its architecture file {where} is not there (moved?); give it with --arch FILE") from None
+    if source_digest(path) != meta.get("source_sha256"):
+        raise UsageError(f"{results}: the architecture file {path} changed since the run (its hash differs); "
+                         "solve again, or give the original with --arch FILE")
+    return load_architecture(str(path))

@@ -1,0 +1,69 @@
+"""`ivdesign report`: one self-contained HTML file about a results file (the figures: ivdesign/report.py)."""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..errors import UsageError
+from .common import add_results_arguments, check_writable, parse_box, results_architecture, shown
+
+
+def add_parser(subparsers) -> None:
+    p = subparsers.add_parser(
+        "report", help="write one self-contained HTML report of a results file, with figures",
+        description="The run's facts and volumes, the shares of the allowed box, where the good designs are: "
+                    "for every pair (a, b) of design parameters, the share of the designs with those values of a "
+                    "and b (the others anywhere in their ranges) that is feasible (a heat map) and infeasible "
+                    "(contour lines), on a grid of cells over the allowed ranges, and the feasible, neglected and "
+                    "infeasible shares in panels of their own for --pair; the criteria of the valid designs with "
+                    "the Pareto front, and a drawing of a design.")
+    add_results_arguments(p, arch=True)
+    p.add_argument("--pair", metavar="A:B,...", default=None,
+                   help="a larger figure of each pair's feasible, neglected and infeasible shares, e.g. R:l,alpha:beta")
+    p.add_argument("--grid", type=int, default=40, metavar="G",
+                   help="cells per parameter of the share figures (default 40: 40 x 40 cells a pair)")
+    p.add_argument("--design", metavar="NAME=V,...", default=None,
+                   help="the design to draw (default: a Pareto-optimal one, else the largest feasible box's centre)")
+    p.add_argument("--out", metavar="FILE", default=None, help="HTML file (default RESULTS.html)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from kernel.paving import read_npz
+
+    from ..report import figures, parse_pairs, write_report
+
+    results = Path(args.results)
+    arrays, meta = read_npz(results, "results file")
+    if meta.get("kind") != "ivdesign results":
+        raise UsageError(f"{results}: not an ivdesign results file")
+    out = Path(args.out) if args.out else results.with_suffix(".html")
+    check_writable(out, "report")
+    try:
+        pairs = parse_pairs(args.pair, list(meta["design_names"]))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if not 2 <= args.grid <= 500:
+        raise UsageError(f"--grid must be a whole number from 2 to 500, not {args.grid}")
+    notes = []
+    arch = None
+    try:
+        arch = results_architecture(results, meta, args.arch)
+    except UsageError as exc:
+        notes.append(f"No criteria figure: {exc}")
+    if arch is not None and not arch.criteria:
+        notes.append("No criteria figure: the architecture declares no criteria.")
+    design = None
+    if args.design:
+        if arch is None:
+            raise UsageError("--design needs the architecture file (see --arch)")
+        lo, hi = parse_box(args.design, [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in arch.design], "--design")
+        design = lo
+    if arch is not None and arch.drawing is None:
+        notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
+    figs = figures(arrays, meta, pairs=pairs, grid=args.grid, arch=arch, design=design)
+    write_report(out, arrays, meta, figs, notes)
+    print(f"ivdesign report: {len(figs)} figures in {shown(out)}")
+    for n in notes:
+        print(f"  {n}")
+    return 0
