@@ -15,14 +15,12 @@ parameters none of the programs reads (`design_read`).
 """
 from __future__ import annotations
 
-import multiprocessing
-import os
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import sympy
 
 from .analysis import inverse_jacobian, smooth
+from .processes import fork_map
 from .program import Inputs, SidedProgram, inputs_of, sided_program
 
 
@@ -122,22 +120,12 @@ def _gradients(arch, inputs: Inputs, matrix: sympy.Matrix, cells: list[tuple[int
     tasks = [("design", j) for j in range(len(arch.design))] + [("pose", j) for j in range(len(arch.pose))]
     _GRADIENT_JOB[:] = [(arch, inputs, matrix, cells, labels, act_labels, err_labels)]
     try:
-        results = _map(_gradient, tasks)
+        results = fork_map(_gradient, tasks)
     finally:
         _GRADIENT_JOB.clear()
     if any(r == _ROUGH for r in results):
         return ()
     return tuple(r for r in results if r is not None)
-
-
-def _map(fn, tasks: list) -> list:
-    """[fn(t) for t in tasks], by forked processes when the machine has several cores (fork: they inherit
-    the sympy expressions; results come back pickled)."""
-    jobs = min(len(tasks), os.cpu_count() or 1)
-    if jobs < 2 or "fork" not in multiprocessing.get_all_start_methods():
-        return [fn(t) for t in tasks]
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
-        return list(pool.map(fn, tasks))
 
 
 def accuracy_plan(arch) -> AccuracyPlan | None:

@@ -14,6 +14,7 @@ import sympy
 
 from .errors import ArchitectureError
 from .lowering import find_unsupported
+from .processes import fork_map
 
 # Functions whose derivative formula does not prove differentiability where the function is defined
 # (|x|, min, max and the piecewise functions): an expression with any of them gets no derivative form.
@@ -26,28 +27,38 @@ def smooth(expr: sympy.Expr) -> bool:
     return not expr.has(*NOT_SMOOTH)
 
 
+def _gradient(task) -> tuple[list, list, bool]:
+    """(derivatives, their variables' indices, rough) of one expression (task: (expression, variables))."""
+    g, variables = task
+    if not smooth(g):
+        return [], [], True
+    row, pos = [], []
+    for v, sym in enumerate(variables):
+        if g.has(sym):
+            d = sympy.diff(g, sym)
+            if d == 0:
+                continue
+            if find_unsupported(d) is not None or not smooth(d):
+                return [], [], True
+            row.append(d)
+            pos.append(v)
+    return row, pos, False
+
+
+# Expressions with more operations than this in all (sympy.count_ops) are differentiated by one process
+# per core (processes.fork_map); fewer are not worth the processes.
+PARALLEL_OPS = 1000
+
+
 def gradients(exprs: list[sympy.Expr], variables: list[sympy.Symbol]):
     """Per expression: its nonzero partial derivatives and their variables' indices; and the indices of
     the expressions whose derivatives cannot all be enclosed (then none of theirs is used)."""
-    derivs, where, rough = [], [], []
-    for j, g in enumerate(exprs):
-        row, pos = [], []
-        if not smooth(g):
-            rough.append(j)
-        else:
-            for v, sym in enumerate(variables):
-                if g.has(sym):
-                    d = sympy.diff(g, sym)
-                    if d == 0:
-                        continue
-                    if find_unsupported(d) is not None or not smooth(d):
-                        rough.append(j)
-                        row, pos = [], []
-                        break
-                    row.append(d)
-                    pos.append(v)
-        derivs.append(row)
-        where.append(pos)
+    tasks = [(g, variables) for g in exprs]
+    big = sum(sympy.count_ops(g) for g in exprs) > PARALLEL_OPS
+    found = fork_map(_gradient, tasks) if big else [_gradient(t) for t in tasks]
+    derivs = [row for row, _, _ in found]
+    where = [pos for _, pos, _ in found]
+    rough = [j for j, (_, _, r) in enumerate(found) if r]
     return derivs, where, rough
 
 

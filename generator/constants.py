@@ -75,8 +75,22 @@ def exact_values(value) -> list[Fraction]:
     return [centre - margin, centre + margin]
 
 
+_ENCLOSED: dict = {}  # enclosures already computed (the same pi/3 occurs many times in an architecture)
+
+
 def enclose(value) -> tuple[float, float]:
     """Outward-rounded double enclosure [lo, hi] of an exact constant (sympy number or expression)."""
+    value = sympy.sympify(value)
+    cacheable = isinstance(value, sympy.Basic) and not value.has(sympy.Float)  # (a Float equals no rational)
+    if cacheable and value in _ENCLOSED:
+        return _ENCLOSED[value]
+    result = _enclose(value)
+    if cacheable:
+        _ENCLOSED[value] = result
+    return result
+
+
+def _enclose(value) -> tuple[float, float]:
     values = exact_values(value)
     lo = enclose_fraction(min(values))[0]
     hi = enclose_fraction(max(values))[1]

@@ -12,6 +12,7 @@ from __future__ import annotations
 import random
 import signal
 import threading
+import weakref
 from dataclasses import dataclass
 
 import mpmath
@@ -20,6 +21,7 @@ from sympy.simplify.fu import TR8, TR10i
 
 from .analysis import domain_guards
 from .errors import ArchitectureError
+from .processes import fork_map
 from .schedule import Selection
 
 # A rewrite that grows the expression beyond this many times its operation count is not offered, nor
@@ -205,9 +207,46 @@ def form_of(arch, constraint, name: str) -> Form | None:
     return _form_verdict(arch, constraint, name)[0]
 
 
+_VERDICTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # per architecture, what _verdict found
+
+
 def _form_verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
     """form_of's answer, and whether it depends on the parameter ranges (an equivalence decided, either
-    way, only at sampled points)."""
+    way, only at sampled points). Each is found once per architecture object (a rewrite and its
+    equivalence can take seconds; `forms` and `selection` ask for the same ones)."""
+    known = _VERDICTS.setdefault(arch, {})
+    key = (constraint.name, name)
+    if key not in known:
+        known[key] = _verdict(arch, constraint, name)
+    return known[key]
+
+
+_FIND: list = []  # the architecture for _find_one in forked workers
+
+
+def _find_one(task) -> tuple[Form | None, bool]:
+    constraint_name, name = task
+    arch = _FIND[0]
+    return _verdict(arch, arch.constraint(constraint_name), name)
+
+
+def find_forms(arch, constraints, names: list[str]) -> None:
+    """Find every constraint's form of each name (rewrites and equivalence checks: seconds each), by one
+    process per core, and remember them for form_of and selection. The longest kinds first."""
+    known = _VERDICTS.setdefault(arch, {})
+    slow = ("trig-product-to-sum", "trig-expanded", "rationalized", "factored")
+    order = sorted(names, key=lambda n: slow.index(n) if n in slow else len(slow))
+    tasks = [(c.name, n) for n in order for c in constraints if (c.name, n) not in known
+             and n not in ("natural",) + DERIVATIVE_FORMS]
+    _FIND[:] = [arch]
+    try:
+        found = fork_map(_find_one, tasks)
+    finally:
+        _FIND.clear()
+    known.update(zip(tasks, found))
+
+
+def _verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
     if name in arch.forms.get(constraint.name, {}):
         form = user_form(arch, constraint, name)
         return form, form.equivalence == "numerical"
@@ -255,6 +294,8 @@ def selection(arch, spec: str = "natural"):
         raise ArchitectureError(f"unknown form {base!r}: neither natural, centered, monotone, best, a "
                                 f"generated rewrite ({', '.join(REWRITES)}) nor one of the file's forms "
                                 f"({', '.join(sorted(known_user)) or 'none'})", item=f"form '{spec}'")
+    if base != "natural":
+        find_forms(arch, arch.constraints, [base])  # (in parallel)
     gs, guards, dependent = [], [], False
     for c in arch.constraints:
         form, depends = (None, False) if base == "natural" else _form_verdict(arch, c, base)

@@ -86,9 +86,12 @@ def _exponent(e: sympy.Expr) -> Fraction | None:
     return None
 
 
-def _unsupported_reason(node: sympy.Basic) -> str | None:
-    """Why a node cannot be printed (None when it can); constant sub-trees are always printable."""
-    if not node.free_symbols:
+def _unsupported_reason(node: sympy.Basic, constant: bool | None = None) -> str | None:
+    """Why a node cannot be printed (None when it can); constant sub-trees are always printable.
+    `constant`: whether the node has no free symbol, when the caller knows."""
+    if constant is None:
+        constant = not node.free_symbols
+    if constant:
         if isinstance(node, sympy.Expr):
             try:
                 enclose(node)
@@ -118,14 +121,32 @@ def _unsupported_reason(node: sympy.Basic) -> str | None:
 
 def find_unsupported(expr: sympy.Basic) -> tuple[sympy.Basic, str] | None:
     """The first sub-expression (pre-order) that cannot be printed, with the reason."""
-    walk = sympy.preorder_traversal(expr)
-    for node in walk:
-        why = _unsupported_reason(node)
-        if why is not None:
-            return node, why
-        if not node.free_symbols:
-            walk.skip()  # a constant sub-tree is enclosed whole
-    return None
+    return _first_unsupported(expr, {}, {})
+
+
+def _constant(node: sympy.Basic, memo: dict) -> bool:
+    """Whether a sub-tree has no free symbol (memo: per sub-tree, so that the walk stays linear)."""
+    found = memo.get(node)
+    if found is None:
+        found = memo[node] = not isinstance(node, sympy.Symbol) and all(_constant(a, memo) for a in node.args)
+    return found
+
+
+def _first_unsupported(node: sympy.Basic, seen: dict, constant: dict) -> tuple[sympy.Basic, str] | None:
+    """find_unsupported on a sub-tree; `seen` holds the sub-trees already checked (a shared sub-tree is
+    checked once)."""
+    if node in seen:
+        return seen[node]
+    is_constant = _constant(node, constant)
+    why = _unsupported_reason(node, is_constant)
+    found = (node, why) if why is not None else None
+    if found is None and not is_constant:  # a constant sub-tree is enclosed whole
+        for arg in node.args:
+            found = _first_unsupported(arg, seen, constant)
+            if found is not None:
+                break
+    seen[node] = found
+    return found
 
 
 # -- lowering -----------------------------------------------------------------------------------

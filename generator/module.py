@@ -333,6 +333,27 @@ class CompiledModule:
         return self.accuracy_soa(plo, phi, qlo, qhi, n=n, bounds=bounds, design_index=di, pose_index=qi,
                                  matrices=matrices)
 
+    # -- programs given as data ----------------------------------------------------------------------
+    def run_tape(self, tape, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(lo, hi, domain flags), each (n, n_outputs), of a tape (generator/tape.py) over n boxes of its
+        inputs (rows of lo, hi); NaN bounds where an output is defined nowhere."""
+        lo = _as_boxes(lo, len(tape.inputs), "lo")
+        hi = _as_boxes(hi, len(tape.inputs), "hi")
+        n = lo.shape[0]
+        xlo, xhi = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
+        glo, ghi = np.empty((tape.n_outputs, n)), np.empty((tape.n_outputs, n))
+        dom = np.empty((tape.n_outputs, n), dtype=np.uintc)
+        c = (lambda a, dtype: np.ascontiguousarray(a, dtype=dtype))
+        ops, out, start, index = (c(tape.ops, np.int32), c(tape.out_slot, np.int32), c(tape.flag_start, np.int32),
+                                  c(tape.flag_index, np.int32))
+        klo, khi = c(tape.klo, np.float64), c(tape.khi, np.float64)
+        d, i32 = "double *", "int32_t *"
+        self.lib.ivd_tape(len(ops), self._ptr(i32, ops), tape.n_slots, len(tape.inputs), self._ptr(d, klo),
+                          self._ptr(d, khi), len(klo), tape.n_flags, tape.n_outputs, self._ptr(i32, out),
+                          self._ptr(i32, start), self._ptr(i32, index), n, self._ptr(d, xlo), self._ptr(d, xhi),
+                          self._ptr(d, glo), self._ptr(d, ghi), self._ptr("unsigned *", dom))
+        return glo.T, ghi.T, dom.T
+
     # -- point evaluation -------------------------------------------------------------------------
     def point(self, design, pose) -> np.ndarray:
         """g of every constraint at n (design, pose) points in double precision: (n, n_constraints).

@@ -168,22 +168,45 @@ def _c_string_chunks(text: str, width: int = 96) -> list[str]:
     return ["".join(escape.get(ch, ch) for ch in text[i:i + width]) for i in range(0, len(text), width)]
 
 
-def generate(arch: Architecture, form: str = "natural", *, accuracy: AccuracyUnits | None = None) -> Generated:
+def _derivative_programs(plan_: Plan) -> dict:
+    """The programs of the derivative-based forms: {C function: (Owned program, its input array, what it
+    computes)}, each printed in a unit of its own."""
+    if plan_.gradient is None:
+        return {}
+    out = {"grad_pair": (plan_.gradient.program, "X", "d g_j / d x_v over the pair X (design then pose)")}
+    gd = plan_.guards
+    if gd is not None:
+        out |= {"guard_args": (gd.args, "X", "the arguments b_k of the guarded sub-expressions w_k = f_k(b_k)"),
+                "guard_args_grad": (gd.args_grad, "X", "d b_k / d x_v"),
+                "guard_apply": (gd.apply, "B", "u_k = f_k(b_k) from the enclosures B of the arguments"),
+                "guard_h": (gd.h, "X", "H_j(x, u): the constraints with the guarded sub-expressions as variables"),
+                "guard_h_grad": (gd.h_grad, "X", "d H_j / d (x, u)")}
+    return out
+
+
+def generate(arch: Architecture, form: str = "natural", *, accuracy: AccuracyUnits | None = None,
+             with_accuracy: bool = True) -> Generated:
     """The C sources for `arch`, its constraints written in `form` (see forms.selection); raises
     UnsupportedExpressionError for an unprintable expression. `accuracy`: J^-1's units when already
-    generated (else generated here)."""
+    generated (else generated here); `with_accuracy=False`: a module of the constraints only."""
     start = time.perf_counter()
     chosen = selection(arch, form)
     plan_ = refined(arch, chosen, plan(arch, chosen))
-    if accuracy is None:
+    if accuracy is None and with_accuracy:
         accuracy = accuracy_units(arch)
     env = _environment()
     point = _PointNames(plan_)
     env.filters.update(pt_statement=point.statement, pt_operand=point.operand)
     meta = json.dumps(metadata(arch, plan_, accuracy.meta if accuracy else None), sort_keys=True,
                       separators=(",", ":"))
-    files = {f"{arch.name}.c": env.get_template("module.c.j2").render(
-        version=__version__, name=arch.name, plan=plan_, meta_chunks=_c_string_chunks(meta))}
+    common = {"version": __version__, "name": arch.name}
+    derivatives = _derivative_programs(plan_)
+    files = {f"{arch.name}.c": env.get_template("module.c.j2").render(**common, plan=plan_),
+             f"{arch.name}_form.c": env.get_template("form.c.j2").render(
+                 **common, plan=plan_, meta_chunks=_c_string_chunks(meta), derivatives=list(derivatives))}
+    for function, (program, array, what) in derivatives.items():
+        files[f"{arch.name}_d_{function}.c"] = env.get_template("derivative.c.j2").render(
+            **common, function=function, program=program, array=array, what=what)
     if accuracy is not None:
         files.update(accuracy.files)
     return Generated(arch.name, files, plan_, time.perf_counter() - start, describe(arch), accuracy is not None,

@@ -14,7 +14,7 @@ from importlib import resources
 from pathlib import Path
 
 HEADERS = ("ivruntime.h", "ivd_api.h", "ivfixed.h", "ivcold.h", "ivcontract.h")
-SOURCES = ("bookkeeping.c", "refine.c", "accuracy.c", "prims.c")
+SOURCES = ("bookkeeping.c", "refine.c", "accuracy.c", "prims.c", "tape.c")
 
 
 def folder() -> Path:

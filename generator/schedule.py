@@ -54,6 +54,7 @@ class Plan:
     flags: tuple[str, ...]
     temps: tuple[str, ...]
     selection: str = "natural"
+    values: frozenset[str] = frozenset()   # temporaries the values of g need (not the guards'): the point evaluator's
     # set by refinement.refined (which builds on this module): the derivative-based forms' programs
     gradient: Any = None   # refinement.GradientPlan | None
     guards: Any = None     # refinement.GuardPlan | None: their guarded forms, where a constraint is partly defined
@@ -115,6 +116,18 @@ def plan(arch: Architecture, selection: Selection | None = None) -> Plan:
     return _schedule(arch, selection, program.ops, program.constants, roots, inputs)
 
 
+def constraints_tape(arch: Architecture, selection: Selection):
+    """The constraints of `selection` as a tape (generator/tape.py: run without compiling), with the same
+    enclosures and domain flags as the plan's module; its inputs are the design, then the pose parameters."""
+    from .tape import tape_of
+
+    inputs = inputs_of(arch)
+    program, roots = lower_all([[g, *guards] for g, guards in zip(selection.gs, selection.guards)],
+                               inputs.symbols, set(inputs.taken), "", constraint_labels(arch))
+    _, flags_of = closure(program.ops, producers(program.ops), roots)
+    return tape_of(program, inputs.design_c + inputs.pose_c, [r[0] for r in roots], flags_of)
+
+
 def constraint_labels(arch: Architecture) -> list[str]:
     """How error messages name each constraint."""
     return [f"constraint '{c.name}'" for c in arch.constraints]
@@ -138,6 +151,8 @@ def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants
         Output(j, c.name, c.text, str(g), c.kind, c.strict, roots[j], tuple(flags_of[j]))
         for j, (c, g) in enumerate(zip(arch.constraints, selection.gs)))
     used = [ops[i] for i in order]
+    value_users, _ = closure(ops, producer, [[r] for r in roots])
+    values = frozenset(t for i, op in enumerate(ops) if value_users[i] for t in op.targets)
     return Plan(
         design_inputs=inputs.design,
         pose_inputs=inputs.pose,
@@ -151,4 +166,5 @@ def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants
         flags=tuple(op.flag for op in used if op.flag is not None),
         temps=tuple(t for op in used for t in op.targets),
         selection=selection.name,
+        values=values,
     )

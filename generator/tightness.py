@@ -8,13 +8,17 @@ true overestimation ratio and >= 1; its median and worst over the boxes of each 
 """
 from __future__ import annotations
 
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from .build import build
-from .forms import DERIVATIVE_FORMS, REWRITES, form_of, selection
+from .forms import DERIVATIVE_FORMS, REWRITES, find_forms, form_of, selection
+from .processes import fork_map
 from .render import generate
+from .schedule import constraints_tape
 
 SIZES = (1.0, 1 / 4, 1 / 16, 1 / 64)
 
@@ -40,61 +44,74 @@ def _boxes(arch, size: float, count: int, rng: np.random.Generator):
 
 def inner_range(module, lo: np.ndarray, hi: np.ndarray, samples: int, rng: np.random.Generator):
     """(min, max) of every constraint over each box (rows of lo, hi), from inside: sampling, then a
-    pattern search from the best points. Arrays of shape (n_boxes, n_constraints)."""
+    pattern search from the best points. Arrays of shape (n_boxes, n_constraints). Every box's samples
+    are evaluated in one call, and every search (box, constraint, direction) takes its steps together."""
     nd = module.n_design
     n, dim = lo.shape
     nc = module.n_constraints
     out_lo = np.full((n, nc), np.inf)
     out_hi = np.full((n, nc), -np.inf)
-    for b in range(n):  # a loop over boxes: each evaluates thousands of points at once
-        pts = lo[b] + rng.uniform(size=(samples, dim)) * (hi[b] - lo[b])
+    pts = []
+    for b in range(n):  # the draws in the order of the boxes (the same random stream as one box at a time)
+        inside = lo[b] + rng.uniform(size=(samples, dim)) * (hi[b] - lo[b])
         corners = np.where(rng.uniform(size=(64, dim)) < 0.5, lo[b], hi[b])
-        pts = np.vstack([pts, corners])
-        g = module.point(pts[:, :nd], pts[:, nd:])
+        pts.append(np.vstack([inside, corners]))
+    pts = np.stack(pts)                                  # (n, samples + 64, dim)
+    g = module.point(pts.reshape(-1, dim)[:, :nd], pts.reshape(-1, dim)[:, nd:]).reshape(n, -1, nc)
+    starts, box, column, signs = [], [], [], []
+    for b in range(n):
         for j in range(nc):
-            col = g[:, j]
+            col = g[b, :, j]
             ok = ~np.isnan(col)
             if not ok.any():
                 continue
-            for sign, keep in ((1, "lo"), (-1, "hi")):
+            out_lo[b, j] = np.nanmin(col)
+            out_hi[b, j] = np.nanmax(col)
+            for sign in (1, -1):
                 order = np.argsort(sign * np.where(ok, col, np.inf * sign))[:8]
-                best = _pattern_search(module, pts[order], j, sign, lo[b], hi[b])
-                if keep == "lo":
-                    out_lo[b, j] = min(np.nanmin(col), best)
-                else:
-                    out_hi[b, j] = max(np.nanmax(col), best)
+                starts.append(pts[b, order])
+                box += [b] * len(order)
+                column += [j] * len(order)
+                signs += [sign] * len(order)
+    if not starts:
+        return out_lo, out_hi
+    box, column, signs = np.array(box), np.array(column), np.array(signs, dtype=float)
+    best = _pattern_search(module, np.vstack(starts), column, signs, lo[box], hi[box])
+    for sign, out, reduce in ((1, out_lo, np.fmin), (-1, out_hi, np.fmax)):
+        sel = signs == sign
+        found = np.full((n, nc), np.nan)  # the best of each search's starts (NaN: none defined)
+        reduce.at(found, (box[sel], column[sel]), sign * best[sel])
+        out[:] = reduce(out, found)
     return out_lo, out_hi
 
 
-def _pattern_search(module, starts: np.ndarray, j: int, sign: int, lo: np.ndarray, hi: np.ndarray) -> float:
-    """Best value of sign * g_j reachable from the starts by coordinate steps halving from 1/4 width."""
+def _pattern_search(module, x: np.ndarray, column: np.ndarray, sign: np.ndarray, lo: np.ndarray,
+                    hi: np.ndarray) -> np.ndarray:
+    """Per row, the least value of sign * g_column reachable from x by coordinate steps halving from a
+    quarter of the box's width (rows: independent searches in the boxes lo, hi; NaN where undefined)."""
     nd = module.n_design
-    x = starts.copy()
-    fx = sign * module.point(x[:, :nd], x[:, nd:])[:, j]
+    rows = np.arange(len(x))
+    x = x.copy()
+    fx = sign * module.point(x[:, :nd], x[:, nd:])[rows, column]
     step = (hi - lo) / 4
     for _ in range(24):
         for k in range(x.shape[1]):
-            if step[k] == 0:
-                continue
             for d in (-1, 1):
                 y = x.copy()
-                y[:, k] = np.clip(y[:, k] + d * step[k], lo[k], hi[k])
-                fy = sign * module.point(y[:, :nd], y[:, nd:])[:, j]
+                y[:, k] = np.clip(y[:, k] + d * step[:, k], lo[:, k], hi[:, k])
+                fy = sign * module.point(y[:, :nd], y[:, nd:])[rows, column]
                 better = fy < fx
                 x[better], fx[better] = y[better], fy[better]
         step = step / 2
-    finite = fx[~np.isnan(fx)]
-    return float(sign * finite.min()) if len(finite) else (np.inf if sign > 0 else -np.inf)
+    return fx
 
 
 def form_names(arch, constraints) -> list[str]:
-    """natural, the generated rewrites some of the constraints have, the file's forms, derivatives."""
-    names = ["natural"]
-    rewrites = [n for n in REWRITES if not n.startswith("horner")]
-    rewrites += [f"horner-{s.name}" for s in arch.design_symbols + arch.pose_symbols]
-    for name in rewrites:
-        if any(form_of(arch, c, name) is not None for c in constraints):
-            names.append(name)
+    """natural, the generated rewrites, the file's forms of the constraints, the derivative forms (a
+    rewrite that changes none of the constraints is left out of the table when it is measured)."""
+    names = ["natural"] + [n for n in REWRITES if not n.startswith("horner")]
+    names += [f"horner-{s.name}" for s in arch.design_symbols + arch.pose_symbols
+              if any(c.g.has(s) for c in constraints)]
     for c in constraints:
         for name in arch.forms.get(c.name, {}):
             if name not in names:
@@ -102,43 +119,74 @@ def form_names(arch, constraints) -> list[str]:
     return names + list(DERIVATIVE_FORMS)
 
 
+_JOB: list = []  # (architecture, constraints) for _prepare in forked workers
+
+
+def _prepare(spec: str):
+    """One form's part of the table: (spec, derivative forms or not, {constraint: how it is equivalent}
+    for the constraints it changes, and the tape (generator/tape.py) of its constraints, or for a
+    derivative form the generated C of its module (constraints only)."""
+    arch, constraints = _JOB[0]
+    sel = selection(arch, spec)
+    base = spec.partition("+")[0]
+    usable = {}
+    for c in constraints:
+        if base in ("natural",) + DERIVATIVE_FORMS:
+            usable[c.name] = "identical" if base == "natural" else "derivatives"
+        else:
+            f = form_of(arch, c, base)
+            if f is not None:
+                usable[c.name] = f.equivalence
+    if not usable:
+        return spec, False, usable, None
+    if sel.derivatives:
+        return spec, True, usable, generate(arch, spec, with_accuracy=False)
+    return spec, False, usable, constraints_tape(arch, sel)
+
+
 def measure(arch, constraint_names: list[str] | None = None, forms: list[str] | None = None, *,
             sizes=SIZES, boxes: int = 20, samples: int = 2000, seed: int = 1, cache_dir=None,
             say=lambda text: None) -> dict[str, list[Row]]:
-    """The tightness table: {constraint name: [Row per form]}."""
+    """The tightness table: {constraint name: [Row per form]}. The forms are written (sympy) by one
+    process per core; their enclosures come from tapes run by the natural module (the same primitives
+    as compiled code: nothing to compile), but for the derivative forms, whose modules (constraints
+    only) compile while the true ranges are estimated."""
     constraints = [arch.constraint(n) for n in constraint_names] if constraint_names else list(arch.constraints)
     forms = forms or form_names(arch, constraints)
     rng = np.random.default_rng(seed)
-    natural_module = build(generate(arch, "natural"), cache_dir=cache_dir)
-    box_sets = [_boxes(arch, size, boxes, rng) for size in sizes]
-    inner = []
-    for size, (lo, hi) in zip(sizes, box_sets):
-        say(f"inner estimates of the true ranges on {boxes} boxes of relative size {size:g}")
-        inner.append(inner_range(natural_module, lo, hi, samples, rng))
+    say(f"writing {len(forms)} forms of {len(constraints)} constraint(s)")
+    find_forms(arch, constraints, [spec.partition("+")[0] for spec in forms])
+    _JOB[:] = [(arch, constraints)]
+    try:
+        prepared = [p for p in fork_map(_prepare, forms) if p[2]]
+    finally:
+        _JOB.clear()
+    natural_module = build(generate(arch, "natural", with_accuracy=False), cache_dir=cache_dir)
+    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+        compiled = {spec: pool.submit(build, what, cache_dir=cache_dir)
+                    for spec, derivative, _, what in prepared if derivative}
+        if compiled:
+            say(f"compiling the modules of {', '.join(compiled)}")
+        box_sets = [_boxes(arch, size, boxes, rng) for size in sizes]
+        inner = []
+        for size, (lo, hi) in zip(sizes, box_sets):
+            say(f"inner estimates of the true ranges on {boxes} boxes of relative size {size:g}")
+            inner.append(inner_range(natural_module, lo, hi, samples, rng))
+        modules = {spec: f.result() for spec, f in compiled.items()}
     index = {c.name: arch.constraint_names.index(c.name) for c in constraints}
     table: dict[str, list[Row]] = {c.name: [] for c in constraints}
     nd = len(arch.design)
-    for spec in forms:
-        sel = selection(arch, spec)
-        base = spec.partition("+")[0]
-        usable = {}
-        for c in constraints:
-            if base in ("natural",) + DERIVATIVE_FORMS:
-                usable[c.name] = "identical" if base == "natural" else "derivatives"
-            else:
-                f = form_of(arch, c, base)
-                if f is not None:
-                    usable[c.name] = f.equivalence
-        if not usable:
-            continue
-        say(f"form {spec}: generating and compiling")
-        module = build(generate(arch, spec), cache_dir=cache_dir)
+    for spec, derivative, usable, what in prepared:
         rows = {name: Row(spec, how) for name, how in usable.items()}
         for (lo, hi), (ilo, ihi) in zip(box_sets, inner):
-            ev = module.evaluate(lo[:, :nd], hi[:, :nd], lo[:, nd:], hi[:, nd:], refine_all=sel.derivatives is not None)
+            if derivative:
+                ev = modules[spec].evaluate(lo[:, :nd], hi[:, :nd], lo[:, nd:], hi[:, nd:], refine_all=True)
+                elo, ehi = ev.lo, ev.hi
+            else:
+                elo, ehi, _ = natural_module.run_tape(what, lo, hi)
             for name, row in rows.items():
                 j = index[name]
-                width = ev.hi[:, j] - ev.lo[:, j]
+                width = ehi[:, j] - elo[:, j]
                 true = ihi[:, j] - ilo[:, j]
                 ok = np.isfinite(true) & (true > 0)
                 ratio = np.where(np.isfinite(width), width, np.inf)[ok] / true[ok]

@@ -50,6 +50,10 @@
  *
  * The solver's bookkeeping between evaluations (templates/runtime/bookkeeping.c): pairs sorted by owner,
  * masks of `words` rows.
+ *
+ * ivd_tape runs a program given as data (templates/runtime/tape.c, generator/tape.py) on n boxes of its
+ * n_in inputs (xlo, xhi: n_in rows of n): glo, ghi, dom (n_out rows of n) receive each output's enclosure
+ * and domain flags, as ivd_eval's for the same program.
  */
 #ifndef IVD_API_H
 #define IVD_API_H
@@ -102,6 +106,10 @@ IVD_EXPORT size_t ivd_regroup(size_t k, size_t words, size_t m, const int64_t *o
 IVD_EXPORT size_t ivd_inherit(size_t k, size_t words, const int64_t *owner, const int64_t *piece, const uint64_t *mask,
                    const int64_t *new_index, int copies, size_t total, int64_t *out_owner, int64_t *out_piece,
                    uint64_t *out_mask);
+IVD_EXPORT void ivd_tape(size_t n_ops, const int32_t *ops, size_t n_slots, size_t n_in, const double *klo,
+              const double *khi, size_t nk, size_t n_flags, size_t n_out, const int32_t *out_slot,
+              const int32_t *flag_start, const int32_t *flag_index, size_t n, const double *xlo,
+              const double *xhi, double *glo, double *ghi, unsigned *dom);
 /* cdef end */
 
 #endif /* IVD_API_H */
