@@ -21,13 +21,12 @@ import numpy as np
 from generator import __version__
 
 from .errors import SolveError
+from .files import CHECKPOINT_KIND, RESULTS_KIND, checkpoint_arrays, restore
 from .paving import CLASSIFIED, read_npz, write_npz
 from .poses import POSE_SETS, PoseSet
 from .solver import Features, Problem, Solver, Stats, Work
 
 VOLUME_TOLERANCE = 1e-9
-CHECKPOINT_KIND = "ivdesign checkpoint"
-RESULTS_KIND = "ivdesign results"
 
 
 @dataclass
@@ -105,41 +104,6 @@ class _Signals:
     def __exit__(self, *exc):
         for sig, old in self._old.items():
             signal.signal(sig, old)
-
-
-def _work_arrays(solver: Solver) -> dict[str, np.ndarray]:
-    """The pending work as flat arrays (no pickle): boxes, pairs (global owners), block sizes. Work held
-    by worker processes is included as it was handed out (it is done again after a resume)."""
-    from .parallel import adopt
-
-    blocks = list(solver.stack) + [adopt(solver, t) for t in solver.outside]
-    if blocks:
-        work = Work.concat(blocks)
-        sizes = np.array([w.n_boxes for w in blocks], dtype=np.int64)
-    else:
-        n = solver.module.n_design
-        work = Work(np.empty((n, 0)), np.empty((n, 0)), np.empty(0, bool), np.empty(0, np.int64),
-                    np.empty(0, np.int64), np.empty((solver.problem.mask_words, 0), np.uint64))
-        sizes = np.empty(0, dtype=np.int64)
-    arrays = {"work_lo": work.lo, "work_hi": work.hi, "work_fresh": work.fresh, "work_owner": work.owner,
-              "work_piece": work.piece, "work_mask": work.mask, "work_blocks": sizes}
-    arrays.update(solver.table.state())
-    for c in CLASSIFIED:
-        lo, hi = solver.paving.boxes(c)
-        arrays[f"{c}_lo"], arrays[f"{c}_hi"] = lo, hi
-    return arrays
-
-
-def _restore(solver: Solver, arrays: dict[str, np.ndarray]) -> None:
-    solver.table.restore(arrays)
-    work = Work(arrays["work_lo"], arrays["work_hi"], arrays["work_fresh"], arrays["work_owner"],
-                arrays["work_piece"], arrays["work_mask"])
-    start = 0
-    for size in arrays["work_blocks"]:
-        solver.stack.append(work.boxes(np.arange(start, start + int(size))))
-        start += int(size)
-    for c in CLASSIFIED:
-        solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"])
 
 
 def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) -> dict:
@@ -229,8 +193,8 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         if saved.get("form", "natural") != meta["form"]:
             raise SolveError(f"{options.resume}: this checkpoint was made with --form {saved.get('form')}; "
                              f"resume it with the same form")
-        _restore(solver, arrays)
-        solver.stats = Stats(**saved["stats"])
+        restore(solver, arrays)
+        solver.stats.__dict__.update(Stats(**saved["stats"]).__dict__)  # (the evaluator counts into it too)
         elapsed_before = saved["seconds"]
         meta["refined_from"] = saved.get("refined_from")
     elif options.refine is not None:
@@ -270,7 +234,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         m = dict(meta, kind=CHECKPOINT_KIND, stats=solver.stats.as_dict(), reason=outcome_reason,
                  seconds=elapsed_before + time.perf_counter() - start)
         account(solver, start_volume, m)
-        write_npz(checkpoint_path, _work_arrays(solver), m)
+        write_npz(checkpoint_path, checkpoint_arrays(solver), m)
 
     with _Signals() as signals:
         def stop() -> bool:
@@ -319,16 +283,3 @@ def account(solver: Solver, start_volume: float, meta: dict) -> None:
     meta["volumes"] = volumes
     meta["counts"] = {c: p.count(c) for c in CLASSIFIED} | {"pending": solver.pending_boxes()}
     meta["apb_volume"] = start_volume
-
-
-def write_results(outcome: Outcome, path: Path) -> Path:
-    """The results file: box arrays per category, parameter names and meta (plain numpy.load)."""
-    solver = outcome.solver
-    arrays = {"design_names": np.array(outcome.meta["design_names"])}
-    for c in CLASSIFIED:
-        arrays[f"{c}_lo"], arrays[f"{c}_hi"] = solver.paving.boxes(c)
-    pending = [(w.lo, w.hi) for w in solver.stack]
-    n = solver.module.n_design
-    arrays["pending_lo"] = np.concatenate([lo.T for lo, _ in pending]) if pending else np.empty((0, n))
-    arrays["pending_hi"] = np.concatenate([hi.T for _, hi in pending]) if pending else np.empty((0, n))
-    return write_npz(path, arrays, outcome.meta)

@@ -40,7 +40,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SolveError
-from .arrays import argmax_rows
+from .evaluator import Evaluator
+from .bisection import Bisector
 from .bookkeeping import Bookkeeping
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
@@ -178,6 +179,10 @@ class Problem:
     def mask_words(self) -> int:
         return self.words + (1 if self.tests else 0)
 
+    @property
+    def bisector(self) -> Bisector:
+        return Bisector(self.epsilon)
+
     @staticmethod
     def from_module(module, eps_scale: float = 1.0, require: str | None = None, run_poses: str = "box",
                     accuracy_test: str = "certified", delta_x=None, delta_rho=None) -> "Problem":
@@ -227,6 +232,8 @@ class Solver:
         self.batch_pairs = batch_pairs
         self.table = PieceTable(poses, module) if table is None else table.reset()  # (a worker reuses its table)
         self.book = Bookkeeping(module)
+        self.stats = Stats()
+        self.evaluator = Evaluator(module, problem, self.stats)
         # per pose parameter, the constraints in which it occurs more than once (box pose sets: these
         # parameters are cut first), as mask words
         self.prefer_bits = None
@@ -238,7 +245,6 @@ class Solver:
         self.paving = Paving(module.n_design)
         self.stack: list[Work] = []
         self.outside: list = []  # pending work held elsewhere (parallel.Task: queued or on a worker)
-        self.stats = Stats()
         self.workspace_lo = np.ascontiguousarray(poses.q_lo[:, None])
         self.workspace_hi = np.ascontiguousarray(poses.q_hi[:, None])
         self.has_design = bool(problem.design_bits.any())
@@ -281,41 +287,7 @@ class Solver:
     def done(self) -> bool:
         return not self.stack
 
-    # -- evaluations ------------------------------------------------------------------------------
-    def _eval(self, plo, phi, qlo, qhi, n, design_index, pose_index, mask, pose_part=None, monotone=None):
-        """(class, undecided bits (mask words, n)[, monotone bits]) of n pairs: the constraints in the
-        compiled module's evaluation, the built-in tests (an extra mask word) in its accuracy entry."""
-        w = self.problem.words
-        cmask = np.ascontiguousarray(mask[:w])
-        ev = self.module.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=design_index,
-                                      pose_index=pose_index, mask=cmask,
-                                      enclosures=False, status=False, pose_part=pose_part,
-                                      monotone=bool(monotone))
-        cls, und = ev.pair, ev.undecided.T
-        mono = ev.monotone
-        if mask.shape[0] > w:  # the built-in tests
-            cls, und = cls.copy(), np.concatenate([und, np.zeros((1, n), dtype=np.uint64)])
-            for test, bit in (("accuracy", 0), ("singularity", 1)):
-                b = np.uint64(1) << np.uint64(bit)
-                sel = np.flatnonzero(mask[w] & b)
-                if len(sel) == 0:
-                    continue
-                acc = self.module.accuracy_soa(plo, phi, qlo, qhi, n=len(sel), bounds=self.problem.accuracy_bounds,
-                                               design_index=np.ascontiguousarray(design_index[sel]),
-                                               pose_index=np.ascontiguousarray(pose_index[sel]),
-                                               enclosures=False)
-                st = acc.regular if test == "singularity" else (
-                    acc.certified if self.problem.accuracy_test == "certified" else acc.paper)
-                self.stats.test_evaluations += len(sel)
-                c = cls[sel]
-                cls[sel] = np.where((c == -1) | (st == -1), -1, np.where((c == 1) & (st == 1), 1, 0))
-                und[w, sel[st == 0]] |= b
-            if mono is not None:  # a pose parameter is not dropped while a test is undecided on the pair
-                mono = np.where(und[w] != 0, np.uint64(0), mono)
-        if monotone is not None:
-            return cls, und, mono
-        return cls, und
-
+    # -- pose pieces ------------------------------------------------------------------------------
     def _add_pieces(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
         """Classify new pieces against the workspace shape (pose-only constraints) and store those not
         wholly outside it: (their table indices, which of `pieces` were kept)."""
@@ -326,7 +298,7 @@ class Solver:
         plo = np.ascontiguousarray(self.problem.design_lo[:, None])
         phi = np.ascontiguousarray(self.problem.design_hi[:, None])
         mask = np.repeat(self.problem.pose_bits[:, None], n, axis=1)
-        cls, _ = self._eval(plo, phi, qlo, qhi, n, np.zeros(n, dtype=np.int64), None, mask)
+        cls, _ = self.evaluator.classify(plo, phi, qlo, qhi, n, np.zeros(n, dtype=np.int64), None, mask)
         self.stats.extra_evaluations += n
         keep = cls != -1
         return self.table.add(pieces.take(keep), (cls == 1)[keep]), keep
@@ -410,8 +382,8 @@ class Solver:
             piece = np.concatenate([np.full(len(fresh), self.workspace_piece), w.piece])[order]
             mask = np.take(np.concatenate([np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1),
                                            w.mask], axis=1), order, axis=1)
-            c, u, mo = self._eval(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask, (t.qt, t.qf),
-                                  monotone=self.use_monotone)
+            c, u, mo = self.evaluator.classify(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask,
+                                               (t.qt, t.qf), monotone=self.use_monotone)
             back = np.empty_like(order)
             back[order] = np.arange(len(order))
             design_cls = c[back[:len(fresh)]]
@@ -421,8 +393,8 @@ class Solver:
             must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
             self.stats.extra_evaluations += len(fresh)
         else:
-            cls, und, monotone = self._eval(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask, (t.qt, t.qf),
-                                            monotone=self.use_monotone)
+            cls, und, monotone = self.evaluator.classify(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask,
+                                                         (t.qt, t.qf), monotone=self.use_monotone)
         self.stats.pair_evaluations += k
         axis, splittable = self._pose_axes(w, monotone)
         if self.witnesses is not None:  # (design lo, design hi, pose lo, pose hi) of a violation per box
@@ -448,7 +420,7 @@ class Solver:
         # Design boxes.
         feasible = ~infeasible & ~must_bisect & (count == 0)
         bisect = ~infeasible & must_bisect
-        narrow = np.all(w.hi - w.lo < self.problem.epsilon[:, None], axis=0)
+        narrow = self.problem.bisector.narrow(w.lo, w.hi)
         neglected = bisect & narrow
         bisect &= ~narrow
         remaining = ~infeasible & ~must_bisect & (count > 0)
@@ -509,8 +481,8 @@ class Solver:
         sel = sel[np.arange(len(sel)) - first < COUNTEREXAMPLE_POSES]
         mid = np.ascontiguousarray((w.lo + w.hi) / 2)
         centre = self.table.centre
-        cls, _ = self._eval(mid, mid, centre, centre, len(sel), w.owner[sel], w.piece[sel],
-                            np.take(mask, sel, axis=1))
+        cls, _ = self.evaluator.classify(mid, mid, centre, centre, len(sel), w.owner[sel], w.piece[sel],
+                                         np.take(mask, sel, axis=1))
         self.stats.extra_evaluations += len(sel)
         hit = np.unique(w.owner[sel[cls == -1]])
         self.stats.counterexamples += len(hit)
@@ -521,14 +493,8 @@ class Solver:
         epsilon; each half inherits its parent's pairs (gathered once, straight from w)."""
         m = len(keep)
         self.stats.design_bisections += m
-        blo, bhi = np.take(w.lo, keep, axis=1), np.take(w.hi, keep, axis=1)
         cols = np.arange(m)
-        axis = argmax_rows((bhi - blo) / self.problem.epsilon[:, None])
-        mid = (blo[axis, cols] + bhi[axis, cols]) / 2
-        lo = np.repeat(blo, 2, axis=1)
-        hi = np.repeat(bhi, 2, axis=1)
-        hi[axis, 2 * cols] = mid       # lower half
-        lo[axis, 2 * cols + 1] = mid   # upper half
+        lo, hi, _ = self.problem.bisector.halves(np.take(w.lo, keep, axis=1), np.take(w.hi, keep, axis=1))
         if not self.features.inherit:  # as in the paper: each half starts again from the whole pose set
             return self._fresh_work(lo, hi)
         new_index = np.full(w.n_boxes, -1, dtype=np.int64)

@@ -5,11 +5,10 @@ Three ways, one result format:
 - sequential: the feasible boxes of one requirement are the initial list of the next;
 - intersection: each requirement solved on its own, then the pavings intersected (`intersect`).
 
-Pavings made by ivdesign from the same allowed box and epsilon are cuts of one binary tree: a box is
-bisected at the middle of its widest side relative to epsilon, a rule that depends on the box alone.
-So two boxes of two such pavings are nested or disjoint, and each box has a heap index (1 for the
-allowed box, 2h and 2h + 1 for the halves of h) found by replaying the bisections; the intersection of
-two pavings is then exact, in a few vectorised passes.
+Pavings made by ivdesign from the same allowed box and epsilon are cuts of one binary tree (the rule of
+bisection.py depends on the box alone). So two boxes of two such pavings are nested or disjoint, and
+each box has a heap index found by replaying the cuts; the intersection of two pavings is then exact,
+in a few vectorised passes.
 """
 from __future__ import annotations
 
@@ -19,45 +18,21 @@ import time
 
 import numpy as np
 
+from .bisection import Bisector
 from .errors import SolveError
 from .paving import CLASSIFIED, Paving
 
 CATEGORIES = CLASSIFIED + ("pending",)
-MAX_DEPTH = 62
 
 
 def heap_index(lo: np.ndarray, hi: np.ndarray, apb_lo: np.ndarray, apb_hi: np.ndarray,
                epsilon: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(heap index, depth) of each box (rows) in the bisection tree of the allowed box, replaying the
-    solver's bisections (the same floating-point operations). SolveError for a box not in the tree."""
-    n, d = lo.shape
-    node_lo = np.tile(apb_lo, (n, 1))
-    node_hi = np.tile(apb_hi, (n, 1))
-    key = np.ones(n, dtype=np.uint64)
-    depth = np.zeros(n, dtype=np.int64)
-    active = ~(np.all(node_lo == lo, axis=1) & np.all(node_hi == hi, axis=1))
-    for _ in range(MAX_DEPTH):
-        idx = np.flatnonzero(active)
-        if len(idx) == 0:
-            break
-        nl, nh = node_lo[idx], node_hi[idx]
-        axis = np.argmax((nh - nl) / epsilon[None, :], axis=1)  # the first maximum, as the solver's
-        rows = np.arange(len(idx))
-        mid = (nl[rows, axis] + nh[rows, axis]) / 2
-        upper = lo[idx, axis] >= mid
-        nl[rows[upper], axis[upper]] = mid[upper]
-        nh[rows[~upper], axis[~upper]] = mid[~upper]
-        node_lo[idx], node_hi[idx] = nl, nh
-        key[idx] = key[idx] * np.uint64(2) + upper.astype(np.uint64)
-        depth[idx] += 1
-        outside = np.any(lo[idx] < nl, axis=1) | np.any(hi[idx] > nh, axis=1)
-        if outside.any():
-            raise SolveError("a box is not a node of this allowed box's bisection tree (another allowed box "
-                             "or epsilon?)")
-        active[idx] = ~(np.all(nl == lo[idx], axis=1) & np.all(nh == hi[idx], axis=1))
-    if active.any():
-        raise SolveError(f"a box lies deeper than {MAX_DEPTH} bisections")
-    return key, depth
+    """(heap index, depth) of each box (rows) in the bisection tree of the allowed box
+    (bisection.Bisector.heap_index); SolveError for a box not in the tree."""
+    try:
+        return Bisector(epsilon).heap_index(np.asarray(lo).T, np.asarray(hi).T, apb_lo, apb_hi)
+    except ValueError as exc:
+        raise SolveError(f"{exc} (another allowed box or epsilon?)") from None
 
 
 def _ancestor_in(key, depth, other_key, other_depth):

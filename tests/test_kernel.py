@@ -10,7 +10,8 @@ import sympy as sp
 
 from generator import Architecture
 from kernel.paving import read_npz
-from kernel.session import Options, solve, write_results
+from kernel.files import write_results
+from kernel.session import Options, solve
 
 a, b, q, x, y, r, th = sp.symbols("a b q x y r theta")
 

@@ -13,7 +13,8 @@ import sympy as sp
 from generator import Architecture
 from kernel.errors import SolveError
 from kernel.sample import draw, sample, tolerance_inside
-from kernel.session import Options, solve, write_results
+from kernel.files import write_results
+from kernel.session import Options, solve
 
 a, b, q = sp.symbols("a b q")
 

@@ -16,7 +16,8 @@ import sympy as sp
 from generator import Architecture
 from ivdesign.shares import CATEGORIES, all_pairs, shares
 from kernel.paving import write_npz
-from kernel.session import Options, solve, write_results
+from kernel.files import write_results
+from kernel.session import Options, solve
 
 a, b, c, q = sp.symbols("a b c q")
 

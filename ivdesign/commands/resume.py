@@ -97,7 +97,7 @@ def resumed_problem(given: dict, checkpoint: Path, refine: Path | None) -> dict:
     """The problem to solve when resuming `checkpoint`: its own options (a refinement included), after
     checking that every option given, and --refine, agree with them (UsageError otherwise)."""
     from kernel.paving import read_npz
-    from kernel.session import CHECKPOINT_KIND
+    from kernel.files import CHECKPOINT_KIND
 
     _, meta = read_npz(checkpoint, "checkpoint")
     if meta.get("kind") != CHECKPOINT_KIND:

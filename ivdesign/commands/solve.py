@@ -86,7 +86,8 @@ def add_parser(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from kernel.progress import Progress
-    from kernel.session import Options, write_results
+    from kernel.files import write_results
+    from kernel.session import Options
     from kernel.vpb import solve_valid
 
     start = time.perf_counter()
