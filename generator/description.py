@@ -8,6 +8,7 @@ about itself: names, constraints, form) merged with the description it is used w
 """
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import asdict, dataclass
 
@@ -54,6 +55,14 @@ class Description:
     delta_rho: tuple[Bound, ...] | None = None
     requirements: dict | None = None
     source_sha256: str | None = None
+    shape_key: str | None = None    # what shaped the module it is used with (signature.shape_key), when known
+
+    def same_problem(self, other: "Description") -> bool:
+        """Whether two descriptions pose the same problem to the same module: equal but for the file they
+        came from (an edit of a criterion, a drawing or a comment changes the file, not the problem)."""
+        strip = (lambda d: dataclasses.replace(d, source_sha256=None))
+        return (self.shape_key is not None and self.shape_key == other.shape_key
+                and strip(self).to_json() == strip(other).to_json())
 
     def meta(self, shape: dict) -> dict:
         """A module's meta: its own (`shape`, from the C) with these numbers."""
@@ -90,7 +99,7 @@ class Description:
                 checkpoints=tuple(Point(c["name"], tuple(c["lo"]), tuple(c["hi"])) for c in d["checkpoints"]),
                 delta_x=None if d["delta_x"] is None else tuple(Bound(**b) for b in d["delta_x"]),
                 delta_rho=None if d["delta_rho"] is None else tuple(Bound(**b) for b in d["delta_rho"]),
-                requirements=d["requirements"], source_sha256=d["source_sha256"])
+                requirements=d["requirements"], source_sha256=d["source_sha256"], shape_key=d.get("shape_key"))
         except (ValueError, KeyError, TypeError) as exc:
             raise BuildError(f"not an ivdesign description ({type(exc).__name__}: {exc})") from None
 

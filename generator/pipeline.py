@@ -11,6 +11,7 @@ Every command that needs a module (gen, eval, solve, verify) obtains it here.
 """
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 from dataclasses import dataclass, field
@@ -65,8 +66,8 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
     from .render import AccuracyUnits, accuracy_units, generate
 
     arch = load_architecture(file)
-    description = describe(arch)
     shape = signature.shape_key(arch, form)
+    description = dataclasses.replace(describe(arch), shape_key=shape)
     ranges = signature.ranges_key(description)
     seconds["load"] = time.perf_counter() - start
     if not regenerate:
@@ -84,7 +85,7 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
         else:
             accuracy = accuracy_units(arch)
             write_units(cache, jkey, accuracy.files, accuracy.meta)
-    generated = generate(arch, form, accuracy=accuracy)
+    generated = dataclasses.replace(generate(arch, form, accuracy=accuracy), description=description)
     seconds["generate"] = time.perf_counter() - start
     module = build(generated, cache_dir=cache, extra_cflags=extra_cflags)
     seconds["compile"] = module.build_seconds or 0.0

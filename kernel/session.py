@@ -111,6 +111,9 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
     return {
         "architecture": meta["name"],
         "source_sha256": meta["source_sha256"],
+        # the numbers and the module's shape (generator.description): which edits of the file leave the
+        # problem as it is (select, report and --resume accept those)
+        "description": None if module.description is None else module.description.to_json(),
         "source": options.source,
         "module_key": module.key,
         "form": module.meta.get("form", "natural"),
@@ -156,10 +159,24 @@ def engine_name(options: Options) -> str:
     return f"{options.jobs} processes" if options.jobs > 1 else "serial"
 
 
+def _same_numbers(found: dict, expected: dict) -> bool:
+    """Whether a file made from an edited architecture file poses the same problem (generator.description:
+    the same module shape and numbers; only criteria, drawings or comments changed)."""
+    from generator.description import Description
+    from generator.errors import BuildError
+
+    try:
+        return Description.from_json(found["description"]).same_problem(Description.from_json(expected["description"]))
+    except (KeyError, TypeError, BuildError):
+        return False
+
+
 def _check_same_problem(found: dict, expected: dict, path: Path, what: str) -> None:
     for key, label in (("source_sha256", "architecture source"), ("constraints", "constraints"),
                        ("requirements", "set of requirements")):
         default = ["all constraints"] if key == "requirements" else None  # files from before requirements
+        if key == "source_sha256" and found.get(key) != expected.get(key) and _same_numbers(found, expected):
+            continue
         if found.get(key, default) != expected.get(key):
             raise SolveError(f"{path}: this {what} was made for another {label} "
                              f"(architecture {found.get('architecture')!r}); it cannot be used here")

@@ -162,7 +162,27 @@ def results_architecture(results: Path, meta: dict, arch_option: str | None):
         path = resolve(where)
     except IvdesignError:
         raise UsageError(f"{results}: its architecture file {where} is not there (moved?); give it with --arch FILE") from None
-    if source_digest(path) != meta.get("source_sha256"):
-        raise UsageError(f"{results}: the architecture file {path} changed since the run (its hash differs); "
-                         "solve again, or give the original with --arch FILE")
-    return load_architecture(str(path))
+    if source_digest(path) == meta.get("source_sha256"):
+        return load_architecture(str(path))
+    arch = load_architecture(str(path))
+    if not _same_problem(arch, meta):
+        raise UsageError(f"{results}: the architecture file {path} changed since the run (its constraints or "
+                         "numbers differ); solve again, or give the original with --arch FILE")
+    return arch
+
+
+def _same_problem(arch, meta: dict) -> bool:
+    """Whether an edited architecture file still poses the results file's problem (only criteria, drawings,
+    comments changed): the same module shape and the same numbers."""
+    import dataclasses
+
+    from generator import signature
+    from generator.description import Description, describe
+    from generator.errors import BuildError
+
+    try:
+        recorded = Description.from_json(meta["description"])
+    except (KeyError, TypeError, BuildError):
+        return False
+    now = dataclasses.replace(describe(arch), shape_key=signature.shape_key(arch, meta.get("form", "natural")))
+    return now.same_problem(recorded)
