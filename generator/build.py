@@ -147,6 +147,19 @@ def fixed_units() -> list[tuple[str, str]]:
     return [(name, runtime.text(name)) for name in runtime.SOURCES]
 
 
+def compile_fixed(cache_dir=None, extra_cflags=()) -> list[Path]:
+    """The fixed C's objects for this toolchain and these flags, compiled now if the cache lacks them
+    (the first build of any module does it anyway)."""
+    cache = Path(os.path.abspath(cache_dir if cache_dir is not None else default_cache_dir()))
+    cc, cflags = toolchain(extra_cflags)
+    cache.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=".build-fixed-", dir=cache))
+    try:
+        return compile_units(cache, scratch, fixed_units(), cc, cflags)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
 def _link(spec: BuildSpec, scratch: Path, objects: list[Path]) -> Path:
     key_c = scratch / "ivd_key.c"
     key_c.write_text('#include "ivd_api.h"\n' f'const char *ivd_key(void) {{ return "{spec.key}"; }}\n')

@@ -146,7 +146,10 @@ def equivalence(g: sympy.Expr, form: sympy.Expr, symbols: list[sympy.Symbol], ra
     if form == g:
         return "identical"
     difference = g - form
-    for simplify in (sympy.expand, sympy.cancel):  # cheap decisions first; simplify() can take minutes
+    # cheap decisions first (simplify() can take minutes); cancel proves more than expand only where
+    # there is a denominator (without one, both come down to the same expanded polynomial)
+    divides = any(isinstance(p, sympy.Pow) and p.exp.is_negative for p in sympy.preorder_traversal(difference))
+    for simplify in (sympy.expand, sympy.cancel) if divides else (sympy.expand,):
         try:
             if simplify(difference) == 0:
                 return "symbolic"
