@@ -101,7 +101,8 @@ def test_meta_lists_actuators_error_coordinates_and_defaults(wrist):
 
 def test_modules_without_actuators_have_no_accuracy_code():
     gen = generate(load_architecture("planar_3rpr"))
-    assert list(gen.files) == ["planar_3rpr.c"] and "ivd_accuracy" not in gen.files["planar_3rpr.c"]
+    assert not any("accuracy" in name or "jinv" in name for name in gen.files)
+    assert not any("ivd_accuracy" in text for text in gen.files.values())
     assert gen.accuracy is False
 
 
