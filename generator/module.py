@@ -354,6 +354,52 @@ class CompiledModule:
                           self._ptr(d, glo), self._ptr(d, ghi), self._ptr("unsigned *", dom))
         return glo.T, ghi.T, dom.T
 
+    def contract(self, plo, phi, owner, qlo, qhi, mask, outer, no_inner, passes: int = 4, enough: float = 0.1,
+                 tape=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Contraction of design boxes (templates/runtime/contract.c) on the module's own tape of its
+        constraints, or on `tape` (a generator.tape.ContractTape): boxes plo, phi (n_design, m) in C
+        layout, n items sorted by box (owner (n,)) with their pose boxes qlo, qhi (n_pose, n), masks
+        (constraint words, n) uint64, outer (n,) bool (the piece lies inside the workspace: its
+        violations prove infeasibility), no_inner (n,) uint8 (1: an undecided test the tape does not hold,
+        nothing proved inside; 2: an item for the outer contraction only).
+        Returns (olo, ohi) (n_design, n), each item's box after its outer contraction (+inf, -inf:
+        empty), and (ilo, ihi) (n_design, m), per box the hull of its inner regions (+inf, -inf: none).
+        At most `passes` forward-backward rounds an item, while a round narrows a side by more than
+        `enough` of its width."""
+        c = (lambda a, dtype: np.ascontiguousarray(a, dtype=dtype))
+        ct, keep = (self.lib.ivd_contract_tape(), None) if tape is None else self._ctape(tape)
+        nd, m, n = ct.n_design, plo.shape[1], len(owner)
+        olo, ohi = np.empty((nd, n)), np.empty((nd, n))
+        ilo, ihi = np.empty((nd, m)), np.empty((nd, m))
+        own, plo, phi, qlo, qhi = c(owner, np.int64), c(plo, np.float64), c(phi, np.float64), \
+            c(qlo, np.float64), c(qhi, np.float64)
+        mask, outer, ni = c(mask, np.uint64), c(outer, np.uint8), c(no_inner, np.uint8)
+        d = "double *"
+        self.lib.ivd_contract(ct, n, self._ptr("int64_t *", own), m, self._ptr(d, plo), self._ptr(d, phi),
+                              self._ptr(d, qlo), self._ptr(d, qhi), self._ptr("uint64_t *", mask), mask.shape[0],
+                              self._ptr("uint8_t *", outer), self._ptr("uint8_t *", ni), int(passes),
+                              float(enough), self._ptr(d, olo), self._ptr(d, ohi), self._ptr(d, ilo),
+                              self._ptr(d, ihi))
+        del keep
+        return olo, ohi, ilo, ihi
+
+    def _ctape(self, ct):
+        """An ivd_ctape struct for a ContractTape made in Python, and the arrays it points into."""
+        from .tape import c_arrays_of
+
+        sizes, arrays = c_arrays_of(ct)
+        s = self.ffi.new("ivd_ctape *")
+        (s.n_ops, s.words, s.n_slots, s.n_in, s.nk, s.n_flags, s.nc, s.ng, s.n_design) = sizes
+        ctypes = {"int32_t": np.int32, "uint64_t": np.uint64, "double": np.float64}
+        keep = []
+        for name, ctype, values in arrays:
+            a = np.ascontiguousarray(values, dtype=ctypes[ctype]).reshape(-1)
+            if a.size == 0:
+                a = np.zeros(1, dtype=ctypes[ctype])
+            keep.append(a)
+            setattr(s, name, self._ptr(f"{ctype} *", a))
+        return s, (keep, s)
+
     # -- point evaluation -------------------------------------------------------------------------
     def point(self, design, pose) -> np.ndarray:
         """g of every constraint at n (design, pose) points in double precision: (n, n_constraints).

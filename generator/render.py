@@ -21,7 +21,8 @@ from .accuracy import accuracy_plan
 from .forms import selection
 from .lowering import Op
 from .refinement import refined
-from .schedule import Plan, plan
+from .schedule import Plan, contract_tape, plan
+from .tape import c_arrays
 
 _WORDS = 8  # declarations per line
 
@@ -204,6 +205,9 @@ def generate(arch: Architecture, form: str = "natural", *, accuracy: AccuracyUni
     files = {f"{arch.name}.c": env.get_template("module.c.j2").render(**common, plan=plan_),
              f"{arch.name}_form.c": env.get_template("form.c.j2").render(
                  **common, plan=plan_, meta_chunks=_c_string_chunks(meta), derivatives=list(derivatives))}
+    sizes, arrays = c_arrays(contract_tape(arch, chosen))
+    files[f"{arch.name}_contract.c"] = env.get_template("contract_tape.c.j2").render(
+        **common, form=form, sizes=sizes, arrays=arrays)
     for function, (program, array, what) in derivatives.items():
         files[f"{arch.name}_d_{function}.c"] = env.get_template("derivative.c.j2").render(
             **common, function=function, program=program, array=array, what=what)

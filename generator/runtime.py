@@ -13,8 +13,8 @@ import hashlib
 from importlib import resources
 from pathlib import Path
 
-HEADERS = ("ivruntime.h", "ivd_api.h", "ivfixed.h", "ivcold.h", "ivcontract.h")
-SOURCES = ("bookkeeping.c", "refine.c", "accuracy.c", "prims.c", "tape.c")
+HEADERS = ("ivruntime.h", "ivd_api.h", "ivfixed.h", "ivcold.h", "ivcontract.h", "ivtape.h")
+SOURCES = ("bookkeeping.c", "refine.c", "accuracy.c", "prims.c", "tape.c", "contract.c")
 
 
 def folder() -> Path:

@@ -128,6 +128,17 @@ def constraints_tape(arch: Architecture, selection: Selection):
     return tape_of(program, inputs.design_c + inputs.pose_c, [r[0] for r in roots], flags_of)
 
 
+def contract_tape(arch: Architecture, selection: Selection):
+    """The constraints of `selection` as a contraction tape (generator/tape.py ContractTape), inputs the
+    design, then the pose parameters."""
+    from .tape import contract_tape_of
+
+    inputs = inputs_of(arch)
+    program, roots = lower_all([[g, *guards] for g, guards in zip(selection.gs, selection.guards)],
+                               inputs.symbols, set(inputs.taken), "", constraint_labels(arch))
+    return contract_tape_of(program, inputs.design_c + inputs.pose_c, len(inputs.design), roots)
+
+
 def constraint_labels(arch: Architecture) -> list[str]:
     """How error messages name each constraint."""
     return [f"constraint '{c.name}'" for c in arch.constraints]

@@ -41,6 +41,55 @@ class Bisector:
         out_lo[axis, 2 * cols + 1] = mid
         return out_lo, out_hi, axis
 
+    def descend(self, clo: np.ndarray, chi: np.ndarray, node: np.ndarray, rlo: np.ndarray,
+                rhi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The cells (clo, chi, heap index node) of regions rlo, rhi inside them, made as small as the rule
+        allows: each cell is replaced by its half while the region lies in one half (a region flat on the
+        cut goes to the upper half, as `split_region` sends it). New arrays."""
+        clo, chi, node = clo.copy(), chi.copy(), node.copy()
+        active = np.ones(clo.shape[1], dtype=bool)
+        for _ in range(MAX_DEPTH):
+            idx = np.flatnonzero(active)
+            if len(idx) == 0:
+                break
+            cl, ch = clo[:, idx], chi[:, idx]
+            axis = self.axis(cl, ch)
+            cols = np.arange(len(idx))
+            mid = (cl[axis, cols] + ch[axis, cols]) / 2
+            upper = rlo[axis, idx] >= mid
+            lower = ~upper & (rhi[axis, idx] <= mid)
+            one = upper | lower
+            cl[axis[upper], cols[upper]] = mid[upper]
+            ch[axis[lower], cols[lower]] = mid[lower]
+            clo[:, idx], chi[:, idx] = cl, ch
+            node[idx[one]] = node[idx[one]] * np.uint64(2) + upper[one].astype(np.uint64)
+            active[idx[~one]] = False
+        return clo, chi, node
+
+    def split_region(self, clo: np.ndarray, chi: np.ndarray, rlo: np.ndarray, rhi: np.ndarray):
+        """Both halves of every cell (as `halves`) and the parts of its region in each: (cell lo, cell hi,
+        region lo, region hi, kept) with kept False for a half the region does not reach (or only on the
+        cut, which the other half holds)."""
+        m = clo.shape[1]
+        cols = np.arange(m)
+        lo, hi, axis = self.halves(clo, chi)
+        mid = lo[axis, 2 * cols + 1]
+        r_lo, r_hi = np.repeat(rlo, 2, axis=1), np.repeat(rhi, 2, axis=1)
+        r_hi[axis, 2 * cols] = np.minimum(rhi[axis, cols], mid)
+        r_lo[axis, 2 * cols + 1] = np.maximum(rlo[axis, cols], mid)
+        kept = np.empty(2 * m, dtype=bool)
+        kept[2 * cols] = rlo[axis, cols] < mid
+        kept[2 * cols + 1] = (rhi[axis, cols] > mid) | ~kept[2 * cols]
+        return lo, hi, r_lo, r_hi, kept
+
+    def enclosing(self, lo: np.ndarray, hi: np.ndarray, apb_lo: np.ndarray,
+                  apb_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(cell lo, cell hi, heap index) of the smallest cell of the allowed box's tree holding each box."""
+        n = lo.shape[1]
+        clo = np.repeat(np.asarray(apb_lo, dtype=np.float64)[:, None], n, axis=1)
+        chi = np.repeat(np.asarray(apb_hi, dtype=np.float64)[:, None], n, axis=1)
+        return self.descend(clo, chi, np.ones(n, dtype=np.uint64), lo, hi)
+
     def heap_index(self, lo: np.ndarray, hi: np.ndarray, apb_lo: np.ndarray,
                    apb_hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(heap index, depth) of each box (columns) in the tree of the allowed box, replaying the cuts (the

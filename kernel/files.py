@@ -14,7 +14,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .paving import CLASSIFIED, write_npz
+from .errors import SolveError
+from .paving import write_npz
 from .solver import Solver, Work
 
 CHECKPOINT_KIND = "ivdesign checkpoint"
@@ -37,31 +38,35 @@ def checkpoint_arrays(solver: Solver) -> dict[str, np.ndarray]:
         sizes = np.empty(0, dtype=np.int64)
     arrays = {"work_lo": work.lo, "work_hi": work.hi, "work_fresh": work.fresh, "work_owner": work.owner,
               "work_piece": work.piece, "work_mask": work.mask, "work_blocks": sizes}
+    if solver.contractor is not None:  # the cells of the pending regions
+        if work.node is None:
+            n = solver.module.n_design
+            work.clo, work.chi, work.node = np.empty((n, 0)), np.empty((n, 0)), np.empty(0, np.uint64)
+        arrays.update(work_clo=work.clo, work_chi=work.chi, work_node=work.node)
     arrays.update(solver.table.state())
-    for c in CLASSIFIED:
-        lo, hi = solver.paving.boxes(c)
-        arrays[f"{c}_lo"], arrays[f"{c}_hi"] = lo, hi
+    arrays.update(solver.paving.arrays())
     return arrays
 
 
 def restore(solver: Solver, arrays: dict[str, np.ndarray]) -> None:
     solver.table.restore(arrays)
+    cells = {k: arrays[f"work_{k}"] for k in ("clo", "chi", "node") if f"work_{k}" in arrays}
+    if bool(cells) != (solver.contractor is not None):
+        raise SolveError("the checkpoint was made with another --contract: resume it with the same")
     work = Work(arrays["work_lo"], arrays["work_hi"], arrays["work_fresh"], arrays["work_owner"],
-                arrays["work_piece"], arrays["work_mask"])
+                arrays["work_piece"], arrays["work_mask"], **cells)
     start = 0
     for size in arrays["work_blocks"]:
         solver.stack.append(work.boxes(np.arange(start, start + int(size))))
         start += int(size)
-    for c in CLASSIFIED:
-        solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"])
+    solver.paving.add_arrays(arrays)
 
 
 def write_results(outcome, path: Path) -> Path:
     """The results file: box arrays per category, parameter names and meta (plain numpy.load)."""
     solver = outcome.solver
     arrays = {"design_names": np.array(outcome.meta["design_names"])}
-    for c in CLASSIFIED:
-        arrays[f"{c}_lo"], arrays[f"{c}_hi"] = solver.paving.boxes(c)
+    arrays.update(solver.paving.arrays())
     pending = [(w.lo, w.hi) for w in solver.stack]
     n = solver.module.n_design
     arrays["pending_lo"] = np.concatenate([lo.T for lo, _ in pending]) if pending else np.empty((0, n))

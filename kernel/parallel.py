@@ -9,6 +9,8 @@ resume between slices. Tasks travel between our own processes only (multiprocess
 """
 from __future__ import annotations
 
+import dataclasses
+
 import math
 import multiprocessing
 import os
@@ -24,7 +26,6 @@ import numpy as np
 
 from generator.recipe import Recipe, obtain, recipe_of
 
-from .paving import CLASSIFIED
 from .poses import Pieces, PoseSet
 from .solver import Features, Problem, Solver, Stats, Work  # noqa: F401 (Problem: in Setup)
 from .table import PieceTable
@@ -53,7 +54,7 @@ class Task:
 def export(solver: Solver, work: Work) -> Task:
     used, local = np.unique(work.piece, return_inverse=True)
     t = solver.table
-    w = Work(work.lo, work.hi, work.fresh, work.owner, local.astype(np.int64), work.mask)
+    w = dataclasses.replace(work, piece=local.astype(np.int64), counts=None)
     return Task(w, t.lo[:, used].copy(), t.hi[:, used].copy(), t.ids[used].copy(), t.inside[used].copy())
 
 
@@ -61,7 +62,7 @@ def adopt(solver: Solver, task: Task) -> Work:
     """The task's work, its pieces added to this solver's table."""
     index = solver.table.add(Pieces(task.piece_lo, task.piece_hi, task.piece_ids), task.piece_inside)
     w = task.work
-    return Work(w.lo, w.hi, w.fresh, w.owner, index[w.piece], w.mask)
+    return dataclasses.replace(w, piece=index[w.piece], counts=None)
 
 
 # -- the worker side ------------------------------------------------------------------------------
@@ -126,7 +127,7 @@ def _run_slice(solver: Solver, task: Task, seconds: float):
     solver.stack.append(adopt(solver, task))
     deadline = time.perf_counter() + seconds
     solver.run(stop=lambda: time.perf_counter() >= deadline)
-    boxes = {c: solver.paving.boxes(c) for c in CLASSIFIED}
+    boxes = solver.paving.arrays()
     left = []
     if solver.stack:  # what is left, in two tasks so that an idle process can take half
         whole = Work.concat(list(solver.stack))
@@ -239,8 +240,7 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
                     pending.appendleft(task)
                     lost_all = lost_all or how == "all"
                     continue
-                for c in CLASSIFIED:
-                    solver.paving.add_rows(c, *boxes[c])
+                solver.paving.add_arrays(boxes)
                 _add_stats(solver.stats, stats)
                 pending.extendleft(reversed(left))  # what outlasted a slice is heavy: it goes first
             if lost_all:

@@ -25,25 +25,32 @@ def box_volumes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 
 
 class Paving:
-    """Classified design boxes, kept as blocks of arrays (never one Python object per box)."""
+    """Classified design boxes, kept as blocks of arrays (never one Python object per box). With
+    contraction each box also has the heap index of the cell of the bisection tree it lies in (`node`,
+    kernel/bisection.py), and an infeasible part the pose box that proves it (`witness`: NaN when the
+    evaluation proved it, which the pair's piece did)."""
 
     def __init__(self, n_params: int):
         self.n_params = n_params
-        self._blocks: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {c: [] for c in CLASSIFIED}
+        self._blocks: dict[str, list[tuple]] = {c: [] for c in CLASSIFIED}
         self._volumes: dict[str, list[float]] = {c: [] for c in CLASSIFIED}
         self._counts = {c: 0 for c in CLASSIFIED}
 
-    def add(self, category: str, lo: np.ndarray, hi: np.ndarray) -> None:
-        """Record boxes given as (n_params, m) bounds."""
+    def add(self, category: str, lo: np.ndarray, hi: np.ndarray, node: np.ndarray | None = None,
+            witness: tuple | None = None) -> None:
+        """Record boxes given as (n_params, m) bounds (witness: pose bounds (n_pose, m))."""
         if lo.shape[1] == 0:
             return
-        self._blocks[category].append((np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)))
+        self._blocks[category].append((np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T),
+                                       None if node is None else np.asarray(node, dtype=np.uint64),
+                                       None if witness is None else tuple(np.ascontiguousarray(x.T) for x in witness)))
         self._volumes[category].append(float(np.sum(box_volumes(lo, hi))))
         self._counts[category] += lo.shape[1]
 
-    def add_rows(self, category: str, lo: np.ndarray, hi: np.ndarray) -> None:
+    def add_rows(self, category: str, lo: np.ndarray, hi: np.ndarray, node=None, witness=None) -> None:
         """Record boxes given as (m, n_params) rows."""
-        self.add(category, np.asarray(lo).T, np.asarray(hi).T)
+        self.add(category, np.asarray(lo).T, np.asarray(hi).T, node,
+                 None if witness is None else tuple(np.asarray(x).T for x in witness))
 
     def boxes(self, category: str) -> tuple[np.ndarray, np.ndarray]:
         """All boxes of a category as (n, n_params) arrays."""
@@ -51,6 +58,46 @@ class Paving:
         if not blocks:
             return np.empty((0, self.n_params)), np.empty((0, self.n_params))
         return np.concatenate([b[0] for b in blocks]), np.concatenate([b[1] for b in blocks])
+
+    def nodes(self, category: str) -> np.ndarray | None:
+        """The cells' heap indices of a category's boxes (0: the box is its own cell), or None when no box
+        has one."""
+        blocks = self._blocks[category]
+        if not any(b[2] is not None for b in blocks):
+            return None
+        return np.concatenate([b[2] if b[2] is not None else np.zeros(len(b[0]), np.uint64) for b in blocks])
+
+    def witnesses(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The witness pose boxes of the infeasible boxes, (n, n_pose) rows (NaN: none recorded), or None."""
+        blocks = self._blocks["infeasible"]
+        have = [b[3] for b in blocks if b[3] is not None]
+        if not have:
+            return None
+        nq = have[0][0].shape[1]
+        parts = [b[3] if b[3] is not None else (np.full((len(b[0]), nq), np.nan),) * 2 for b in blocks]
+        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The boxes as the results file holds them: <category>_lo, _hi (and _node,
+        infeasible_witness_lo, _hi when recorded)."""
+        out = {}
+        for c in CLASSIFIED:
+            out[f"{c}_lo"], out[f"{c}_hi"] = self.boxes(c)
+            node = self.nodes(c)
+            if node is not None:
+                out[f"{c}_node"] = node
+        w = self.witnesses()
+        if w is not None:
+            out["infeasible_witness_lo"], out["infeasible_witness_hi"] = w
+        return out
+
+    def add_arrays(self, arrays: dict[str, np.ndarray]) -> None:
+        """Record the boxes of `arrays()` of another paving."""
+        for c in CLASSIFIED:
+            witness = None
+            if c == "infeasible" and "infeasible_witness_lo" in arrays:
+                witness = (arrays["infeasible_witness_lo"], arrays["infeasible_witness_hi"])
+            self.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"], arrays.get(f"{c}_node"), witness)
 
     def volume(self, category: str) -> float:
         return math.fsum(self._volumes[category])

@@ -117,6 +117,7 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
         "source": options.source,
         "module_key": module.key,
         "form": module.meta.get("form", "natural"),
+        "contract": "+".join(options.features.contract) or "none",
         "design_names": [p["name"] for p in meta["design"]],
         "apb_lo": [p["lo"] for p in meta["design"]],
         "apb_hi": [p["hi"] for p in meta["design"]],
@@ -230,7 +231,9 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         meta["refined_from"] = {"file": str(options.refine), "epsilon": previous["epsilon"],
                                 "neglected_volume": previous["volumes"]["neglected"]}
         for c in ("feasible", "infeasible"):
-            solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"])
+            witness = (arrays["infeasible_witness_lo"], arrays["infeasible_witness_hi"]) \
+                if c == "infeasible" and "infeasible_witness_lo" in arrays else None
+            solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"], arrays.get(f"{c}_node"), witness)
         solver.start(np.ascontiguousarray(arrays["neglected_lo"].T), np.ascontiguousarray(arrays["neglected_hi"].T))
     elif options.start is not None:
         for c, (lo, hi) in (options.carried or {}).items():

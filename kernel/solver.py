@@ -43,6 +43,7 @@ from .errors import SolveError
 from .evaluator import Evaluator
 from .bisection import Bisector
 from .bookkeeping import Bookkeeping
+from .contraction import Contractor
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
 from .table import NOT_CUT, OUTSIDE, PieceTable
@@ -63,6 +64,11 @@ class Work:
     piece: np.ndarray        # (k,) index of each pair's pose piece in the piece table
     mask: np.ndarray         # (words, k) uint64: constraints still undecided on the pair
     counts: np.ndarray | None = None  # (n_design,) pairs per box, when known
+    # with contraction, boxes are regions of the cells of the bisection tree: each box's cell and heap
+    # index (bisection.py); None without contraction (every box is its own cell)
+    clo: np.ndarray | None = None
+    chi: np.ndarray | None = None
+    node: np.ndarray | None = None
 
     @property
     def n_boxes(self) -> int:
@@ -92,6 +98,7 @@ class Work:
             piece=np.concatenate([b.piece for b in blocks]),
             mask=np.concatenate([b.mask for b in blocks], axis=1),
             counts=None if any(b.counts is None for b in blocks) else np.concatenate([b.counts for b in blocks]),
+            **_cells_concat(blocks),
         )
 
     def split(self, max_pairs: int) -> list["Work"]:
@@ -112,7 +119,12 @@ class Work:
         """Boxes a..b-1, whose pairs are pa..pb-1 (pairs are grouped by owner): views where they can be."""
         return Work(np.ascontiguousarray(self.lo[:, a:b]), np.ascontiguousarray(self.hi[:, a:b]), self.fresh[a:b],
                     self.owner[pa:pb] - a, self.piece[pa:pb], np.ascontiguousarray(self.mask[:, pa:pb]),
-                    None if self.counts is None else self.counts[a:b])
+                    None if self.counts is None else self.counts[a:b], **self._cells(np.arange(a, b)))
+
+    def _cells(self, keep: np.ndarray) -> dict:
+        if self.node is None:
+            return {}
+        return dict(clo=np.take(self.clo, keep, axis=1), chi=np.take(self.chi, keep, axis=1), node=self.node[keep])
 
     def boxes(self, keep: np.ndarray, book: "Bookkeeping | None" = None) -> "Work":
         """The sub-block of design boxes `keep` (sorted indices), with their pairs (gathered in the
@@ -123,11 +135,19 @@ class Work:
         if book is not None:
             counts = self.pair_counts().take(keep)
             owner, piece, mask = book.inherit(self.owner, self.piece, self.mask, new_index, 1, int(counts.sum()))
-            return Work(lo, hi, fresh, owner, piece, mask, counts)
+            return Work(lo, hi, fresh, owner, piece, mask, counts, **self._cells(keep))
         owner = new_index[self.owner]
         sel = np.flatnonzero(owner >= 0)
         # np.take along the last axis: many times faster than fancy or boolean indexing there
-        return Work(lo, hi, fresh, owner.take(sel), self.piece.take(sel), np.take(self.mask, sel, axis=1))
+        return Work(lo, hi, fresh, owner.take(sel), self.piece.take(sel), np.take(self.mask, sel, axis=1),
+                    **self._cells(keep))
+
+
+def _cells_concat(blocks: list[Work]) -> dict:
+    if blocks[0].node is None:
+        return {}
+    return dict(clo=np.concatenate([b.clo for b in blocks], axis=1), chi=np.concatenate([b.chi for b in blocks], axis=1),
+                node=np.concatenate([b.node for b in blocks]))
 
 
 @dataclass(frozen=True)
@@ -138,6 +158,7 @@ class Features:
     counterexamples: bool = True  # midpoint test of each new design box
     scan_on: bool = True          # a violation on any pair rejects the box, even after an undecided one
     share_halves: bool = True     # a piece's halves are made once, for every design box that cuts it
+    contract: tuple = ()          # contractors (kernel/contraction.py) run on the boxes to bisect
 
 
 @dataclass
@@ -151,6 +172,9 @@ class Stats:
     halves_made: int = 0         # pose pieces made by cutting (shared by the pairs that cut a piece alike)
     counterexamples: int = 0     # design boxes bisected early by the counterexample test
     test_evaluations: int = 0    # pairs evaluated by the built-in accuracy or singularity test
+    contracted: int = 0          # design boxes contracted
+    contraction_items: int = 0   # (box, pose piece or witness pose) items they were contracted with
+    decided_by_contraction: float = 0.0  # volume contraction proved feasible or infeasible
     seconds: float = 0.0
 
     def as_dict(self) -> dict:
@@ -258,6 +282,7 @@ class Solver:
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
         self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
+        self.contractor = Contractor(module, features.contract, problem.words) if features.contract else None
 
     # -- the pending work -----------------------------------------------------------------------
     def start(self, lo: np.ndarray, hi: np.ndarray) -> None:
@@ -275,8 +300,12 @@ class Solver:
             self._base_mask = np.where(points[None, :], self.problem.point_bits[:, None],
                                        self.problem.mixed_bits[:, None])
         mask = np.tile(self._base_mask, m)
+        cells = {}
+        if self.contractor is not None:
+            clo, chi, node = self.problem.bisector.enclosing(lo, hi, self.problem.design_lo, self.problem.design_hi)
+            cells = dict(clo=clo, chi=chi, node=node)
         return Work(lo, hi, np.ones(m, dtype=bool), np.repeat(np.arange(m, dtype=np.int64), k),
-                    np.tile(self._base, m), mask)
+                    np.tile(self._base, m), mask, **cells)
 
     def pending_volume(self) -> float:
         return math.fsum([w.volume() for w in self.stack] + [t.work.volume() for t in self.outside])
@@ -387,12 +416,14 @@ class Solver:
             back = np.empty_like(order)
             back[order] = np.arange(len(order))
             design_cls = c[back[:len(fresh)]]
+            design_und = np.take(u, back[:len(fresh)], axis=1)
             cls, und = c[back[len(fresh):]], np.take(u, back[len(fresh):], axis=1)
             monotone = None if mo is None else mo[back[len(fresh):]]
             infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
             must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
             self.stats.extra_evaluations += len(fresh)
         else:
+            design_cls = design_und = None
             cls, und, monotone = self.evaluator.classify(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask,
                                                          (t.qt, t.qf), monotone=self.use_monotone)
         self.stats.pair_evaluations += k
@@ -420,21 +451,70 @@ class Solver:
         # Design boxes.
         feasible = ~infeasible & ~must_bisect & (count == 0)
         bisect = ~infeasible & must_bisect
-        narrow = self.problem.bisector.narrow(w.lo, w.hi)
+        lo, hi = w.lo, w.hi
+        if self.contractor is not None and bisect.any():
+            lo, hi, decided = self._contract(w, np.flatnonzero(bisect), new_mask, fresh, design_cls, design_und)
+            bisect &= ~decided
+        narrow = self.problem.bisector.narrow(lo, hi)
         neglected = bisect & narrow
         bisect &= ~narrow
         remaining = ~infeasible & ~must_bisect & (count > 0)
         for category, sel in (("feasible", feasible), ("neglected", neglected), ("infeasible", infeasible)):
             if sel.any():
                 idx = np.flatnonzero(sel)
-                self.paving.add(category, np.take(w.lo, idx, axis=1), np.take(w.hi, idx, axis=1))
-        rest = Work(w.lo, w.hi, np.zeros(m, dtype=bool), owner, piece, mask, count)
+                self.paving.add(category, np.take(lo, idx, axis=1), np.take(hi, idx, axis=1),
+                                None if w.node is None else w.node[idx])
+        rest = Work(lo, hi, np.zeros(m, dtype=bool), owner, piece, mask, count, w.clo, w.chi, w.node)
         out = []
         if remaining.any():
             out.append(rest.boxes(np.flatnonzero(remaining), self.book))
         if bisect.any():
             out.append(self._bisect(rest, np.flatnonzero(bisect)))
         return out
+
+    def _contract(self, w: Work, boxes: np.ndarray, new_mask: np.ndarray, fresh: np.ndarray, design_cls,
+                  design_und) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Contraction of the boxes `boxes` of w (kernel/contraction.py) with their pairs still undecided
+        (and their design-only constraints, for a new box where they are undecided): the pieces proved
+        feasible and infeasible are recorded; returns the boxes' bounds with the unknown remainders in
+        place of those boxes, and which boxes contraction decided entirely."""
+        t = self.table
+        local = np.full(w.n_boxes, -1, dtype=np.int64)
+        local[boxes] = np.arange(len(boxes))
+        pairs = np.flatnonzero((local.take(w.owner) >= 0) & np.any(new_mask != 0, axis=0))
+        owner, piece = local.take(w.owner[pairs]), w.piece[pairs]
+        mask = np.take(new_mask, pairs, axis=1)
+        first = np.zeros(len(pairs), dtype=np.int64) + 1
+        if design_cls is not None:  # a new box's design-only constraints, undecided: an item of its own
+            d = np.flatnonzero((design_cls == 0) & (local[fresh] >= 0))
+            owner = np.concatenate([local[fresh[d]], owner])
+            piece = np.concatenate([np.full(len(d), self.workspace_piece), piece])
+            mask = np.concatenate([np.take(design_und, d, axis=1), mask], axis=1)
+            first = np.concatenate([np.zeros(len(d), np.int64), first])
+        order = np.argsort(2 * owner + first, kind="stable")
+        owner, piece, mask = owner[order], piece[order], np.ascontiguousarray(np.take(mask, order, axis=1))
+        words = self.problem.words
+        tests = np.any(mask[words:] != 0, axis=0)
+        inside = t.inside.take(piece) | (first[order] == 0)
+        has_items = np.zeros(len(boxes), dtype=bool)
+        has_items[owner] = True
+        blo, bhi = np.take(w.lo, boxes, axis=1), np.take(w.hi, boxes, axis=1)
+        out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests)
+        self.stats.contracted += int(has_items.sum())
+        self.stats.contraction_items += len(owner)
+        node = w.node[boxes]
+        flo, fhi, fbox = out.feasible
+        self.paving.add("feasible", flo, fhi, node[fbox])
+        xlo, xhi, xbox, qlo, qhi = out.infeasible
+        self.paving.add("infeasible", xlo, xhi, node[xbox], (qlo, qhi))
+        self.stats.decided_by_contraction += float(np.sum(box_volumes(flo, fhi)) + np.sum(box_volumes(xlo, xhi)))
+        lo, hi = w.lo.copy(), w.hi.copy()
+        rlo = np.where(has_items, out.lo, blo)
+        rhi = np.where(has_items, out.hi, bhi)
+        lo[:, boxes], hi[:, boxes] = rlo, rhi
+        decided = np.zeros(w.n_boxes, dtype=bool)
+        decided[boxes] = np.any(rlo > rhi, axis=0)
+        return lo, hi, decided
 
     def _witness(self, w: Work, cls: np.ndarray, inside: np.ndarray, splittable: np.ndarray) -> None:
         """Record, for each box a pair proves infeasible this round, its first violating pose box."""
@@ -494,14 +574,25 @@ class Solver:
         m = len(keep)
         self.stats.design_bisections += m
         cols = np.arange(m)
-        lo, hi, _ = self.problem.bisector.halves(np.take(w.lo, keep, axis=1), np.take(w.hi, keep, axis=1))
+        cells, halves = {}, None
+        b = self.problem.bisector
+        if w.node is None:
+            lo, hi, _ = b.halves(np.take(w.lo, keep, axis=1), np.take(w.hi, keep, axis=1))
+        else:  # regions of cells: the cell is cut (where the cut splits the region), the region with it
+            rlo, rhi = np.take(w.lo, keep, axis=1), np.take(w.hi, keep, axis=1)
+            clo, chi, node = b.descend(np.take(w.clo, keep, axis=1), np.take(w.chi, keep, axis=1), w.node[keep],
+                                       rlo, rhi)
+            clo, chi, lo, hi, halves = b.split_region(clo, chi, rlo, rhi)
+            node = np.repeat(node * np.uint64(2), 2) + np.tile(np.array([0, 1], dtype=np.uint64), m)
+            cells = dict(clo=clo, chi=chi, node=node)
         if not self.features.inherit:  # as in the paper: each half starts again from the whole pose set
-            return self._fresh_work(lo, hi)
+            return self._fresh_work(lo, hi) if halves is None else self._fresh_work(lo[:, halves], hi[:, halves])
         new_index = np.full(w.n_boxes, -1, dtype=np.int64)
         new_index[keep] = cols
         kept = w.pair_counts().take(keep)
         owner, piece, mask = self.book.inherit(w.owner, w.piece, w.mask, new_index, 2, 2 * int(kept.sum()))
-        return Work(lo, hi, np.ones(2 * m, dtype=bool), owner, piece, mask, np.repeat(kept, 2))
+        out = Work(lo, hi, np.ones(2 * m, dtype=bool), owner, piece, mask, np.repeat(kept, 2), **cells)
+        return out if halves is None or halves.all() else out.boxes(np.flatnonzero(halves), self.book)
 
     # -- driving ------------------------------------------------------------------------------------
     def run(self, *, stop=None, on_round=None) -> bool:

@@ -4,6 +4,8 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
+import numpy as np
+
 import pytest
 from hypothesis import HealthCheck, settings
 
@@ -50,3 +52,27 @@ def wrist_arch():
 @pytest.fixture(scope="session")
 def wrist(wrist_arch, compile_strict):
     return compile_strict(wrist_arch)
+
+
+def exact_g(arch):
+    """values(point) -> g_k at (design, pose) for every constraint, at 40 digits with mpmath from the
+    architecture's sympy expressions (NaN where undefined): a reference that is not the code under test."""
+    import mpmath
+    import sympy as sp
+
+    symbols = arch.design_symbols + arch.pose_symbols
+    fs = [sp.lambdify(symbols, c.g, modules="mpmath") for c in arch.constraints]
+
+    def values(point):
+        out = []
+        with mpmath.workdps(40):
+            args = [mpmath.mpf(float(x)) for x in point]
+            for f in fs:
+                try:
+                    v = f(*args)
+                except (ValueError, ZeroDivisionError):
+                    out.append(np.nan)
+                    continue
+                out.append(np.nan if isinstance(v, mpmath.mpc) and v.imag != 0 else float(mpmath.re(v)))
+        return np.array(out)
+    return values

@@ -70,7 +70,8 @@ def wrist_forms(wrist_arch, compile_strict):
     from generator.render import generate
     from conftest import STRICT_CFLAGS
 
-    return {f: build(generate(wrist_arch, f), extra_cflags=STRICT_CFLAGS)
+    # the constraints' forms only: the accuracy code is the same for every form (tests/test_accuracy.py)
+    return {f: build(generate(wrist_arch, f, with_accuracy=False), extra_cflags=STRICT_CFLAGS)
             for f in ("natural", "rationalized", "centered", "monotone", "best", "rationalized+best")}
 
 

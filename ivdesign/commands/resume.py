@@ -16,9 +16,9 @@ from ..errors import UsageError
 from .common import positive
 
 DEFAULTS = {"poses": "box", "eps_scale": 1.0, "varpi": None, "require": None, "accuracy_test": "certified",
-            "delta_x": None, "delta_rho": None, "form": "natural"}
+            "delta_x": None, "delta_rho": None, "form": "natural", "contract": "none"}
 NOT_GIVEN = {"varpi": "the pose set's default", "require": "every constraint", "delta_x": "the file's bounds",
-             "delta_rho": "the file's bound", "form": "natural"}
+             "delta_rho": "the file's bound", "form": "natural", "contract": "none"}
 
 
 def _parse_delta_x(text: str | None) -> dict | None:
@@ -44,7 +44,8 @@ def given_problem(args: argparse.Namespace) -> dict:
     """The problem options as given on the command line (None where left out), numbers parsed."""
     return {"poses": args.poses, "eps_scale": args.eps_scale, "varpi": args.varpi, "require": args.require,
             "accuracy_test": args.accuracy_test, "delta_x": _parse_delta_x(args.delta_x),
-            "delta_rho": _parse_delta_rho(args.delta_rho), "form": args.form}
+            "delta_rho": _parse_delta_rho(args.delta_rho), "form": args.form,
+            "contract": getattr(args, "contract", None)}
 
 
 def _recorded(meta: dict) -> dict:
@@ -54,7 +55,8 @@ def _recorded(meta: dict) -> dict:
     return {"poses": poses, "eps_scale": meta["eps_scale"],
             "varpi": None if poses == "points" else meta["poses"]["varpi_fraction"],
             "require": meta.get("require"), "accuracy_test": meta.get("accuracy_test"),
-            "delta_x": meta.get("delta_x"), "delta_rho": meta.get("delta_rho"), "form": meta.get("form", "natural")}
+            "delta_x": meta.get("delta_x"), "delta_rho": meta.get("delta_rho"), "form": meta.get("form", "natural"),
+            "contract": meta.get("contract", "none")}
 
 
 def _numbers(value) -> list[float]:
@@ -67,6 +69,14 @@ def _same(key: str, given, recorded) -> bool:
     if key == "delta_x":
         return recorded is not None and set(given) == set(recorded) and all(
             float(given[k]) == float(recorded[k]) for k in given)
+    if key == "contract":
+        from kernel.contraction import parse
+        from kernel.errors import SolveError
+
+        try:
+            return parse(given) == parse(recorded)
+        except SolveError:
+            return False
     if key == "require":
         return recorded is not None and [p.strip() for p in given.split(",")] == [
             p.strip() for p in recorded.split(",")]

@@ -65,6 +65,10 @@ def add_parser(subparsers) -> None:
                    help="pose error bounds per error coordinate (mm, rad), overriding the file's")
     p.add_argument("--delta-rho", metavar="V", default=None,
                    help="actuator sensor error bound (one number, or V1,V2,... per actuator)")
+    p.add_argument("--contract", metavar="C", default=None,
+                   help="contract the boxes to bisect before cutting them: none, or some of outer (prove parts "
+                        "infeasible), inner (prove parts feasible) and witness (also at each pose piece's centre) "
+                        "joined by '+' (default: none)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="stop after S seconds, saving the pending work")
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",
@@ -76,7 +80,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--resume", metavar="FILE", default=None,
                    help="continue from a checkpoint: repeat the interrupted command with --resume FILE added "
                         "(--poses, --eps-scale, --varpi, --require, --accuracy-test, --delta-x, --delta-rho, "
-                        "--form and --refine may be left out, or given as they were)")
+                        "--form, --contract and --refine may be left out, or given as they were)")
     p.add_argument("--refine", metavar="PREVIOUS", default=None,
                    help="solve again only the neglected boxes of a previous results file, with epsilon "
                         "multiplied by --eps-scale")
@@ -87,7 +91,9 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from kernel.progress import Progress
     from kernel.files import write_results
+    from kernel.contraction import parse as parse_contract
     from kernel.session import Options
+    from kernel.solver import Features
     from kernel.vpb import solve_valid
 
     start = time.perf_counter()
@@ -123,7 +129,8 @@ def run(args: argparse.Namespace) -> int:
                       delta_x=problem["delta_x"], delta_rho=problem["delta_rho"],
                       max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
                       resume=Path(args.resume) if args.resume else None, refine=refine,
-                      source={"file": str(Path(path).resolve()), "name": name})
+                      source={"file": str(Path(path).resolve()), "name": name},
+                      features=Features(contract=parse_contract(problem["contract"])))
     with Progress(enabled=not args.quiet) as bar:
         outcome = solve_valid(module, options, args.vpb, progress=bar.update)
     written = write_results(outcome, out)

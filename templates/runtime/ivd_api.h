@@ -51,6 +51,10 @@
  * The solver's bookkeeping between evaluations (templates/runtime/bookkeeping.c): pairs sorted by owner,
  * masks of `words` rows.
  *
+ * ivd_contract narrows design boxes by forward-backward propagation on a constraint tape
+ * (templates/runtime/contract.c, generator/tape.py); ivd_contract_tape is the module's own (the
+ * constraints in the module's form, generated in <name>_contract.c).
+ *
  * ivd_tape runs a program given as data (templates/runtime/tape.c, generator/tape.py) on n boxes of its
  * n_in inputs (xlo, xhi: n_in rows of n): glo, ghi, dom (n_out rows of n) receive each output's enclosure
  * and domain flags, as ivd_eval's for the same program.
@@ -110,6 +114,24 @@ IVD_EXPORT void ivd_tape(size_t n_ops, const int32_t *ops, size_t n_slots, size_
               const double *khi, size_t nk, size_t n_flags, size_t n_out, const int32_t *out_slot,
               const int32_t *flag_start, const int32_t *flag_index, size_t n, const double *xlo,
               const double *xhi, double *glo, double *ghi, unsigned *dom);
+/* A constraints tape with owners, for contraction (generator/tape.py ContractTape): each module's own in
+ * <name>_contract.c (ivd_contract_tape), or one made by Python (tests). */
+typedef struct {
+    size_t n_ops, words, n_slots, n_in, nk, n_flags, nc, ng, n_design;
+    const int32_t *ops;          /* n_ops x 5: code, target, a, b, flag (tape.c) */
+    const uint64_t *owners;      /* n_ops x words: the owners each operation is computed for */
+    const double *klo, *khi;     /* constants, in slots n_in .. n_in + nk - 1 */
+    const int32_t *root;         /* nc + ng: the slot each owner's relation bears on */
+    const double *guard_lo, *guard_hi; /* ng: where a guard's argument leaves its function's domain */
+    const int32_t *guard_flag;   /* ng: the domain flag of the guard's operation */
+    const int32_t *cflag_start, *cflag_index;   /* constraint j's domain flags (CSR) */
+    const int32_t *cguard_start, *cguard_index; /* constraint j's guards (CSR) */
+} ivd_ctape;
+IVD_EXPORT const ivd_ctape *ivd_contract_tape(void);
+IVD_EXPORT void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
+                             const double *phi, const double *qlo, const double *qhi, const uint64_t *mask,
+                             size_t cwords, const uint8_t *outer, const uint8_t *no_inner, int passes,
+                             double enough, double *olo, double *ohi, double *ilo, double *ihi);
 /* cdef end */
 
 #endif /* IVD_API_H */

@@ -1,0 +1,289 @@
+/* contract.c: contraction of design boxes by forward-backward propagation (HC4Revise) on a constraint
+ * tape, the same for every architecture.
+ *
+ * generator/tape.py writes the constraints' program as a tape whose operations carry their owners: the
+ * constraints, and the domain guards (the argument of each square root, logarithm, division, ... that may
+ * leave its domain). For one design box P and one pose box Q (a pose piece):
+ *
+ *  - outer: P is narrowed to (a box containing) the designs p for which some pose q of Q satisfies every
+ *    constraint of the mask, g_k(p, q) <= 0 and defined. The designs removed violate a constraint at every
+ *    pose of Q: they are infeasible, and Q (a pose box inside the workspace) is the witness.
+ *  - inner: for each constraint k of the mask, N_k is (a box containing) the designs p for which some pose q
+ *    of Q makes g_k(p, q) >= 0 or undefined: the defined part by propagation from g_k >= 0, the undefined
+ *    part by one propagation per guard of k, from its argument outside the function's domain. The designs
+ *    of P outside the hull of the N_k satisfy every constraint of the mask at every pose of Q.
+ *
+ * Propagation: a forward pass over the operations of the mask's constraints keeps every node's enclosure;
+ * a backward pass over a root's operations in reverse order narrows each operation's arguments with the
+ * backward operators of ivcontract.h (a shared node is narrowed by each of its users before its own
+ * arguments are). Every narrowing intersects with an outward-rounded enclosure, so no point of a relation
+ * is ever removed: soundness reduces to that of the forward arithmetic and of the backward operators
+ * (tests/test_backward.py, tests/test_contract.py). NaN bounds mean no information (nothing is removed).
+ */
+#include <stdlib.h>
+
+#include "ivcontract.h"
+#include "ivd_api.h"
+#include "ivfixed.h"
+#include "ivtape.h"
+
+typedef ivd_ctape ct_tape;
+
+static inline int ct_has(const uint64_t *a, const uint64_t *b, size_t words)
+{
+    for (size_t w = 0; w < words; w++)
+        if (a[w] & b[w]) return 1;
+    return 0;
+}
+
+/* Forward: every operation of the owners `active` (words), from the inputs and constants in S. */
+static void ct_forward(const ct_tape *t, const uint64_t *active, iv *S, unsigned *F)
+{
+    for (size_t f = 0; f < t->n_flags; f++) F[f] = 0u;
+    for (size_t o = 0; o < t->n_ops; o++) {
+        if (!ct_has(t->owners + o * t->words, active, t->words)) continue;
+        tape_op(t->ops + o * T_FIELDS, S, F);
+    }
+}
+
+/* Backward over the operations of the owners `active`, in reverse order (keep = 0: the relations hold
+ * where every function is defined). W holds the forward values, each root already narrowed; 0 when the
+ * relations were proved to have no solution in the box. An operation whose flag says it is undefined on
+ * the whole box has no solution there. */
+static int ct_backward(const ct_tape *t, const uint64_t *active, iv *W, const unsigned *F)
+{
+    for (size_t o = t->n_ops; o-- > 0;) {
+        if (!ct_has(t->owners + o * t->words, active, t->words)) continue;
+        const int32_t *op = t->ops + o * T_FIELDS;
+        const int s = op[1], a = op[2], b = op[3];
+        if (op[4] >= 0 && (F[op[4]] & IV_UNDEFINED)) return 0;
+        int ok = 1;
+        switch (op[0]) {
+        case T_ADD: ok = ivb_add(W[s], &W[a], &W[b]); break;
+        case T_SUB: ok = ivb_sub(W[s], &W[a], &W[b]); break;
+        case T_NEG: ok = ivb_neg(W[s], &W[a]); break;
+        case T_MUL: ok = ivb_mul(W[s], &W[a], &W[b]); break;
+        case T_DIV: ok = ivb_div(W[s], &W[a], &W[b], 0); break;
+        case T_INV: ok = ivb_inv(W[s], &W[a], 0); break;
+        case T_SQR: ok = ivb_sqr(W[s], &W[a]); break;
+        case T_POWI: ok = ivb_powi(W[s], &W[a], b); break;
+        case T_POWR: ok = ivb_powr(W[s], &W[a], W[b], 0); break;
+        case T_SQRT: ok = ivb_sqrt(W[s], &W[a], 0); break;
+        case T_EXP: ok = ivb_exp(W[s], &W[a]); break;
+        case T_LOG: ok = ivb_log(W[s], &W[a], 0); break;
+        case T_SIN: ok = ivb_sin(W[s], &W[a]); break;
+        case T_COS: ok = ivb_cos(W[s], &W[a]); break;
+        case T_SINCOS: ok = ivb_sincos(W[s], W[b], &W[a]); break;
+        case T_TAN: ok = ivb_tan(W[s], &W[a], 0); break;
+        case T_ASIN: ok = ivb_asin(W[s], &W[a], 0); break;
+        case T_ACOS: ok = ivb_acos(W[s], &W[a], 0); break;
+        case T_ATAN: ok = ivb_atan(W[s], &W[a]); break;
+        case T_ABS: ok = ivb_abs(W[s], &W[a]); break;
+        case T_MIN: ok = ivb_min(W[s], &W[a], &W[b]); break;
+        case T_MAX: ok = ivb_max(W[s], &W[a], &W[b]); break;
+        case T_ATAN2: ok = ivb_atan2(W[s], &W[a], &W[b], 0); break;
+        default: break;
+        }
+        if (!ok) return 0;
+    }
+    return 1;
+}
+
+/* W := S on the slots the operations of `active` read or write (the other slots are not read). */
+static void ct_restore(const ct_tape *t, const uint64_t *active, const iv *S, iv *W)
+{
+    for (size_t k = 0; k < t->n_in; k++) W[k] = S[k];
+    for (size_t o = 0; o < t->n_ops; o++) {
+        if (!ct_has(t->owners + o * t->words, active, t->words)) continue;
+        const int32_t *op = t->ops + o * T_FIELDS;
+        W[op[1]] = S[op[1]];
+        W[op[2]] = S[op[2]];
+        if (op[0] == T_SINCOS || (op[3] >= 0 && op[0] != T_POWI)) W[op[3]] = S[op[3]];
+    }
+    for (size_t k = 0; k < t->nk; k++) W[t->n_in + k] = S[t->n_in + k];
+}
+
+/* The owners of mask (constraint bits) and of their guards, as owner words. */
+static void ct_owners_of(const ct_tape *t, const uint64_t *mask, size_t cwords, uint64_t *active)
+{
+    for (size_t w = 0; w < t->words; w++) active[w] = 0;
+    for (size_t j = 0; j < t->nc; j++) {
+        if (!((mask[j / 64] >> (j % 64)) & 1u)) continue;
+        active[j / 64] |= (uint64_t)1 << (j % 64);
+        for (int32_t g = t->cguard_start[j]; g < t->cguard_start[j + 1]; g++) {
+            const size_t owner = t->nc + (size_t)t->cguard_index[g];
+            active[owner / 64] |= (uint64_t)1 << (owner % 64);
+        }
+    }
+    (void)cwords;
+}
+
+static inline void ct_single(const ct_tape *t, size_t owner, uint64_t *one)
+{
+    for (size_t w = 0; w < t->words; w++) one[w] = 0;
+    one[owner / 64] = (uint64_t)1 << (owner % 64);
+}
+
+/* The largest shrinking of a side of the design box, relative to its width before (0: none). */
+static double ct_shrink(const iv *before, const iv *after, size_t nd)
+{
+    double most = 0.0;
+    for (size_t k = 0; k < nd; k++) {
+        const double w = before[k].hi - before[k].lo;
+        if (w > 0.0) {
+            const double r = 1.0 - (after[k].hi - after[k].lo) / w;
+            if (r > most) most = r;
+        }
+    }
+    return most;
+}
+
+/* Outer contraction of P (nd intervals, in/out) with the constraints of mask over P x Q (S: slots, W:
+ * scratch). `passes` forward-backward rounds at most, while a round shrinks a side of P by more than
+ * `enough` of its width. Returns 0 when P is proved to hold no solution. */
+static int ct_outer(const ct_tape *t, const uint64_t *mask, size_t cwords, const uint64_t *active, iv *P,
+                    size_t nd, iv *S, iv *W, unsigned *F, int passes, double enough)
+{
+    for (int pass = 0; pass < passes; pass++) {
+        for (size_t k = 0; k < nd; k++) S[k] = P[k];
+        ct_forward(t, active, S, F);
+        ct_restore(t, active, S, W);
+        for (size_t j = 0; j < t->nc; j++) {
+            if (!((mask[j / 64] >> (j % 64)) & 1u)) continue;
+            if (!ivb_meet(&W[t->root[j]], iv_make(-INFINITY, 0.0))) return 0;
+        }
+        uint64_t cons[IVD_MAX1(t->words)];
+        for (size_t w = 0; w < t->words; w++) cons[w] = 0;
+        for (size_t j = 0; j < t->nc; j++)
+            if ((mask[j / 64] >> (j % 64)) & 1u) cons[j / 64] |= (uint64_t)1 << (j % 64);
+        if (!ct_backward(t, cons, W, F)) return 0;
+        iv before[IVD_MAX1(nd)];
+        for (size_t k = 0; k < nd; k++) {
+            before[k] = P[k];
+            if (!ivb_meet(&P[k], W[k])) return 0;
+        }
+        if (ct_shrink(before, P, nd) <= enough) break;
+    }
+    (void)cwords;
+    return 1;
+}
+
+/* The hull of the inner regions N_k of the constraints of mask over P x Q (see the file's comment), in
+ * *H (nd intervals): H is empty (lo > hi) when every constraint of mask holds at every point of P x Q. */
+static void ct_inner(const ct_tape *t, const uint64_t *mask, const uint64_t *active, const iv *P, size_t nd,
+                     iv *S, iv *W, unsigned *F, iv *H)
+{
+    uint64_t one[IVD_MAX1(t->words)];
+    for (size_t k = 0; k < nd; k++) { H[k] = ivb_empty(); S[k] = P[k]; }
+    ct_forward(t, active, S, F);
+    for (size_t j = 0; j < t->nc; j++) {
+        if (!((mask[j / 64] >> (j % 64)) & 1u)) continue;
+        unsigned dom = 0u;
+        for (int32_t f = t->cflag_start[j]; f < t->cflag_start[j + 1]; f++) dom |= F[t->cflag_index[f]];
+        if (dom & IV_UNDEFINED) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; return; }
+        /* the defined part: g_j >= 0 */
+        ct_single(t, j, one);
+        ct_restore(t, one, S, W);
+        if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, one, W, F))
+            for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
+        if (dom == 0u) continue;
+        /* where it may be undefined: one guard's argument outside its function's domain */
+        for (int32_t gi = t->cguard_start[j]; gi < t->cguard_start[j + 1]; gi++) {
+            const int32_t g = t->cguard_index[gi];
+            if (!F[t->guard_flag[g]]) continue;  /* defined on the whole box */
+            ct_single(t, t->nc + (size_t)g, one);
+            ct_restore(t, one, S, W);
+            if (ivb_meet(&W[t->root[t->nc + g]], iv_make(t->guard_lo[g], t->guard_hi[g])) && ct_backward(t, one, W, F))
+                for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
+        }
+    }
+}
+
+/* n items (design box, pose box) sorted by box (owner): per box, first the outer contraction with each of
+ * its items in turn (allowed where outer[i]: a piece inside the workspace), then the hull of the inner
+ * regions of its items over the contracted box (no_inner[i] 1: the item has an undecided test the tape
+ * does not hold, its region is the whole box; 2: an item for the outer contraction only).
+ *   olo, ohi (nd x n): the box after item i's outer contraction (+inf, -inf when proved empty, and after)
+ *   ilo, ihi (nd x m): per box, the hull of the inner regions (+inf, -inf: every item proved satisfied)
+ * Design boxes plo, phi (nd x m, column per box), pose boxes qlo, qhi (nq x n), masks (cwords x n). */
+static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd, size_t n, const int64_t *owner,
+                                                     size_t m, const double *plo, const double *phi,
+                                                     const double *qlo, const double *qhi, const uint64_t *mask,
+                                                     size_t cwords, const uint8_t *outer, const uint8_t *no_inner,
+                                                     int passes, double enough, double *olo, double *ohi,
+                                                     double *ilo, double *ihi)
+{
+    const size_t nq = t->n_in - nd;
+    iv *S = malloc(IVD_MAX1(t->n_slots) * sizeof *S), *W = malloc(IVD_MAX1(t->n_slots) * sizeof *W);
+    unsigned *F = malloc(IVD_MAX1(t->n_flags) * sizeof *F);
+    if (!S || !W || !F) {  /* out of memory: nothing contracted, nothing proved */
+        for (size_t i = 0; i < n; i++)
+            for (size_t k = 0; k < nd; k++) {
+                olo[k * n + i] = plo[k * m + (size_t)owner[i]];
+                ohi[k * n + i] = phi[k * m + (size_t)owner[i]];
+            }
+        for (size_t o = 0; o < m; o++)
+            for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
+        free(S); free(W); free(F);
+        return;
+    }
+    for (size_t k = 0; k < t->nk; k++) S[t->n_in + k] = iv_make(t->klo[k], t->khi[k]);
+    uint64_t item_mask[IVD_MAX1(cwords)], active[IVD_MAX1(t->words)];
+    iv P[IVD_MAX1(nd)], H[IVD_MAX1(nd)], Hi[IVD_MAX1(nd)];
+    for (size_t o = 0; o < m; o++)  /* a box without items: nothing proved */
+        for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
+    size_t a = 0;
+    while (a < n) {
+        const size_t o = (size_t)owner[a];
+        size_t b = a;
+        while (b < n && (size_t)owner[b] == o) b++;
+        for (size_t k = 0; k < nd; k++) P[k] = iv_make(plo[k * m + o], phi[k * m + o]);
+        int alive = 1;
+        for (size_t i = a; i < b; i++) {
+            if (alive && outer[i]) {
+                for (size_t w = 0; w < cwords; w++) item_mask[w] = mask[w * n + i];
+                ct_owners_of(t, item_mask, cwords, active);
+                for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
+                alive = ct_outer(t, item_mask, cwords, active, P, nd, S, W, F, passes, enough);
+            }
+            for (size_t k = 0; k < nd; k++) {
+                olo[k * n + i] = alive ? P[k].lo : INFINITY;
+                ohi[k * n + i] = alive ? P[k].hi : -INFINITY;
+            }
+        }
+        for (size_t k = 0; k < nd; k++) H[k] = ivb_empty();
+        for (size_t i = a; alive && i < b; i++) {
+            if (no_inner[i] == 2) continue;  /* an item for the outer contraction only */
+            if (no_inner[i]) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; break; }
+            for (size_t w = 0; w < cwords; w++) item_mask[w] = mask[w * n + i];
+            ct_owners_of(t, item_mask, cwords, active);
+            for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
+            ct_inner(t, item_mask, active, P, nd, S, W, F, Hi);
+            int whole = 1;
+            for (size_t k = 0; k < nd; k++) {
+                H[k] = ivb_hull(H[k], Hi[k]);
+                whole &= H[k].lo <= P[k].lo && H[k].hi >= P[k].hi;
+            }
+            if (whole) break;  /* the region is the whole box already */
+        }
+        for (size_t k = 0; k < nd; k++) {
+            ilo[k * m + o] = alive ? H[k].lo : INFINITY;
+            ihi[k * m + o] = alive ? H[k].hi : -INFINITY;
+        }
+        a = b;
+    }
+    free(S);
+    free(W);
+    free(F);
+}
+
+void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
+                  const double *phi, const double *qlo, const double *qhi, const uint64_t *mask, size_t cwords,
+                  const uint8_t *outer, const uint8_t *no_inner, int passes, double enough, double *olo,
+                  double *ohi, double *ilo, double *ihi)
+{
+    const iv_fpstate saved = iv_enter(FE_UPWARD);
+    contract_batch(t, t->n_design, n, owner, m, plo, phi, qlo, qhi, mask, cwords, outer, no_inner, passes, enough,
+                   olo, ohi, ilo, ihi);
+    iv_leave(saved);
+}

@@ -1,0 +1,146 @@
+"""Contraction (templates/runtime/contract.c) removes no design it should keep.
+
+On random design and pose boxes of small architectures that use every kind of operation, and of the
+bundled mechanisms near their boundaries: every design the outer contraction removes violates a
+constraint (or is undefined) at every sampled pose of the piece, and every design it keeps outside the
+inner hull satisfies every constraint at every sampled pose, corners included; the values are computed
+with mpmath at 40 digits from the architecture's sympy expressions, not with the code under test.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from conftest import exact_g
+from generator import Architecture, load_architecture
+from generator.forms import selection
+from generator.schedule import contract_tape
+
+a, b = sp.symbols("a b", real=True)
+q = sp.Symbol("q", real=True)
+
+TOYS = {
+    "arith": {"c1": a * b + q - 1, "c2": a**2 - b * q <= 2, "c3": (a - b) ** 3 + q / (1 + b**2) <= 0.5},
+    "roots": {"c1": sp.sqrt(a + 2) - b * q - 1, "c2": sp.log(b + 3) + a * q <= 1, "c3": (a + 3) ** sp.Rational(1, 3) - 2 * b},
+    "trig": {"c1": sp.sin(a + q) - b, "c2": sp.cos(a * b) + q <= 0.5, "c3": sp.atan(a - q) + sp.tan(b / 3) <= 0.2},
+    "domains": {"c1": sp.sqrt(1 - a**2 - q**2) - b, "c2": sp.asin(b / 2) + a <= q, "c3": 1 / (a + b) - 3 * q},
+    "minmax": {"c1": sp.Max(a, b) - q - 0.5, "c2": sp.Min(a * q, b) + sp.Abs(a - b) <= 1},
+}
+
+
+def _toy(name: str) -> Architecture:
+    return Architecture(name=f"toy_{name}", design={a: (-2, 2), b: (-1.5, 1.5)}, epsilon={a: 0.1, b: 0.1},
+                        pose={q: (-1, 1)}, constraints=TOYS[name])
+
+
+def _points(lo, hi, rng, count: int) -> np.ndarray:
+    """Corners and random points of a box."""
+    d = len(lo)
+    corners = np.array([[lo[k] if (c >> k) & 1 else hi[k] for k in range(d)] for c in range(2 ** d)])
+    return np.unique(np.vstack([corners, lo + rng.uniform(size=(count, d)) * (hi - lo)]), axis=0)
+
+
+def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40):
+    """One box and one pose box: contract with every constraint in the mask, then check by sampling."""
+    nd, nc = len(arch.design), len(arch.constraints)
+    mask = np.array([[sum(1 << k for k in range(nc))]], dtype=np.uint64)
+    olo, ohi, ilo, ihi = module.contract(lo[:, None], hi[:, None], np.zeros(1, np.int64), qlo[:, None],
+                                         qhi[:, None], mask, np.ones(1, bool), np.zeros(1, bool))
+    O = (olo[:, 0], ohi[:, 0])
+    H = (ilo[:, 0], ihi[:, 0])
+    exact = exact_g(arch)
+    poses = _points(qlo, qhi, rng, 12)
+    strict = np.array([c.strict for c in arch.constraints])
+    removed = kept_feasible = 0
+    for p in _points(lo, hi, rng, samples):
+        inside_o = np.all(O[0] <= p) and np.all(p <= O[1])
+        inside_h = np.all(H[0] <= p) and np.all(p <= H[1])
+        gs = np.array([exact(np.concatenate([p, pose])) for pose in poses])       # (poses, constraints)
+        holds = np.where(strict, gs < 0, gs <= 0) & ~np.isnan(gs)
+        if not inside_o:   # removed as infeasible: at every pose some constraint fails
+            removed += 1
+            assert np.all(~np.all(holds, axis=1)), f"design {p} removed but feasible at a pose"
+        elif not inside_h:  # kept outside the inner hull: proved feasible at every pose
+            kept_feasible += 1
+            assert np.all(holds), f"design {p} proved feasible but a constraint fails: {gs}"
+    return removed, kept_feasible
+
+
+@pytest.mark.parametrize("name", sorted(TOYS))
+def test_contraction_removes_no_design_it_should_keep(name, compile_strict):
+    arch = _toy(name)
+    module = compile_strict(arch)
+    rng = np.random.default_rng(hash(name) % 2**32)
+    lo0 = np.array([p.lo for p in arch.design])
+    hi0 = np.array([p.hi for p in arch.design])
+    totals = np.zeros(2, dtype=int)
+    for _ in range(25):
+        w = (hi0 - lo0) * rng.choice([1.0, 0.4, 0.1])
+        lo = lo0 + rng.uniform(size=2) * (hi0 - lo0 - w)
+        ql = rng.uniform(-1, 1)
+        qw = rng.choice([0.0, 0.0, 0.05, 0.5]) * (1 - ql)
+        totals += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql + qw]), rng)
+    assert totals.sum() > 0, "the contraction decided nothing: the test would not see an unsound operator"
+
+
+def test_a_simple_boundary_is_contracted_exactly(compile_strict):
+    """a + b <= 1 with b = 0 fixed by a narrow range: the box a in [0, 2] splits at a = 1."""
+    arch = Architecture(name="toy_split", design={a: (0, 2), b: (0, 1)}, epsilon={a: 0.1, b: 0.1}, pose={q: (0, 1)},
+                        constraints={"c": a + b * q <= 1})
+    module = compile_strict(arch)
+    olo, ohi, ilo, ihi = module.contract(np.array([[0.0], [0.0]]), np.array([[2.0], [0.0]]),
+                                         np.zeros(1, np.int64), np.array([[0.0]]), np.array([[1.0]]),
+                                         np.ones((1, 1), np.uint64), np.ones(1, bool), np.zeros(1, bool))
+    assert olo[0, 0] == 0.0 and 1.0 <= ohi[0, 0] < 1.0 + 1e-12   # a > 1 violates at every pose
+    assert ilo[0, 0] <= 1.0 and ilo[0, 0] > 1.0 - 1e-12          # a < 1 holds at every pose
+    assert ihi[0, 0] == ohi[0, 0]
+
+
+@pytest.mark.parametrize("name", ["active_wrist", "planar_3rpr", "gough_stewart"])
+def test_contraction_of_the_bundled_mechanisms_near_their_boundary(name, compile_strict):
+    arch = load_architecture(name)
+    module = compile_strict(arch)
+    rng = np.random.default_rng(11)
+    lo0 = np.array([p.lo for p in arch.design])
+    hi0 = np.array([p.hi for p in arch.design])
+    eps = np.array([p.epsilon for p in arch.design])
+    nd = len(lo0)
+    checkpoints = [np.array([(lo + hi) / 2 for lo, hi in zip(c.lo, c.hi)]) for c in arch.checkpoints]
+    totals, tried = np.zeros(2, dtype=int), 0
+    for _ in range(3000):
+        if tried == 12:
+            break
+        w = eps * rng.choice([1.0, 2.0, 4.0])
+        lo = lo0 + rng.uniform(size=nd) * (hi0 - lo0 - w)
+        pose = checkpoints[rng.integers(len(checkpoints))]
+        ev = module.evaluate(lo, lo + w, pose, pose)
+        if ev.pair[0] != 0:
+            continue  # decided already: contraction is for the undecided boxes
+        tried += 1
+        totals += _check(arch, module, lo, lo + w, pose, pose, rng, samples=20)
+    assert tried == 12, f"only {tried} undecided boxes found"
+    assert totals.sum() > 0
+
+
+def test_the_module_carries_its_own_tape(compile_strict):
+    """The tape generated into the module (<name>_contract.c) is the one Python makes from the sympy file:
+    the same contraction, bit for bit, on random boxes of the planar 3-RPR."""
+    arch = load_architecture("planar_3rpr")
+    module = compile_strict(arch)
+    rng = np.random.default_rng(5)
+    lo0 = np.array([p.lo for p in arch.design])
+    hi0 = np.array([p.hi for p in arch.design])
+    m, n = 40, 80
+    lo = lo0[:, None] + rng.uniform(size=(len(lo0), m)) * (hi0 - lo0)[:, None] * 0.9
+    hi = lo + (hi0 - lo0)[:, None] * 0.05
+    owner = np.sort(rng.integers(0, m, n))
+    cp = np.array([[(l + h) / 2 for l, h in zip(c.lo, c.hi)] for c in arch.checkpoints])
+    q = cp[rng.integers(0, len(cp), n)].T
+    mask = np.full((1, n), (1 << len(arch.constraints)) - 1, dtype=np.uint64)
+    args = (lo, hi, owner, q, q, mask, np.ones(n, bool), np.zeros(n, bool))
+    own = module.contract(*args)
+    made = module.contract(*args, tape=contract_tape(arch, selection(arch, "natural")))
+    for x, y in zip(own, made):
+        assert np.array_equal(x, y)
+    assert np.any(np.isfinite(own[0]) & (own[1] - own[0] < hi[:, owner] - lo[:, owner])), "nothing contracted"

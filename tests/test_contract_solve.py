@@ -1,0 +1,110 @@
+"""Solving with contraction (kernel/contraction.py): the paving still accounts for the allowed box, what
+it proves is true at 40 digits (feasible designs satisfy every constraint at every check point,
+infeasible ones violate one at their recorded witness pose), it never disagrees with the uncontracted
+solve, and interrupted, resumed and parallel runs give the same boxes."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import exact_g
+from generator import load_architecture
+from generator.pipeline import obtain_module
+from kernel.contraction import parse
+from kernel.errors import SolveError
+from kernel.session import Options, solve
+from kernel.solver import Features
+
+CONTRACT = ("outer", "inner", "witness")
+
+
+@pytest.fixture(scope="module")
+def planar():
+    return load_architecture("planar_3rpr"), obtain_module("planar_3rpr").module
+
+
+def _run(module, contract=CONTRACT, **kw):
+    return solve(module, Options(poses="points", features=Features(contract=contract), **kw))
+
+
+def _rows(outcome, category):
+    lo, hi = outcome.solver.paving.boxes(category)
+    both = np.hstack([lo, hi])
+    return both[np.lexsort(both.T[::-1])]
+
+
+def _inside(points, lo, hi):
+    """(n, boxes) whether each point lies in each box."""
+    return np.all((lo[None] <= points[:, None]) & (points[:, None] <= hi[None]), axis=2)
+
+
+def test_contraction_accounts_for_the_whole_box_and_decides_more(planar):
+    arch, module = planar
+    plain = _run(module, ())
+    contracted = _run(module)
+    total = float(np.prod(np.array(contracted.meta["apb_hi"]) - contracted.meta["apb_lo"]))
+    v = contracted.meta["volumes"]
+    assert abs(sum(v[c] for c in ("feasible", "neglected", "infeasible", "pending")) - total) <= 1e-9 * total
+    assert v["neglected"] < plain.meta["volumes"]["neglected"]
+    assert contracted.meta["contract"] == "outer+inner+witness" and plain.meta["contract"] == "none"
+    assert contracted.meta["stats"]["contracted"] > 0
+
+
+def test_what_contraction_proves_holds_at_40_digits(planar):
+    arch, module = planar
+    out = _run(module)
+    exact = exact_g(arch)
+    at = (lambda design, pose: exact(np.concatenate([design, pose])))
+    strict = np.array([c.strict for c in arch.constraints])
+    points = [np.array([(lo + hi) / 2 for lo, hi in zip(c.lo, c.hi)]) for c in arch.checkpoints]
+    rng = np.random.default_rng(3)
+    lo, hi = out.solver.paving.boxes("feasible")
+    for k in rng.choice(len(lo), size=min(40, len(lo)), replace=False):
+        corner = np.where(rng.integers(0, 2, lo.shape[1]) == 1, hi[k], lo[k])
+        for design in (corner, lo[k] + rng.uniform(size=lo.shape[1]) * (hi[k] - lo[k])):
+            for pose in points:
+                g = at(design, pose)
+                assert np.all(np.where(strict, g < 0, g <= 0)), f"design {design} certified but fails at {pose}"
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
+    assert len(witnessed) > 0, "no infeasible part was proved by contraction"
+    for k in rng.choice(witnessed, size=min(60, len(witnessed)), replace=False):
+        design = xlo[k] + rng.uniform(size=xlo.shape[1]) * (xhi[k] - xlo[k])
+        pose = wlo[k] + rng.uniform(size=wlo.shape[1]) * (whi[k] - wlo[k])  # every pose of it is a witness
+        g = at(design, pose)
+        assert np.any(np.isnan(g) | np.where(strict, g >= 0, g > 0)), f"design {design} feasible at its witness"
+
+
+def test_contracted_and_plain_solves_never_disagree(planar):
+    arch, module = planar
+    a, b = _run(module), _run(module, ())
+    rng = np.random.default_rng(8)
+    lo0, hi0 = np.array(a.meta["apb_lo"]), np.array(a.meta["apb_hi"])
+    points = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
+    fa = _inside(points, *a.solver.paving.boxes("feasible")).any(axis=1)
+    ia = _inside(points, *a.solver.paving.boxes("infeasible")).any(axis=1)
+    fb = _inside(points, *b.solver.paving.boxes("feasible")).any(axis=1)
+    ib = _inside(points, *b.solver.paving.boxes("infeasible")).any(axis=1)
+    assert not np.any(fa & ib) and not np.any(ia & fb)
+    assert fa.sum() >= fb.sum() and ia.sum() >= ib.sum()
+
+
+def test_interrupted_resumed_and_parallel_runs_give_the_same_boxes(planar, tmp_path):
+    arch, module = planar
+    whole = _run(module)
+    ck = tmp_path / "ck.npz"
+    first = _run(module, max_boxes=2000, checkpoint=ck)
+    assert not first.complete
+    resumed = _run(module, resume=ck)
+    parallel = _run(module, jobs=2)
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(resumed, c), _rows(whole, c)), c
+        assert np.array_equal(_rows(parallel, c), _rows(whole, c)), c
+
+
+def test_contractor_names_are_checked():
+    assert parse("none") == () and parse("inner+outer") == ("outer", "inner")
+    for bad in ("hc4", "outer+", "witness", ""):
+        with pytest.raises(SolveError, match="--contract"):
+            parse(bad)
