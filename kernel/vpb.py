@@ -116,6 +116,9 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
     if options.resume is not None or options.refine is not None:
         raise SolveError(f"--vpb {way} runs one solve per requirement: --resume and --refine work with the "
                          "simultaneous way only")
+    if way == "intersection" and options.features.contract:
+        raise SolveError("--vpb intersection intersects pavings cell by cell, and contracted boxes are parts of "
+                         "cells: use --contract none with it, or --vpb sequential or simultaneous")
     reqs = rq.parse(options.require, module.meta, options.poses)
     start_time = time.perf_counter()
     runs, outcomes = [], []

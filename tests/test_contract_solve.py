@@ -108,3 +108,11 @@ def test_contractor_names_are_checked():
     for bad in ("hc4", "outer+", "witness", ""):
         with pytest.raises(SolveError, match="--contract"):
             parse(bad)
+
+
+def test_intersection_of_contracted_pavings_is_refused_with_a_reason(planar):
+    from kernel.vpb import solve_valid
+
+    arch, module = planar
+    with pytest.raises(SolveError, match="--vpb intersection"):
+        solve_valid(module, Options(poses="points", features=Features(contract=CONTRACT)), "intersection")

@@ -176,3 +176,27 @@ def test_resuming_a_refinement_with_its_command_repeated(tmp_path):
     _, meta = load(tmp_path / "q.npz")
     assert meta["complete"] and meta["eps_scale"] == 4 * 0.3 and meta["refined_from"]["file"] == "p.npz"
     assert same_paving(tmp_path / "q.npz", tmp_path / "whole.npz")
+
+
+def test_solve_contract_writes_cells_and_witnesses_and_checks_its_value(tmp_path):
+    bad = ivdesign("solve", "planar_3rpr", "--poses", "points", "--contract", "hc4", cwd=tmp_path)
+    assert_clean_error(bad, "--contract", "hc4")
+    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
+    ok = ivdesign("solve", "planar_3rpr", "--poses", "points", "--contract", "outer+inner", "-q", "--out", "c.npz",
+                  cwd=tmp_path)
+    assert ok.returncode == 0, ok.stderr
+    arrays, meta = load(tmp_path / "c.npz")
+    assert meta["contract"] == "outer+inner"
+    for c in ("feasible", "neglected", "infeasible"):
+        assert arrays[f"{c}_node"].shape == (len(arrays[f"{c}_lo"]),) and arrays[f"{c}_node"].min() >= 1
+    assert arrays["infeasible_witness_lo"].shape == (len(arrays["infeasible_lo"]), 3)
+    cut = ivdesign("solve", "planar_3rpr", "--poses", "points", "--contract", "outer+inner", "-q", "--out", "d.npz",
+                   "--max-boxes", "300", cwd=tmp_path)
+    assert cut.returncode == 0 and (tmp_path / "d.checkpoint.npz").is_file(), cut.stderr
+    other = ivdesign("solve", "planar_3rpr", "--contract", "none", "--resume", "d.checkpoint.npz", cwd=tmp_path)
+    assert_clean_error(other, "--contract none differs from the checkpoint's --contract outer+inner")
+    same = ivdesign("solve", "planar_3rpr", "--resume", "d.checkpoint.npz", "-q", "--out", "d.npz", cwd=tmp_path)
+    assert same.returncode == 0, same.stderr
+    resumed, _ = load(tmp_path / "d.npz")
+    for c in ("feasible", "neglected", "infeasible"):
+        assert len(resumed[f"{c}_lo"]) == len(arrays[f"{c}_lo"])
