@@ -102,6 +102,10 @@ class Contractor:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
         (n_pose, n), constraint masks (words, n), inside (n,) (the piece lies inside the workspace),
         tests (n,) (an undecided built-in test: no inner proof for the box)."""
+        if len(owner) == 0:  # nothing to contract with: nothing proved
+            nd, nq = lo.shape[0], qlo.shape[0]
+            none = (np.empty((nd, 0)), np.empty((nd, 0)), np.empty(0, np.int64))
+            return Contracted(lo.copy(), hi.copy(), none, none + (np.empty((nq, 0)), np.empty((nq, 0))))
         outer = inside & ("outer" in self.names)
         no_inner = tests | ("inner" not in self.names)
         if "witness" in self.names:  # the centre of each piece inside the workspace, before the piece

@@ -109,3 +109,64 @@ def test_point_evaluator_agrees_with_high_precision(wrist_arch, wrist):
     assert same.all()
     ok = ~np.isnan(g)
     assert np.allclose(g[ok], reference[ok], rtol=1e-9, atol=1e-6)
+
+
+# -- the solves, against a geometry written here in numpy (not the generated code) -------------------
+def _legs(design: np.ndarray, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rho (6,), reach (6,)) of the wrist from its description (section 2 of the paper): base joints at
+    angles 2 pi k / 3 -+ alpha on radius R, platform joints at 2 pi k / 3 -+ (pi / 3 - beta) on radius r,
+    the platform rotated by Rz(phi3) Ry(phi2) Rx(phi1) about its centre (x, y, z_n + z_r), z_n the height
+    at which every actuator is at mid-stroke; leg i's U-joint at height rho_i below its ball joint."""
+    R, r, alpha, beta, l, s = design
+    x, y, zr, a, b, c = pose
+    ca, sa, cb, sb, cc, sc = math.cos(a), math.sin(a), math.cos(b), math.sin(b), math.cos(c), math.sin(c)
+    rot = (np.array([[cc, -sc, 0], [sc, cc, 0], [0, 0, 1]]) @ np.array([[cb, 0, sb], [0, 1, 0], [-sb, 0, cb]])
+           @ np.array([[1, 0, 0], [0, ca, -sa], [0, sa, ca]]))
+    zn = s / 2 + math.sqrt(l * l - R * R - r * r + 2 * R * r * math.cos(math.pi / 3 - alpha - beta))
+    rho, reach = np.empty(6), np.empty(6)
+    for i in range(6):
+        k, sign = i // 2, (-1 if i % 2 == 0 else 1)
+        theta = 2 * math.pi * k / 3 + sign * alpha
+        psi = 2 * math.pi * k / 3 + sign * (math.pi / 3 - beta)
+        ball = np.array([x, y, zn + zr]) + rot @ np.array([r * math.cos(psi), r * math.sin(psi), 0.0])
+        dx, dy = ball[0] - R * math.cos(theta), ball[1] - R * math.sin(theta)
+        reach[i] = l * l - dx * dx - dy * dy
+        rho[i] = ball[2] - math.sqrt(reach[i]) if reach[i] >= 0 else math.nan
+    return rho, reach
+
+
+def _geometry_holds(design, pose, slack: float) -> bool:
+    rho, reach = _legs(design, pose)
+    return bool(np.all(reach >= -slack * design[4] ** 2) and np.all(rho >= -slack * design[5])
+                and np.all(rho <= design[5] * (1 + slack)))
+
+
+@pytest.mark.parametrize("form, contract", [("natural", ()), ("natural", ("outer", "inner", "witness")),
+                                            ("rationalized+best", ())])
+def test_the_wrist_solves_agree_with_an_independent_geometry(wrist_arch, form, contract):
+    """Feasible boxes (check points, epsilon x 2): at their corners and random points every leg can be
+    assembled and stays within its stroke at every check point; infeasible ones: some leg fails at some
+    check point (a witness pose where contraction recorded one). Round-off of this double-precision
+    geometry is allowed for with a relative slack of 1e-9."""
+    from conftest import STRICT_CFLAGS
+    from generator.build import build
+    from generator.render import generate
+    from kernel.session import Options, solve
+    from kernel.solver import Features
+
+    module = build(generate(wrist_arch, form, with_accuracy=False), extra_cflags=STRICT_CFLAGS)
+    out = solve(module, Options(poses="points", eps_scale=2.0, features=Features(contract=contract)))
+    points = [np.array([float(v) for v in c.lo]) for c in wrist_arch.checkpoints]
+    rng = np.random.default_rng(21)
+    lo, hi = out.solver.paving.boxes("feasible")
+    assert len(lo) > 100
+    for k in rng.choice(len(lo), size=150, replace=False):
+        corner = np.where(rng.integers(0, 2, 6) == 1, hi[k], lo[k])
+        for design in (corner, lo[k] + rng.uniform(size=6) * (hi[k] - lo[k])):
+            assert all(_geometry_holds(design, q, 1e-9) for q in points), (design, form, contract)
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    witnesses = out.solver.paving.witnesses()
+    for k in rng.choice(len(xlo), size=min(150, len(xlo)), replace=False):
+        design = xlo[k] + rng.uniform(size=6) * (xhi[k] - xlo[k])
+        poses = points if witnesses is None or np.isnan(witnesses[0][k, 0]) else [witnesses[0][k]]
+        assert not all(_geometry_holds(design, q, -1e-9) for q in poses), (design, form, contract)
