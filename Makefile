@@ -21,16 +21,20 @@ demo: $(STAMP)
 	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
 	$(BIN)/ivdesign solve active_wrist --poses segments
 
-# The test suite (a few minutes).
+# The test suite (about 10 minutes on 2 cores).
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
 # Figures, not timed tests: every benchmark in one JSON file and one Markdown table in results/bench/
 # (about 30 minutes, most of it the pure-Python reference: 14 minutes).
-# `bench_evaluator.py`, `bench_solve.py` and `bench_forms.py` also run on their own and print.
+# `bench_evaluator.py`, `bench_solve.py` and `bench_forms.py` also run on their own and print; then the
+# designer's loop against the previous code (bench_loop.py, about 25 minutes: the previous code's forms
+# table takes most of it) and the contractors (bench_contract.py, a few minutes).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/suite.py --out results/bench
 	cat results/bench/suite.md
+	$(BIN)/python benchmarks/bench_loop.py --json results/bench/loop.json
+	$(BIN)/python benchmarks/bench_contract.py --json results/bench/contract.json
 
 clean:
 	rm -rf build results .pytest_cache .hypothesis

@@ -36,25 +36,36 @@ static inline int ct_has(const uint64_t *a, const uint64_t *b, size_t words)
     return 0;
 }
 
-/* Forward: every operation of the owners `active` (words), from the inputs and constants in S. */
-static void ct_forward(const ct_tape *t, const uint64_t *active, iv *S, unsigned *F)
+/* A list of operations (indices into the tape, in order): those of some owners, found once. */
+typedef struct {
+    const int32_t *idx;
+    size_t n;
+} ct_list;
+
+/* The operations of the owners `active` (words), into out (n_ops room). */
+static ct_list ct_list_of(const ct_tape *t, const uint64_t *active, int32_t *out)
+{
+    size_t n = 0;
+    for (size_t o = 0; o < t->n_ops; o++)
+        if (ct_has(t->owners + o * t->words, active, t->words)) out[n++] = (int32_t)o;
+    return (ct_list){ out, n };
+}
+
+/* Forward: every operation of L, from the inputs and constants in S. */
+static void ct_forward(const ct_tape *t, ct_list L, iv *S, unsigned *F)
 {
     for (size_t f = 0; f < t->n_flags; f++) F[f] = 0u;
-    for (size_t o = 0; o < t->n_ops; o++) {
-        if (!ct_has(t->owners + o * t->words, active, t->words)) continue;
-        tape_op(t->ops + o * T_FIELDS, S, F);
-    }
+    for (size_t i = 0; i < L.n; i++) tape_op(t->ops + (size_t)L.idx[i] * T_FIELDS, S, F);
 }
 
 /* Backward over the operations of the owners `active`, in reverse order (keep = 0: the relations hold
  * where every function is defined). W holds the forward values, each root already narrowed; 0 when the
  * relations were proved to have no solution in the box. An operation whose flag says it is undefined on
  * the whole box has no solution there. */
-static int ct_backward(const ct_tape *t, const uint64_t *active, iv *W, const unsigned *F)
+static int ct_backward(const ct_tape *t, ct_list L, iv *W, const unsigned *F)
 {
-    for (size_t o = t->n_ops; o-- > 0;) {
-        if (!ct_has(t->owners + o * t->words, active, t->words)) continue;
-        const int32_t *op = t->ops + o * T_FIELDS;
+    for (size_t i = L.n; i-- > 0;) {
+        const int32_t *op = t->ops + (size_t)L.idx[i] * T_FIELDS;
         const int s = op[1], a = op[2], b = op[3];
         if (op[4] >= 0 && (F[op[4]] & IV_UNDEFINED)) return 0;
         int ok = 1;
@@ -89,13 +100,12 @@ static int ct_backward(const ct_tape *t, const uint64_t *active, iv *W, const un
     return 1;
 }
 
-/* W := S on the slots the operations of `active` read or write (the other slots are not read). */
-static void ct_restore(const ct_tape *t, const uint64_t *active, const iv *S, iv *W)
+/* W := S on the slots the operations of L read or write (the other slots are not read). */
+static void ct_restore(const ct_tape *t, ct_list L, const iv *S, iv *W)
 {
     for (size_t k = 0; k < t->n_in; k++) W[k] = S[k];
-    for (size_t o = 0; o < t->n_ops; o++) {
-        if (!ct_has(t->owners + o * t->words, active, t->words)) continue;
-        const int32_t *op = t->ops + o * T_FIELDS;
+    for (size_t i = 0; i < L.n; i++) {
+        const int32_t *op = t->ops + (size_t)L.idx[i] * T_FIELDS;
         W[op[1]] = S[op[1]];
         W[op[2]] = S[op[2]];
         if (op[0] == T_SINCOS || (op[3] >= 0 && op[0] != T_POWI)) W[op[3]] = S[op[3]];
@@ -118,10 +128,16 @@ static void ct_owners_of(const ct_tape *t, const uint64_t *mask, size_t cwords, 
     (void)cwords;
 }
 
-static inline void ct_single(const ct_tape *t, size_t owner, uint64_t *one)
+/* Per owner (constraint or guard), its operations: lists into `store` (n_ops x owners room). */
+static void ct_owner_lists(const ct_tape *t, int32_t *store, ct_list *lists)
 {
-    for (size_t w = 0; w < t->words; w++) one[w] = 0;
-    one[owner / 64] = (uint64_t)1 << (owner % 64);
+    uint64_t one[IVD_MAX1(t->words)];
+    for (size_t k = 0; k < t->nc + t->ng; k++) {
+        for (size_t w = 0; w < t->words; w++) one[w] = 0;
+        one[k / 64] = (uint64_t)1 << (k % 64);
+        lists[k] = ct_list_of(t, one, store);
+        store += lists[k].n;
+    }
 }
 
 /* The largest shrinking of a side of the design box, relative to its width before (0: none). */
@@ -141,22 +157,19 @@ static double ct_shrink(const iv *before, const iv *after, size_t nd)
 /* Outer contraction of P (nd intervals, in/out) with the constraints of mask over P x Q (S: slots, W:
  * scratch). `passes` forward-backward rounds at most, while a round shrinks a side of P by more than
  * `enough` of its width. Returns 0 when P is proved to hold no solution. */
-static int ct_outer(const ct_tape *t, const uint64_t *mask, size_t cwords, const uint64_t *active, iv *P,
-                    size_t nd, iv *S, iv *W, unsigned *F, int passes, double enough)
+static int ct_outer(const ct_tape *t, const uint64_t *mask, ct_list L, iv *P, size_t nd, iv *S, iv *W, unsigned *F,
+                    int passes, double enough)
 {
     for (int pass = 0; pass < passes; pass++) {
         for (size_t k = 0; k < nd; k++) S[k] = P[k];
-        ct_forward(t, active, S, F);
-        ct_restore(t, active, S, W);
+        ct_forward(t, L, S, F);
+        ct_restore(t, L, S, W);
         for (size_t j = 0; j < t->nc; j++) {
             if (!((mask[j / 64] >> (j % 64)) & 1u)) continue;
             if (!ivb_meet(&W[t->root[j]], iv_make(-INFINITY, 0.0))) return 0;
         }
-        uint64_t cons[IVD_MAX1(t->words)];
-        for (size_t w = 0; w < t->words; w++) cons[w] = 0;
-        for (size_t j = 0; j < t->nc; j++)
-            if ((mask[j / 64] >> (j % 64)) & 1u) cons[j / 64] |= (uint64_t)1 << (j % 64);
-        if (!ct_backward(t, cons, W, F)) return 0;
+        /* (the guards' operations are among their constraints': L is the constraints' operations) */
+        if (!ct_backward(t, L, W, F)) return 0;
         iv before[IVD_MAX1(nd)];
         for (size_t k = 0; k < nd; k++) {
             before[k] = P[k];
@@ -164,36 +177,33 @@ static int ct_outer(const ct_tape *t, const uint64_t *mask, size_t cwords, const
         }
         if (ct_shrink(before, P, nd) <= enough) break;
     }
-    (void)cwords;
     return 1;
 }
 
 /* The hull of the inner regions N_k of the constraints of mask over P x Q (see the file's comment), in
  * *H (nd intervals): H is empty (lo > hi) when every constraint of mask holds at every point of P x Q. */
-static void ct_inner(const ct_tape *t, const uint64_t *mask, const uint64_t *active, const iv *P, size_t nd,
+static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct_list *own, const iv *P, size_t nd,
                      iv *S, iv *W, unsigned *F, iv *H)
 {
-    uint64_t one[IVD_MAX1(t->words)];
     for (size_t k = 0; k < nd; k++) { H[k] = ivb_empty(); S[k] = P[k]; }
-    ct_forward(t, active, S, F);
+    ct_forward(t, L, S, F);
     for (size_t j = 0; j < t->nc; j++) {
         if (!((mask[j / 64] >> (j % 64)) & 1u)) continue;
         unsigned dom = 0u;
         for (int32_t f = t->cflag_start[j]; f < t->cflag_start[j + 1]; f++) dom |= F[t->cflag_index[f]];
         if (dom & IV_UNDEFINED) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; return; }
         /* the defined part: g_j >= 0 */
-        ct_single(t, j, one);
-        ct_restore(t, one, S, W);
-        if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, one, W, F))
+        ct_restore(t, own[j], S, W);
+        if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, own[j], W, F))
             for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
         if (dom == 0u) continue;
         /* where it may be undefined: one guard's argument outside its function's domain */
         for (int32_t gi = t->cguard_start[j]; gi < t->cguard_start[j + 1]; gi++) {
             const int32_t g = t->cguard_index[gi];
             if (!F[t->guard_flag[g]]) continue;  /* defined on the whole box */
-            ct_single(t, t->nc + (size_t)g, one);
-            ct_restore(t, one, S, W);
-            if (ivb_meet(&W[t->root[t->nc + g]], iv_make(t->guard_lo[g], t->guard_hi[g])) && ct_backward(t, one, W, F))
+            const ct_list G = own[t->nc + (size_t)g];
+            ct_restore(t, G, S, W);
+            if (ivb_meet(&W[t->root[t->nc + g]], iv_make(t->guard_lo[g], t->guard_hi[g])) && ct_backward(t, G, W, F))
                 for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
         }
     }
@@ -216,7 +226,11 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     const size_t nq = t->n_in - nd;
     iv *S = malloc(IVD_MAX1(t->n_slots) * sizeof *S), *W = malloc(IVD_MAX1(t->n_slots) * sizeof *W);
     unsigned *F = malloc(IVD_MAX1(t->n_flags) * sizeof *F);
-    if (!S || !W || !F) {  /* out of memory: nothing contracted, nothing proved */
+    const size_t owners = t->nc + t->ng;
+    int32_t *item_ops = malloc(IVD_MAX1(t->n_ops) * sizeof *item_ops);
+    int32_t *owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *owner_ops);
+    ct_list *own = malloc(IVD_MAX1(owners) * sizeof *own);
+    if (!S || !W || !F || !item_ops || !owner_ops || !own) {  /* out of memory: nothing contracted, nothing proved */
         for (size_t i = 0; i < n; i++)
             for (size_t k = 0; k < nd; k++) {
                 olo[k * n + i] = plo[k * m + (size_t)owner[i]];
@@ -224,9 +238,10 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             }
         for (size_t o = 0; o < m; o++)
             for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
-        free(S); free(W); free(F);
+        free(S); free(W); free(F); free(item_ops); free(owner_ops); free(own);
         return;
     }
+    ct_owner_lists(t, owner_ops, own);
     for (size_t k = 0; k < t->nk; k++) S[t->n_in + k] = iv_make(t->klo[k], t->khi[k]);
     uint64_t item_mask[IVD_MAX1(cwords)], active[IVD_MAX1(t->words)];
     iv P[IVD_MAX1(nd)], H[IVD_MAX1(nd)], Hi[IVD_MAX1(nd)];
@@ -244,7 +259,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
                 for (size_t w = 0; w < cwords; w++) item_mask[w] = mask[w * n + i];
                 ct_owners_of(t, item_mask, cwords, active);
                 for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
-                alive = ct_outer(t, item_mask, cwords, active, P, nd, S, W, F, passes, enough);
+                alive = ct_outer(t, item_mask, ct_list_of(t, active, item_ops), P, nd, S, W, F, passes, enough);
             }
             for (size_t k = 0; k < nd; k++) {
                 olo[k * n + i] = alive ? P[k].lo : INFINITY;
@@ -258,7 +273,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             for (size_t w = 0; w < cwords; w++) item_mask[w] = mask[w * n + i];
             ct_owners_of(t, item_mask, cwords, active);
             for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
-            ct_inner(t, item_mask, active, P, nd, S, W, F, Hi);
+            ct_inner(t, item_mask, ct_list_of(t, active, item_ops), own, P, nd, S, W, F, Hi);
             int whole = 1;
             for (size_t k = 0; k < nd; k++) {
                 H[k] = ivb_hull(H[k], Hi[k]);
@@ -275,6 +290,9 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     free(S);
     free(W);
     free(F);
+    free(item_ops);
+    free(owner_ops);
+    free(own);
 }
 
 void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
