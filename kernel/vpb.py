@@ -8,7 +8,8 @@ Three ways, one result format:
 Pavings made by ivdesign from the same allowed box and epsilon are cuts of one binary tree (the rule of
 bisection.py depends on the box alone). So two boxes of two such pavings are nested or disjoint, and
 each box has a heap index found by replaying the cuts; the intersection of two pavings is then exact,
-in a few vectorised passes.
+in a few vectorised passes. A contracted paving's boxes are parts of cells (they record their cell's
+heap index): the boxes whose cells are nested are intersected.
 """
 from __future__ import annotations
 
@@ -35,66 +36,103 @@ def heap_index(lo: np.ndarray, hi: np.ndarray, apb_lo: np.ndarray, apb_hi: np.nd
         raise SolveError(f"{exc} (another allowed box or epsilon?)") from None
 
 
-def _ancestor_in(key, depth, other_key, other_depth):
-    """For each box (key, depth): the index into `other` of its ancestor-or-self there, or -1."""
-    found = np.full(len(key), -1, dtype=np.int64)
+def _cells_of(lo, hi, node, apb_lo, apb_hi, epsilon):
+    """(key, depth) of each box's cell: its recorded node (contracted pavings), else the box itself."""
+    if node is None:
+        return heap_index(lo, hi, apb_lo, apb_hi, epsilon)
+    key = np.asarray(node, dtype=np.uint64)
+    depth = np.zeros(len(key), dtype=np.int64)
+    k = key.copy()
+    while np.any(k > 1):
+        more = k > 1
+        depth[more] += 1
+        k[more] >>= np.uint64(1)
+    return key, depth
+
+
+def _pairs(key, depth, other_key, other_depth, strict: bool):
+    """Each box i paired with every box of `other` whose cell is an ancestor of i's cell (or the same
+    cell, unless strict): (i's, other's) indices, ordered by i. A contracted paving records parts of a
+    cell and of its descendants, so a box may have several such cells in the other paving."""
+    mine, theirs = [], []
     order = np.lexsort((other_key, other_depth))
-    ok, od = other_key[order], other_depth[order]
+    od, ok = other_depth[order], other_key[order]
     for level in np.unique(od):
         a, b = np.searchsorted(od, level, "left"), np.searchsorted(od, level, "right")
-        keys = ok[a:b]
-        cand = np.flatnonzero((depth >= level) & (found < 0))
+        keys = ok[a:b]                      # sorted; several boxes may share a cell
+        cand = np.flatnonzero(depth > level if strict else depth >= level)
         if len(cand) == 0:
             continue
         anc = key[cand] >> (depth[cand] - level).astype(np.uint64)
-        pos = np.searchsorted(keys, anc)
-        hit = (pos < len(keys)) & (keys[np.minimum(pos, len(keys) - 1)] == anc)
-        found[cand[hit]] = order[a + pos[hit]]
-    return found
+        lo, hi = np.searchsorted(keys, anc, "left"), np.searchsorted(keys, anc, "right")
+        counts = hi - lo
+        mine.append(np.repeat(cand, counts))
+        offset = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+        theirs.append(order[a + np.repeat(lo, counts) + offset])
+    if not mine:
+        return np.empty(0, np.int64), np.empty(0, np.int64)
+    mine, theirs = np.concatenate(mine), np.concatenate(theirs)
+    by = np.argsort(mine, kind="stable")
+    return mine[by], theirs[by]
 
 
 def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon) -> dict:
-    """The intersection of two pavings {category: (lo, hi)} of one allowed box (categories feasible,
-    neglected, infeasible, pending): their common refinement, a box feasible where it is feasible in
-    both, infeasible where it is infeasible in either, pending where it is pending in either (and not
-    infeasible), neglected elsewhere."""
+    """The intersection of two pavings {category: (lo, hi[, node])} of one allowed box (categories
+    feasible, neglected, infeasible, pending): their common refinement, a box feasible where it is
+    feasible in both, infeasible where it is infeasible in either, pending where it is pending in either
+    (and not infeasible), neglected elsewhere. Boxes of contracted pavings are parts of cells (`node`):
+    boxes whose cells are nested are intersected."""
     def flat(p):
-        parts = [(p[c][0], p[c][1], np.full(len(p[c][0]), i)) for i, c in enumerate(CATEGORIES) if c in p]
+        parts = [(p[c][0], p[c][1], np.full(len(p[c][0]), i), p[c][2] if len(p[c]) > 2 else None)
+                 for i, c in enumerate(CATEGORIES) if c in p]
         lo = np.concatenate([x[0] for x in parts]).reshape(-1, len(apb_lo))
         hi = np.concatenate([x[1] for x in parts]).reshape(-1, len(apb_lo))
-        return lo, hi, np.concatenate([x[2] for x in parts]).astype(np.int64)
+        nodes = None
+        if any(x[3] is not None for x in parts):
+            nodes = np.concatenate([x[3] if x[3] is not None else
+                                    heap_index(x[0], x[1], apb_lo, apb_hi, epsilon)[0] for x in parts])
+        return lo, hi, np.concatenate([x[2] for x in parts]).astype(np.int64), nodes
 
-    alo, ahi, acat = flat(a)
-    blo, bhi, bcat = flat(b)
     apb_lo, apb_hi, epsilon = (np.asarray(x, dtype=np.float64) for x in (apb_lo, apb_hi, epsilon))
-    ak, ad = heap_index(alo, ahi, apb_lo, apb_hi, epsilon)
-    bk, bd = heap_index(blo, bhi, apb_lo, apb_hi, epsilon)
-    in_b = _ancestor_in(ak, ad, bk, bd)      # a box of a inside (or equal to) a box of b
-    in_a = _ancestor_in(bk, bd, ak, ad)      # a box of b inside a box of a
-    strict = (in_a >= 0) & (ad[np.maximum(in_a, 0)] < bd)
-    lo = np.concatenate([alo[in_b >= 0], blo[strict]])
-    hi = np.concatenate([ahi[in_b >= 0], bhi[strict]])
-    ca = np.concatenate([acat[in_b >= 0], acat[in_a[strict]]])
-    cb = np.concatenate([bcat[in_b[in_b >= 0]], bcat[strict]])
+    alo, ahi, acat, anode = flat(a)
+    blo, bhi, bcat, bnode = flat(b)
+    ak, ad = _cells_of(alo, ahi, anode, apb_lo, apb_hi, epsilon)
+    bk, bd = _cells_of(blo, bhi, bnode, apb_lo, apb_hi, epsilon)
+    a1, b1 = _pairs(ak, ad, bk, bd, strict=False)   # a's boxes in (or equal to) a cell of b
+    b2, a2 = _pairs(bk, bd, ak, ad, strict=True)    # b's boxes strictly inside a cell of a
+    ia, ib = np.concatenate([a1, a2]), np.concatenate([b1, b2])
+    lo, hi = np.maximum(alo[ia], blo[ib]), np.minimum(ahi[ia], bhi[ib])
+    keep = np.all(hi > lo, axis=1)
+    lo, hi, ia, ib = lo[keep], hi[keep], ia[keep], ib[keep]
+    node = np.where(ad[ia] >= bd[ib], ak[ia], bk[ib])
+    ca, cb = acat[ia], bcat[ib]
     F, N, I, P = (CATEGORIES.index(c) for c in ("feasible", "neglected", "infeasible", "pending"))
     both = np.where((ca == I) | (cb == I), I,
                     np.where((ca == P) | (cb == P), P, np.where((ca == F) & (cb == F), F, N)))
-    out = {c: (lo[both == i], hi[both == i]) for i, c in enumerate(CATEGORIES)}
+    contracted = anode is not None or bnode is not None
+    out = {c: (lo[both == i], hi[both == i]) + ((node[both == i],) if contracted else ())
+           for i, c in enumerate(CATEGORIES)}
     total = float(np.prod(apb_hi - apb_lo))
-    got = math.fsum(float(np.sum(np.prod(h - l, axis=1))) for l, h in out.values())
+    got = math.fsum(float(np.sum(np.prod(v[1] - v[0], axis=1))) for v in out.values())
     if abs(got - total) > 1e-9 * total:
         raise SolveError(f"the two pavings do not cover the same allowed box (volumes {got:.6g} and {total:.6g})")
     return out
 
 
 def paving_of(outcome) -> dict:
-    """{category: (lo, hi)} rows of a session's outcome, pending work included."""
+    """{category: (lo, hi[, node])} rows of a session's outcome, pending work included (with each box's
+    cell when the solve contracted)."""
     p = outcome.solver.paving
-    out = {c: p.boxes(c) for c in CLASSIFIED}
-    pend = [(w.lo.T, w.hi.T) for w in outcome.solver.stack]
+    out = {}
+    for c in CLASSIFIED:
+        node = p.nodes(c)
+        out[c] = p.boxes(c) + ((node,) if node is not None else ())
+    stack = outcome.solver.stack
     n = outcome.solver.module.n_design
-    out["pending"] = (np.concatenate([x[0] for x in pend]) if pend else np.empty((0, n)),
-                      np.concatenate([x[1] for x in pend]) if pend else np.empty((0, n)))
+    out["pending"] = (np.concatenate([w.lo.T for w in stack]) if stack else np.empty((0, n)),
+                      np.concatenate([w.hi.T for w in stack]) if stack else np.empty((0, n)))
+    if outcome.solver.contractor is not None:
+        out["pending"] += (np.concatenate([w.node for w in stack]) if stack else np.empty(0, np.uint64),)
     return out
 
 
@@ -116,9 +154,6 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
     if options.resume is not None or options.refine is not None:
         raise SolveError(f"--vpb {way} runs one solve per requirement: --resume and --refine work with the "
                          "simultaneous way only")
-    if way == "intersection" and options.features.contract:
-        raise SolveError("--vpb intersection intersects pavings cell by cell, and contracted boxes are parts of "
-                         "cells: use --contract none with it, or --vpb sequential or simultaneous")
     reqs = rq.parse(options.require, module.meta, options.poses)
     start_time = time.perf_counter()
     runs, outcomes = [], []
@@ -146,7 +181,7 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
             pav = intersect(pav, paving_of(o), meta0["apb_lo"], meta0["apb_hi"], meta0["epsilon"])
         solver.paving = Paving(module.n_design)
         for c in CLASSIFIED:
-            solver.paving.add_rows(c, *pav[c])
+            solver.paving.add_rows(c, *pav[c][:2], pav[c][2] if len(pav[c]) > 2 else None)
         pend = pav["pending"]
         solver.stack = [solver._fresh_work(np.ascontiguousarray(pend[0].T), np.ascontiguousarray(pend[1].T))] \
             if len(pend[0]) else []

@@ -110,9 +110,29 @@ def test_contractor_names_are_checked():
             parse(bad)
 
 
-def test_intersection_of_contracted_pavings_is_refused_with_a_reason(planar):
+def test_the_intersection_of_contracted_pavings_is_exact():
+    """--vpb intersection on contracted pavings (boxes are parts of cells): the volumes add up, and no
+    design is feasible in the intersection where a single-requirement solve calls it infeasible, or the
+    reverse of the plain intersection."""
     from kernel.vpb import solve_valid
 
-    arch, module = planar
-    with pytest.raises(SolveError, match="--vpb intersection"):
-        solve_valid(module, Options(poses="points", features=Features(contract=CONTRACT)), "intersection")
+    module = obtain_module("active_wrist").module
+    opts = dict(poses="points", eps_scale=4.0, require="strokes,assembly")
+    a = solve_valid(module, Options(**opts, features=Features(contract=CONTRACT)), "intersection")
+    b = solve_valid(module, Options(**opts), "intersection")
+    v = a.meta["volumes"]
+    total = float(np.prod(np.array(a.meta["apb_hi"]) - a.meta["apb_lo"]))
+    assert abs(sum(v.values()) - total) <= 1e-9 * total
+    assert v["neglected"] < b.meta["volumes"]["neglected"]
+    rng = np.random.default_rng(2)
+    lo0, hi0 = np.array(a.meta["apb_lo"]), np.array(a.meta["apb_hi"])
+    points = lo0 + rng.uniform(size=(1500, 6)) * (hi0 - lo0)
+    fa = _inside(points, *a.solver.paving.boxes("feasible")).any(axis=1)
+    ia = _inside(points, *a.solver.paving.boxes("infeasible")).any(axis=1)
+    fb = _inside(points, *b.solver.paving.boxes("feasible")).any(axis=1)
+    ib = _inside(points, *b.solver.paving.boxes("infeasible")).any(axis=1)
+    assert not np.any(fa & ib) and not np.any(ia & fb) and fa.sum() >= fb.sum()
+    simultaneous = solve_valid(module, Options(**opts, features=Features(contract=CONTRACT)), "simultaneous")
+    fs = _inside(points, *simultaneous.solver.paving.boxes("feasible")).any(axis=1)
+    assert not np.any(fa & _inside(points, *simultaneous.solver.paving.boxes("infeasible")).any(axis=1))
+    assert not np.any(fs & ia)

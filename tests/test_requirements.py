@@ -12,7 +12,7 @@ import sympy as sp
 from generator import Architecture
 from kernel.errors import SolveError
 from kernel.session import Options, solve
-from kernel.vpb import _ancestor_in, heap_index, intersect, paving_of, solve_valid
+from kernel.vpb import _pairs, heap_index, intersect, paving_of, solve_valid
 
 a, b, q = sp.symbols("a b q")
 
@@ -79,7 +79,8 @@ def test_the_three_ways_give_the_same_valid_boxes(two_groups):
             vlo, vhi = o.solver.paving.boxes("feasible")
             vk, vd = heap_index(vlo, vhi, np.array(meta["apb_lo"]), np.array(meta["apb_hi"]), np.array(meta["epsilon"]))
             fk, fd = heap_index(flo, fhi, np.array(meta["apb_lo"]), np.array(meta["apb_hi"]), np.array(meta["epsilon"]))
-            assert np.all(_ancestor_in(vk, vd, fk, fd) >= 0)
+            inside, _ = _pairs(vk, vd, fk, fd, strict=False)
+            assert np.array_equal(np.unique(inside), np.arange(len(vk)))
 
 
 def test_intersection_of_two_pavings_matches_brute_force(two_groups):
