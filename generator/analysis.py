@@ -17,8 +17,9 @@ from .lowering import find_unsupported
 from .processes import fork_map
 
 # Functions whose derivative formula does not prove differentiability where the function is defined
-# (|x|, min, max and the piecewise functions): an expression with any of them gets no derivative form.
-NOT_SMOOTH = (sympy.Abs, sympy.Min, sympy.Max, sympy.sign, sympy.Heaviside, sympy.floor, sympy.ceiling,
+# (|x|, min, max, the piecewise functions, and atan2, which jumps by 2 pi across its branch cut): an
+# expression with any of them gets no derivative form.
+NOT_SMOOTH = (sympy.Abs, sympy.Min, sympy.Max, sympy.atan2, sympy.sign, sympy.Heaviside, sympy.floor, sympy.ceiling,
               sympy.Piecewise, sympy.Derivative, sympy.Subs)
 
 

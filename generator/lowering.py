@@ -33,9 +33,9 @@ UNARY = {
     sympy.Abs: "abs",
 }
 # Runtime functions that may be undefined on part of their argument (they set a domain flag).
-DOMAIN_FUNCS = frozenset({"sqrt", "log", "asin", "acos", "tan", "inv", "div", "powr"})
+DOMAIN_FUNCS = frozenset({"sqrt", "log", "asin", "acos", "tan", "inv", "div", "powr", "atan2"})
 SUPPORTED = ("+ - * /, integer and rational powers, sqrt, exp, log, sin, cos, tan, asin, acos, atan, "
-             "Abs, Min, Max")
+             "atan2, Abs, Min, Max")
 
 
 @dataclass(frozen=True)
@@ -111,6 +111,8 @@ def _unsupported_reason(node: sympy.Basic, constant: bool | None = None) -> str 
                 return "power with an exponent that is not a real constant"
         return None
     if isinstance(node, (sympy.Min, sympy.Max)):
+        return None
+    if isinstance(node, sympy.atan2):  # atan2(y, x): the angle of the point (x, y), in (-pi, pi]
         return None
     for cls, _ in UNARY.items():
         if isinstance(node, cls):
@@ -317,6 +319,9 @@ class Lowerer:
         for o in operands[1:]:
             acc = self._emit(func, acc, o)
         return acc
+
+    def _lower_atan2(self, expr: sympy.atan2) -> str:
+        return self._emit("atan2", self.lower(expr.args[0]), self.lower(expr.args[1]))
 
     def _lower_Min(self, expr: sympy.Min) -> str:
         return self._minmax(expr, "min")

@@ -147,8 +147,7 @@ def test_constraint_that_is_not_a_relation(tmp_path, value, words):
 
 
 @pytest.mark.parametrize("expr, name", [("sp.sinh(a)", "sinh"), ("sp.floor(a)", "floor"),
-                                         ("sp.Function('f')(a)", "f"), ("a**b", "exponent"),
-                                         ("sp.atan2(a, b)", "atan2")])
+                                         ("sp.Function('f')(a)", "f"), ("a**b", "exponent")])
 def test_unsupported_function(tmp_path, expr, name):
     message = error_of(arch_file(tmp_path, constraints=f'{{"odd": {expr} <= q}}'))
     assert "constraint 'odd'" in message and name in message

@@ -26,6 +26,8 @@ TOYS = {
     "trig": {"c1": sp.sin(a + q) - b, "c2": sp.cos(a * b) + q <= 0.5, "c3": sp.atan(a - q) + sp.tan(b / 3) <= 0.2},
     "domains": {"c1": sp.sqrt(1 - a**2 - q**2) - b, "c2": sp.asin(b / 2) + a <= q, "c3": 1 / (a + b) - 3 * q},
     "minmax": {"c1": sp.Max(a, b) - q - 0.5, "c2": sp.Min(a * q, b) + sp.Abs(a - b) <= 1},
+    "angles": {"c1": sp.atan2(b, a) - 2 * q, "c2": sp.atan2(a - q, b + sp.Rational(1, 2)) <= 1,
+               "c3": sp.cos(sp.atan2(b * q, a)) * a + b <= 0.3},
 }
 
 
@@ -144,3 +146,24 @@ def test_the_module_carries_its_own_tape(compile_strict):
     for x, y in zip(own, made):
         assert np.array_equal(x, y)
     assert np.any(np.isfinite(own[0]) & (own[1] - own[0] < hi[:, owner] - lo[:, owner])), "nothing contracted"
+
+
+def test_atan2_is_generated_and_encloses_the_exact_angle(compile_strict):
+    """atan2 in a constraint: compiled, and its enclosures contain the 40-digit values, on boxes across
+    the branch cut (a < 0, b around 0), around the origin and elsewhere."""
+    arch = _toy("angles")
+    module = compile_strict(arch)
+    exact = exact_g(arch)
+    rng = np.random.default_rng(9)
+    cases = [((-1.5, -0.2), (-0.3, 0.3)), ((-0.5, 0.5), (-0.5, 0.5)), ((0.2, 1.8), (-1.4, 1.4)), ((-2, 2), (-1.5, 1.5))]
+    for (alo, ahi), (blo, bhi) in cases:
+        for _ in range(5):
+            wa, wb = rng.uniform(0.01, 1) * (ahi - alo), rng.uniform(0.01, 1) * (bhi - blo)
+            la, lb = rng.uniform(alo, ahi - wa), rng.uniform(blo, bhi - wb)
+            lq = rng.uniform(-1, 0.9)
+            lo, hi = np.array([la, lb, lq]), np.array([la + wa, lb + wb, lq + 0.1])
+            ev = module.evaluate(lo[:2], hi[:2], lo[2:], hi[2:], refine_all=True)
+            for p in _points(lo, hi, rng, 30):
+                g = exact(p)
+                ok = np.isnan(g) | ((ev.lo[0] <= g) & (g <= ev.hi[0])) | np.isnan(ev.lo[0])
+                assert np.all(ok), (p, g, ev.lo[0], ev.hi[0])

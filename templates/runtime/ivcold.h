@@ -30,6 +30,7 @@ IVD_HIDDEN iv ivx_tan(iv x, unsigned *dom);
 IVD_HIDDEN iv ivx_asin(iv x, unsigned *dom);
 IVD_HIDDEN iv ivx_acos(iv x, unsigned *dom);
 IVD_HIDDEN iv ivx_atan(iv x);
+IVD_HIDDEN iv ivx_atan2(iv y, iv x, unsigned *dom);
 
 #ifndef IVCOLD_DEFINE /* (prims.c defines the copies, from the inline primitives) */
 #define iv_neg ivx_neg
@@ -54,6 +55,7 @@ IVD_HIDDEN iv ivx_atan(iv x);
 #define iv_asin ivx_asin
 #define iv_acos ivx_acos
 #define iv_atan ivx_atan
+#define iv_atan2 ivx_atan2
 #endif
 
 #endif /* IVCOLD_H */

@@ -25,3 +25,4 @@ iv ivx_tan(iv x, unsigned *dom) { return iv_tan(x, dom); }
 iv ivx_asin(iv x, unsigned *dom) { return iv_asin(x, dom); }
 iv ivx_acos(iv x, unsigned *dom) { return iv_acos(x, dom); }
 iv ivx_atan(iv x) { return iv_atan(x); }
+iv ivx_atan2(iv y, iv x, unsigned *dom) { return iv_atan2(y, x, dom); }
