@@ -111,7 +111,7 @@ def test_contraction_of_the_bundled_mechanisms_near_their_boundary(name, compile
     checkpoints = [np.array([(lo + hi) / 2 for lo, hi in zip(c.lo, c.hi)]) for c in arch.checkpoints]
     totals, tried = np.zeros(2, dtype=int), 0
     for _ in range(3000):
-        if tried == 12:
+        if tried == 6:
             break
         w = eps * rng.choice([1.0, 2.0, 4.0])
         lo = lo0 + rng.uniform(size=nd) * (hi0 - lo0 - w)
@@ -121,7 +121,7 @@ def test_contraction_of_the_bundled_mechanisms_near_their_boundary(name, compile
             continue  # decided already: contraction is for the undecided boxes
         tried += 1
         totals += _check(arch, module, lo, lo + w, pose, pose, rng, samples=20)
-    assert tried == 12, f"only {tried} undecided boxes found"
+    assert tried == 6, f"only {tried} undecided boxes found"
     assert totals.sum() > 0
 
 

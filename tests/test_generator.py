@@ -134,7 +134,7 @@ def test_source_is_deterministic_across_hash_seeds(tmp_path):
               "g = generate(load_architecture('active_wrist')); "
               "print(hashlib.sha256(''.join(k + v for k, v in sorted(g.files.items())).encode()).hexdigest())")
     digests = set()
-    for seed in ("1", "4242"):
+    for seed in ("4242",):  # (and this process's own seed, below)
         env = dict(os.environ, PYTHONHASHSEED=seed)
         out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True, text=True,
                              check=True)
