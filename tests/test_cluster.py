@@ -42,6 +42,33 @@ def test_a_local_dask_cluster_gives_the_serial_paving(wrist, serial):
     _same_paving(both, serial)
 
 
+def test_a_contracted_dask_run_gives_the_serial_boxes(planar_module):
+    """With --contract, a local Dask cluster gives the serial run's boxes, box for box (sorted rows), with
+    their cells and witnesses."""
+    from kernel.solver import Features
+
+    f = Features(contract=("outer", "inner", "witness"))
+    serial = solve(planar_module, Options(poses="points", features=f))
+    both = solve(planar_module, Options(poses="points", features=f, scheduler="local", jobs=2))
+    assert both.complete
+    for c in ("feasible", "neglected", "infeasible"):
+        rows = []
+        for o in (serial, both):
+            lo, hi = o.solver.paving.boxes(c)
+            node = o.solver.paving.nodes(c)
+            r = np.hstack([lo, hi])
+            order = np.lexsort([node] + list(r.T[::-1]))
+            rows.append((r[order], node[order]))
+        assert np.array_equal(rows[0][0], rows[1][0]) and np.array_equal(rows[0][1], rows[1][1]), c
+
+
+@pytest.fixture(scope="module")
+def planar_module():
+    from generator.pipeline import obtain_module
+
+    return obtain_module("planar_3rpr").module
+
+
 def test_a_dask_worker_killed_mid_run_loses_no_box(wrist, serial, monkeypatch):
     from kernel.cluster import Dask
 

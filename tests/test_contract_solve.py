@@ -136,3 +136,26 @@ def test_the_intersection_of_contracted_pavings_is_exact():
     fs = _inside(points, *simultaneous.solver.paving.boxes("feasible")).any(axis=1)
     assert not np.any(fa & _inside(points, *simultaneous.solver.paving.boxes("infeasible")).any(axis=1))
     assert not np.any(fs & ia)
+
+
+def test_refining_a_contracted_paving_keeps_its_account(planar, tmp_path):
+    """--refine of a contracted results file: its neglected parts (not cells) are solved again at a finer
+    epsilon, the volumes still add up, and nothing proved before is contradicted."""
+    from kernel.files import write_results
+
+    arch, module = planar
+    coarse = _run(module, eps_scale=2.0)
+    path = write_results(coarse, tmp_path / "coarse.npz")
+    fine = _run(module, eps_scale=0.5, refine=path)
+    total = float(np.prod(np.array(fine.meta["apb_hi"]) - fine.meta["apb_lo"]))
+    v, vc = fine.meta["volumes"], coarse.meta["volumes"]
+    assert abs(sum(v.values()) - total) <= 1e-9 * total
+    assert v["neglected"] < vc["neglected"] and v["feasible"] >= vc["feasible"]
+    rng = np.random.default_rng(4)
+    lo0, hi0 = np.array(fine.meta["apb_lo"]), np.array(fine.meta["apb_hi"])
+    points = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
+    f = _inside(points, *fine.solver.paving.boxes("feasible")).any(axis=1)
+    i = _inside(points, *fine.solver.paving.boxes("infeasible")).any(axis=1)
+    assert not np.any(f & _inside(points, *coarse.solver.paving.boxes("infeasible")).any(axis=1))
+    assert not np.any(i & _inside(points, *coarse.solver.paving.boxes("feasible")).any(axis=1))
+    assert fine.solver.paving.nodes("feasible") is not None
