@@ -23,7 +23,9 @@ Beyond the paper:
 - pose parameters occurring more than once in an undecided constraint are bisected first: bisecting one
   that occurs once cannot tighten the natural enclosure, only isolate a violation;
 - a counterexample test (the midpoint of a new design box at a few poses of its pieces) bisects the box
-  before its pose pieces are refined.
+  before its pose pieces are refined;
+- with --contract, a box to bisect is first contracted (contraction.py): the parts proved feasible or
+  infeasible are recorded, and the remainder is bisected as a region of its cell of the bisection tree.
 Every decision about a design box depends only on that box, so the paving does not depend on how boxes
 are batched: an interrupted and resumed run gives the same result.
 
@@ -489,18 +491,18 @@ class Solver:
         pairs = np.flatnonzero((local.take(w.owner) >= 0) & np.any(new_mask != 0, axis=0))
         owner, piece = local.take(w.owner[pairs]), w.piece[pairs]
         mask = np.take(new_mask, pairs, axis=1)
-        first = np.zeros(len(pairs), dtype=np.int64) + 1
+        design_item = np.zeros(len(pairs), dtype=np.int64)  # 1: a new box's design-only item
         if design_cls is not None:  # a new box's design-only constraints, undecided: an item of its own
             d = np.flatnonzero((design_cls == 0) & (local[fresh] >= 0))
             owner = np.concatenate([local[fresh[d]], owner])
             piece = np.concatenate([np.full(len(d), self.workspace_piece), piece])
             mask = np.concatenate([np.take(design_und, d, axis=1), mask], axis=1)
-            first = np.concatenate([np.zeros(len(d), np.int64), first])
-        order = np.argsort(2 * owner + first, kind="stable")
+            design_item = np.concatenate([np.ones(len(d), np.int64), design_item])
+        order = np.argsort(2 * owner + 1 - design_item, kind="stable")  # a box's design item first
         owner, piece, mask = owner[order], piece[order], np.ascontiguousarray(np.take(mask, order, axis=1))
         words = self.problem.words
         tests = np.any(mask[words:] != 0, axis=0)
-        inside = t.inside.take(piece) | (first[order] == 0)
+        inside = t.inside.take(piece) | (design_item[order] == 1)  # (design-only: any pose witnesses)
         has_items = np.zeros(len(boxes), dtype=bool)
         has_items[owner] = True
         blo, bhi = np.take(w.lo, boxes, axis=1), np.take(w.hi, boxes, axis=1)
