@@ -99,6 +99,8 @@ REWRITES = {
     "horner-<p>": "Horner's scheme in parameter p",
 }
 DERIVATIVE_FORMS = ("centered", "monotone", "best")
+# NAME+gradient: the derivative programs without refining the evaluation (for contraction's gradient step)
+DERIVATIVE_PROGRAMS = DERIVATIVE_FORMS + ("gradient",)
 
 
 def _rewrites(g: sympy.Expr, symbols: list[sympy.Symbol]) -> dict[str, sympy.Expr]:
@@ -287,10 +289,10 @@ def selection(arch, spec: str = "natural"):
     (the file's alternatives, or a generated rewrite such as 'rationalized'), or NAME+DERIVATIVE
     (a form, refined by derivatives). A constraint without the named form keeps its natural form."""
     base, _, deriv = spec.partition("+")
-    if base in DERIVATIVE_FORMS and not deriv:
+    if base in DERIVATIVE_PROGRAMS and not deriv:
         base, deriv = "natural", base
-    if deriv and deriv not in DERIVATIVE_FORMS:
-        raise ArchitectureError(f"unknown derivative form {deriv!r} (choose from {', '.join(DERIVATIVE_FORMS)})",
+    if deriv and deriv not in DERIVATIVE_PROGRAMS:
+        raise ArchitectureError(f"unknown derivative form {deriv!r} (choose from {', '.join(DERIVATIVE_PROGRAMS)})",
                                 item=f"form '{spec}'")
     known_user = {n for forms in arch.forms.values() for n in forms}
     if base != "natural" and base not in known_user and base not in REWRITES and not base.startswith("horner-"):

@@ -355,7 +355,7 @@ class CompiledModule:
         return glo.T, ghi.T, dom.T
 
     def contract(self, plo, phi, owner, qlo, qhi, mask, outer, no_inner, passes: int = 4, enough: float = 0.1,
-                 tape=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 tape=None, gradient: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Contraction of design boxes (templates/runtime/contract.c) on the module's own tape of its
         constraints, or on `tape` (a generator.tape.ContractTape): boxes plo, phi (n_design, m) in C
         layout, n items sorted by box (owner (n,)) with their pose boxes qlo, qhi (n_pose, n), masks
@@ -365,7 +365,8 @@ class CompiledModule:
         Returns (olo, ohi) (n_design, n), each item's box after its outer contraction (+inf, -inf:
         empty), and (ilo, ihi) (n_design, m), per box the hull of its inner regions (+inf, -inf: none).
         At most `passes` forward-backward rounds an item, while a round narrows a side by more than
-        `enough` of its width."""
+        `enough` of its width. `gradient`: each item is also contracted by its mean-value enclosure, from
+        the module's derivative programs (has_gradient; not with a `tape` of another form)."""
         c = (lambda a, dtype: np.ascontiguousarray(a, dtype=dtype))
         ct, keep = (self.lib.ivd_contract_tape(), None) if tape is None else self._ctape(tape)
         nd, m, n = ct.n_design, plo.shape[1], len(owner)
@@ -378,10 +379,18 @@ class CompiledModule:
         self.lib.ivd_contract(ct, n, self._ptr("int64_t *", own), m, self._ptr(d, plo), self._ptr(d, phi),
                               self._ptr(d, qlo), self._ptr(d, qhi), self._ptr("uint64_t *", mask), mask.shape[0],
                               self._ptr("uint8_t *", outer), self._ptr("uint8_t *", ni), int(passes),
-                              float(enough), self._ptr(d, olo), self._ptr(d, ohi), self._ptr(d, ilo),
-                              self._ptr(d, ihi))
+                              float(enough), self.lib.ivd_gradient_programs() if gradient else self.ffi.NULL,
+                              self._ptr(d, olo), self._ptr(d, ohi), self._ptr(d, ilo), self._ptr(d, ihi))
         del keep
         return olo, ohi, ilo, ihi
+
+    @property
+    def has_gradient(self) -> bool:
+        """Whether the module has derivative programs for contraction's gradient step (a derivative form)."""
+        try:
+            return self.lib.ivd_gradient_programs() != self.ffi.NULL
+        except AttributeError:
+            return False
 
     def _ctape(self, ct):
         """An ivd_ctape struct for a ContractTape made in Python, and the arrays it points into."""

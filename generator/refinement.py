@@ -34,7 +34,7 @@ class GradientPlan:
     """d g_j / d x_v over a pair, for every constraint j and variable v (design, then pose parameters)."""
 
     program: Owned
-    form_bits: int  # 1 centred, 2 monotone
+    form_bits: int  # 1 centred, 2 monotone (0: the programs only, for contraction)
 
 
 def refined(arch, selection: Selection, plan: Plan) -> Plan:
@@ -51,7 +51,7 @@ def gradient_plan(arch, selection: Selection, inputs: Inputs, labels: list[str])
     variables = arch.design_symbols + arch.pose_symbols
     derivs, where, rough = gradients(list(selection.gs), variables)
     program = owned(derivs, where, inputs.symbols, variables, set(inputs.taken), "g", labels, len(variables), rough)
-    return GradientPlan(program, {"centered": 1, "monotone": 2, "best": 3}[selection.derivatives])
+    return GradientPlan(program, {"gradient": 0, "centered": 1, "monotone": 2, "best": 3}[selection.derivatives])
 
 
 @dataclass(frozen=True)

@@ -111,7 +111,7 @@ def _environment() -> jinja2.Environment:
     )
     env.filters.update(c_double=c_double, c_comment=_c_comment, declarations=_declarations,
                        guard=_guard, iv_statement=_iv_statement, word_bits=_word_bits,
-                       form_name=lambda bits: {1: "centred", 2: "monotonicity", 3: "centred and monotonicity"}[bits])
+                       form_name=lambda bits: {0: "none: for contraction's gradient step", 1: "centred", 2: "monotonicity", 3: "centred and monotonicity"}[bits])
     return env
 
 

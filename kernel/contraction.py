@@ -11,6 +11,9 @@ still undecided), in the compiled module:
 - inner: over the outer box O, the hull H of the designs that may violate a pair's constraint (or leave
   its domain) at some pose of its piece; the designs of O outside H satisfy every pending pair at every
   pose: they are feasible (the pairs already proved satisfied hold on all of R).
+With `gradient` (a module built with a derivative form, `--form NAME+centered|best`), both are also
+done with each pair's mean-value enclosure g(m, Q) + sum_v D_v (p_v - m_v) (m the box's centre, D the
+interval gradient over the pair), which HC4 lacks where a parameter occurs several times.
 So R is R \\ O (infeasible) + O \\ H (feasible) + H (still unknown). The two differences are written as
 disjoint boxes (at most two a parameter); H is what is bisected (or neglected once narrow).
 Boxes are then no longer cells of the bisection tree: the solver keeps each box's cell as well (its
@@ -24,7 +27,7 @@ import numpy as np
 
 from .errors import SolveError
 
-CONTRACTORS = ("outer", "inner", "witness")
+CONTRACTORS = ("outer", "inner", "witness", "gradient")
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width
 
@@ -39,7 +42,20 @@ def parse(spec: str | None) -> tuple[str, ...]:
         raise SolveError(f"--contract: {spec!r} (give none, or some of {', '.join(CONTRACTORS)} joined by '+')")
     if "witness" in names and "outer" not in names:
         raise SolveError("--contract: witness poses are used by the outer contractor: add outer")
+    if "gradient" in names and not ({"outer", "inner"} & set(names)):
+        raise SolveError("--contract: the gradient step narrows what outer and inner contract: add one of them")
     return tuple(n for n in CONTRACTORS if n in names)
+
+
+def module_form(form: str, contractors: tuple[str, ...]) -> str:
+    """The form of the module to solve with: `form`, with the derivative programs the gradient step needs
+    (FORM+gradient: generated, but the evaluation is not refined by them) when it has none."""
+    from generator.forms import DERIVATIVE_PROGRAMS
+
+    base, _, deriv = form.partition("+")
+    if "gradient" not in contractors or deriv or base in DERIVATIVE_PROGRAMS:
+        return form
+    return f"{form}+gradient"
 
 
 def difference(alo: np.ndarray, ahi: np.ndarray, blo: np.ndarray, bhi: np.ndarray):
@@ -97,6 +113,9 @@ class Contractor:
         except AttributeError:
             raise SolveError("this compiled module has no contraction tape (made by an older ivdesign): "
                              "run ivdesign gen --regenerate") from None
+        if "gradient" in names and not module.has_gradient:
+            raise SolveError("--contract ...+gradient needs the derivative programs of a derivative form: solve "
+                             "with --form NAME+centered (or +best, or +monotone), e.g. --form natural+centered")
 
     def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests) -> Contracted:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
@@ -127,7 +146,7 @@ class Contractor:
             skip = np.zeros(len(owner), bool)
         codes = np.where(skip, 2, no_inner.astype(np.uint8)).astype(np.uint8)
         olo, ohi, ilo, ihi = self.module.contract(lo, hi, owner, qlo, qhi, mask[:self.words], outer, codes,
-                                                  PASSES, ENOUGH)
+                                                  PASSES, ENOUGH, gradient="gradient" in self.names)
         # the outer chain: what item i removes from the box its predecessor left
         first = np.r_[True, owner[1:] != owner[:-1]]
         plo = np.where(first, lo[:, owner], np.roll(olo, 1, axis=1))

@@ -33,11 +33,11 @@ def module_cache(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def compile_strict(module_cache):
-    """compile_strict(arch) -> CompiledModule, built with warnings as errors."""
+    """compile_strict(arch, form="natural") -> CompiledModule, built with warnings as errors."""
     from generator import compile_architecture
 
-    def _compile(arch):
-        return compile_architecture(arch, cache_dir=module_cache, extra_cflags=STRICT_CFLAGS)
+    def _compile(arch, form="natural"):
+        return compile_architecture(arch, cache_dir=module_cache, extra_cflags=STRICT_CFLAGS, form=form)
 
     return _compile
 

@@ -43,12 +43,14 @@ def _points(lo, hi, rng, count: int) -> np.ndarray:
     return np.unique(np.vstack([corners, lo + rng.uniform(size=(count, d)) * (hi - lo)]), axis=0)
 
 
-def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40):
-    """One box and one pose box: contract with every constraint in the mask, then check by sampling."""
+def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False):
+    """One box and one pose box: contract with every constraint in the mask (and with their mean-value
+    enclosures: `gradient`), then check by sampling."""
     nd, nc = len(arch.design), len(arch.constraints)
     mask = np.array([[sum(1 << k for k in range(nc))]], dtype=np.uint64)
     olo, ohi, ilo, ihi = module.contract(lo[:, None], hi[:, None], np.zeros(1, np.int64), qlo[:, None],
-                                         qhi[:, None], mask, np.ones(1, bool), np.zeros(1, bool))
+                                         qhi[:, None], mask, np.ones(1, bool), np.zeros(1, bool),
+                                         gradient=gradient)
     O = (olo[:, 0], ohi[:, 0])
     H = (ilo[:, 0], ihi[:, 0])
     exact = exact_g(arch)
@@ -69,10 +71,11 @@ def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40):
     return removed, kept_feasible
 
 
+@pytest.mark.parametrize("gradient", [False, True], ids=["hc4", "hc4+gradient"])
 @pytest.mark.parametrize("name", sorted(TOYS))
-def test_contraction_removes_no_design_it_should_keep(name, compile_strict):
+def test_contraction_removes_no_design_it_should_keep(name, gradient, compile_strict):
     arch = _toy(name)
-    module = compile_strict(arch)
+    module = compile_strict(arch, form="natural+gradient") if gradient else compile_strict(arch)
     rng = np.random.default_rng(hash(name) % 2**32)
     lo0 = np.array([p.lo for p in arch.design])
     hi0 = np.array([p.hi for p in arch.design])
@@ -82,7 +85,7 @@ def test_contraction_removes_no_design_it_should_keep(name, compile_strict):
         lo = lo0 + rng.uniform(size=2) * (hi0 - lo0 - w)
         ql = rng.uniform(-1, 1)
         qw = rng.choice([0.0, 0.0, 0.05, 0.5]) * (1 - ql)
-        totals += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql + qw]), rng)
+        totals += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql + qw]), rng, gradient=gradient)
     assert totals.sum() > 0, "the contraction decided nothing: the test would not see an unsound operator"
 
 
@@ -99,10 +102,11 @@ def test_a_simple_boundary_is_contracted_exactly(compile_strict):
     assert ihi[0, 0] == ohi[0, 0]
 
 
-@pytest.mark.parametrize("name", ["active_wrist", "planar_3rpr", "gough_stewart"])
-def test_contraction_of_the_bundled_mechanisms_near_their_boundary(name, compile_strict):
+@pytest.mark.parametrize("name,gradient", [("active_wrist", False), ("planar_3rpr", False), ("gough_stewart", False),
+                                           ("active_wrist", True), ("planar_3rpr", True)])
+def test_contraction_of_the_bundled_mechanisms_near_their_boundary(name, gradient, compile_strict):
     arch = load_architecture(name)
-    module = compile_strict(arch)
+    module = compile_strict(arch, form="natural+gradient") if gradient else compile_strict(arch)
     rng = np.random.default_rng(11)
     lo0 = np.array([p.lo for p in arch.design])
     hi0 = np.array([p.hi for p in arch.design])
@@ -120,7 +124,7 @@ def test_contraction_of_the_bundled_mechanisms_near_their_boundary(name, compile
         if ev.pair[0] != 0:
             continue  # decided already: contraction is for the undecided boxes
         tried += 1
-        totals += _check(arch, module, lo, lo + w, pose, pose, rng, samples=20)
+        totals += _check(arch, module, lo, lo + w, pose, pose, rng, samples=20, gradient=gradient)
     assert tried == 6, f"only {tried} undecided boxes found"
     assert totals.sum() > 0
 
@@ -167,3 +171,39 @@ def test_atan2_is_generated_and_encloses_the_exact_angle(compile_strict):
                 g = exact(p)
                 ok = np.isnan(g) | ((ev.lo[0] <= g) & (g <= ev.hi[0])) | np.isnan(ev.lo[0])
                 assert np.all(ok), (p, g, ev.lo[0], ev.hi[0])
+
+
+def test_the_gradient_step_decides_what_hc4_leaves_on_the_wrist(compile_strict):
+    """Near the wrist's boundary, at epsilon, the mean-value enclosures decide designs that forward-backward
+    propagation alone leaves unknown (its parameters occur many times in each leg), and never undo what it
+    decides."""
+    arch = load_architecture("active_wrist")
+    module = compile_strict(arch, form="natural+gradient")
+    rng = np.random.default_rng(4)
+    lo0 = np.array([p.lo for p in arch.design])
+    hi0 = np.array([p.hi for p in arch.design])
+    eps = np.array([p.epsilon for p in arch.design])
+    cp = np.array([[(lo + hi) / 2 for lo, hi in zip(c.lo, c.hi)] for c in arch.checkpoints])
+    m = 400
+    lo = (lo0[:, None] + rng.uniform(size=(len(lo0), m)) * (hi0 - lo0 - eps)[:, None])
+    hi = lo + eps[:, None]
+    q = cp[rng.integers(0, len(cp), m)].T
+    ev = module.evaluate(lo.T, hi.T, q.T, q.T)
+    keep = np.flatnonzero(ev.pair == 0)  # undecided pairs
+    assert len(keep) > 20
+    args = (lo[:, keep], hi[:, keep], np.arange(len(keep)), q[:, keep], q[:, keep],
+            np.full((1, len(keep)), (1 << len(arch.constraints)) - 1, dtype=np.uint64),
+            np.ones(len(keep), bool), np.zeros(len(keep), np.uint8))
+    plain, with_gradient = module.contract(*args), module.contract(*args, gradient=True)
+
+    def unknown(ilo, ihi):  # the volume share left unknown (the inner hull), per box
+        return np.prod(np.clip(ihi - ilo, 0, None), axis=0) / np.prod(hi[:, keep] - lo[:, keep], axis=0)
+
+    def outer(olo, ohi):
+        return np.prod(np.clip(ohi - olo, 0, None), axis=0) / np.prod(hi[:, keep] - lo[:, keep], axis=0)
+
+    # the outer box: the gradient step narrows what propagation left
+    assert np.all(with_gradient[0] >= plain[0]) and np.all(with_gradient[1] <= plain[1])
+    # measured with this seed: 3% less kept by the outer box, 26% less left unknown
+    assert np.sum(outer(*with_gradient[:2])) < 0.99 * np.sum(outer(*plain[:2]))
+    assert np.sum(unknown(*with_gradient[2:])) < 0.85 * np.sum(unknown(*plain[2:]))

@@ -10,7 +10,7 @@ import pytest
 from conftest import exact_g
 from generator import load_architecture
 from generator.pipeline import obtain_module
-from kernel.contraction import parse
+from kernel.contraction import module_form, parse
 from kernel.errors import SolveError
 from kernel.session import Options, solve
 from kernel.solver import Features
@@ -19,8 +19,19 @@ CONTRACT = ("outer", "inner", "witness")
 
 
 @pytest.fixture(scope="module")
-def planar():
-    return load_architecture("planar_3rpr"), obtain_module("planar_3rpr").module
+def modules():
+    return {form: obtain_module("planar_3rpr", form).module for form in ("natural", "natural+gradient")}
+
+
+# (module form, contractors): propagation alone, and with the gradient step (its derivative programs)
+RUNS = {"hc4": ("natural", CONTRACT), "hc4+gradient": ("natural+gradient", CONTRACT + ("gradient",))}
+
+
+@pytest.fixture(scope="module", params=sorted(RUNS))
+def planar(request, modules):
+    """(architecture, module, contractors) of one RUNS entry."""
+    form, contract = RUNS[request.param]
+    return load_architecture("planar_3rpr"), modules[form], contract
 
 
 def _run(module, contract=CONTRACT, **kw):
@@ -39,20 +50,20 @@ def _inside(points, lo, hi):
 
 
 def test_contraction_accounts_for_the_whole_box_and_decides_more(planar):
-    arch, module = planar
+    arch, module, contract = planar
     plain = _run(module, ())
-    contracted = _run(module)
+    contracted = _run(module, contract)
     total = float(np.prod(np.array(contracted.meta["apb_hi"]) - contracted.meta["apb_lo"]))
     v = contracted.meta["volumes"]
     assert abs(sum(v[c] for c in ("feasible", "neglected", "infeasible", "pending")) - total) <= 1e-9 * total
     assert v["neglected"] < plain.meta["volumes"]["neglected"]
-    assert contracted.meta["contract"] == "outer+inner+witness" and plain.meta["contract"] == "none"
+    assert contracted.meta["contract"] == "+".join(contract) and plain.meta["contract"] == "none"
     assert contracted.meta["stats"]["contracted"] > 0
 
 
 def test_what_contraction_proves_holds_at_40_digits(planar):
-    arch, module = planar
-    out = _run(module)
+    arch, module, contract = planar
+    out = _run(module, contract)
     exact = exact_g(arch)
     at = (lambda design, pose: exact(np.concatenate([design, pose])))
     strict = np.array([c.strict for c in arch.constraints])
@@ -77,8 +88,8 @@ def test_what_contraction_proves_holds_at_40_digits(planar):
 
 
 def test_contracted_and_plain_solves_never_disagree(planar):
-    arch, module = planar
-    a, b = _run(module), _run(module, ())
+    arch, module, contract = planar
+    a, b = _run(module, contract), _run(module, ())
     rng = np.random.default_rng(8)
     lo0, hi0 = np.array(a.meta["apb_lo"]), np.array(a.meta["apb_hi"])
     points = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
@@ -91,13 +102,13 @@ def test_contracted_and_plain_solves_never_disagree(planar):
 
 
 def test_interrupted_resumed_and_parallel_runs_give_the_same_boxes(planar, tmp_path):
-    arch, module = planar
-    whole = _run(module)
+    arch, module, contract = planar
+    whole = _run(module, contract)
     ck = tmp_path / "ck.npz"
-    first = _run(module, max_boxes=2000, checkpoint=ck)
+    first = _run(module, contract, max_boxes=2000, checkpoint=ck)
     assert not first.complete
-    resumed = _run(module, resume=ck)
-    parallel = _run(module, jobs=2)
+    resumed = _run(module, contract, resume=ck)
+    parallel = _run(module, contract, jobs=2)
     for c in ("feasible", "neglected", "infeasible"):
         assert np.array_equal(_rows(resumed, c), _rows(whole, c)), c
         assert np.array_equal(_rows(parallel, c), _rows(whole, c)), c
@@ -105,9 +116,25 @@ def test_interrupted_resumed_and_parallel_runs_give_the_same_boxes(planar, tmp_p
 
 def test_contractor_names_are_checked():
     assert parse("none") == () and parse("inner+outer") == ("outer", "inner")
-    for bad in ("hc4", "outer+", "witness", ""):
+    assert parse("gradient+inner") == ("inner", "gradient")
+    for bad in ("hc4", "outer+", "witness", "gradient", ""):
         with pytest.raises(SolveError, match="--contract"):
             parse(bad)
+
+
+def test_the_gradient_step_brings_its_derivative_programs(modules):
+    """--contract ...+gradient solves with the form's derivative programs (FORM+gradient, built for it when
+    the form has none); they do not change the evaluation: the plain paving is the natural one, box for
+    box. Without them the solver says what to do."""
+    assert module_form("natural", ("outer", "inner", "gradient")) == "natural+gradient"
+    assert module_form("rationalized", ("inner", "gradient")) == "rationalized+gradient"
+    assert module_form("rationalized+best", ("inner", "gradient")) == "rationalized+best"
+    assert module_form("natural", ("outer", "inner")) == "natural"
+    plain, programs = _run(modules["natural"], ()), _run(modules["natural+gradient"], ())
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(plain, c), _rows(programs, c)), c
+    with pytest.raises(SolveError, match="derivative"):
+        _run(modules["natural"], ("outer", "gradient"))
 
 
 def test_the_intersection_of_contracted_pavings_is_exact():
@@ -143,10 +170,10 @@ def test_refining_a_contracted_paving_keeps_its_account(planar, tmp_path):
     epsilon, the volumes still add up, and nothing proved before is contradicted."""
     from kernel.files import write_results
 
-    arch, module = planar
-    coarse = _run(module, eps_scale=2.0)
+    arch, module, contract = planar
+    coarse = _run(module, contract, eps_scale=2.0)
     path = write_results(coarse, tmp_path / "coarse.npz")
-    fine = _run(module, eps_scale=0.5, refine=path)
+    fine = _run(module, contract, eps_scale=0.5, refine=path)
     total = float(np.prod(np.array(fine.meta["apb_hi"]) - fine.meta["apb_lo"]))
     v, vc = fine.meta["volumes"], coarse.meta["volumes"]
     assert abs(sum(v.values()) - total) <= 1e-9 * total

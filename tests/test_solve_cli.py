@@ -200,3 +200,12 @@ def test_solve_contract_writes_cells_and_witnesses_and_checks_its_value(tmp_path
     resumed, _ = load(tmp_path / "d.npz")
     for c in ("feasible", "neglected", "infeasible"):
         assert len(resumed[f"{c}_lo"]) == len(arrays[f"{c}_lo"])
+    grad = ivdesign("solve", "planar_3rpr", "--poses", "points", "--contract", "outer+inner+gradient", "-q", "--out",
+                    "g.npz", cwd=tmp_path)
+    assert grad.returncode == 0, grad.stderr
+    garrays, gmeta = load(tmp_path / "g.npz")
+    # the gradient step's derivative programs were built for it (the evaluation left natural)
+    assert gmeta["contract"] == "outer+inner+gradient" and gmeta["form"] == "natural+gradient"
+    volume = (lambda a, c: float(np.prod(a[f"{c}_hi"] - a[f"{c}_lo"], axis=1).sum()))
+    whole = float(np.prod(np.array(gmeta["apb_hi"]) - gmeta["apb_lo"]))
+    assert abs(sum(volume(garrays, c) for c in ("feasible", "neglected", "infeasible")) - whole) <= 1e-9 * whole

@@ -67,8 +67,9 @@ def add_parser(subparsers) -> None:
                    help="actuator sensor error bound (one number, or V1,V2,... per actuator)")
     p.add_argument("--contract", metavar="C", default=None,
                    help="contract the boxes to bisect before cutting them: none, or some of outer (prove parts "
-                        "infeasible), inner (prove parts feasible) and witness (also at each pose piece's centre) "
-                        "joined by '+' (default: none)")
+                        "infeasible), inner (prove parts feasible), witness (also at each pose piece's centre) "
+                        "and gradient (also with each constraint's mean-value enclosure; builds the form's "
+                        "derivative programs, FORM+gradient, when it has none) joined by '+' (default: none)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="stop after S seconds, saving the pending work")
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",
@@ -91,7 +92,7 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from kernel.progress import Progress
     from kernel.files import write_results
-    from kernel.contraction import parse as parse_contract
+    from kernel.contraction import module_form, parse as parse_contract
     from kernel.session import Options
     from kernel.solver import Features
     from kernel.vpb import solve_valid
@@ -112,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
         problem = resumed_problem(problem, Path(args.resume), refine)
         refine = None  # the checkpoint carries the refinement it belongs to
     problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
-    path, module, how = compiled_module(args, problem["form"])
+    contractors = parse_contract(problem["contract"])
+    path, module, how = compiled_module(args, module_form(problem["form"], contractors))
     name = module.meta["name"]
     out = Path(args.out) if args.out else Path("results") / f"{name}-{problem['poses']}.npz"
     checkpoint = Path(args.checkpoint) if args.checkpoint else out.with_name(
@@ -130,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
                       max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
                       resume=Path(args.resume) if args.resume else None, refine=refine,
                       source={"file": str(Path(path).resolve()), "name": name},
-                      features=Features(contract=parse_contract(problem["contract"])))
+                      features=Features(contract=contractors))
     with Progress(enabled=not args.quiet) as bar:
         outcome = solve_valid(module, options, args.vpb, progress=bar.update)
     written = write_results(outcome, out)

@@ -13,6 +13,13 @@
  *    part by one propagation per guard of k, from its argument outside the function's domain. The designs
  *    of P outside the hull of the N_k satisfy every constraint of the mask at every pose of Q.
  *
+ * With the module's derivative programs (a module built with a derivative form, refine.c), each item is
+ * also contracted by its linear (mean-value) enclosure, which HC4 lacks where a parameter occurs several
+ * times: g_k(p, q) is in L_k(p) = g_k(m, Q) + sum_v D_kv (p_v - m_v) for every q of Q, m the centre of
+ * P and D_k the interval gradient over P x Q (in the design parameters). Outer: P is narrowed to where
+ * L_k(p) <= 0 may hold; inner: N_k is met with where L_k(p) >= 0 may hold. Only where g_k and its
+ * gradient are defined over all of P x Q.
+ *
  * Propagation: a forward pass over the operations of the mask's constraints keeps every node's enclosure;
  * a backward pass over a root's operations in reverse order narrows each operation's arguments with the
  * backward operators of ivcontract.h (a shared node is narrowed by each of its users before its own
@@ -154,6 +161,81 @@ static double ct_shrink(const iv *before, const iv *after, size_t nd)
     return most;
 }
 
+/* ---- the gradient step: linear enclosures from the module's derivative programs --------------------- */
+typedef struct {
+    const ivd_refine_spec *s;   /* NULL: no gradient step */
+    iv *X, *GR, *V, *m;         /* scratch: the pair, the gradients (nc x (np + nq)), the values, P's centre */
+    unsigned *GF, *VF;
+    uint8_t *ok;                /* per constraint: its linear enclosure holds over P x Q */
+} cg_work;
+
+static void cg_free(cg_work *g)
+{
+    free(g->X); free(g->GR); free(g->V); free(g->m); free(g->GF); free(g->VF); free(g->ok);
+}
+
+/* The linear enclosures of the constraints of mask over P x Q (nd design, nq pose intervals); dom(j)
+ * from the tape's forward pass over a box containing P x Q (F): a constraint whose flags are not all
+ * clear, or whose gradient or centre value has a flag, gets none (ok[j] = 0). */
+static void cg_eval(const ct_tape *t, cg_work *g, const uint64_t *mask, const iv *P, const iv *Q, size_t nd,
+                    size_t nq, const unsigned *F)
+{
+    const ivd_refine_spec *s = g->s;
+    for (size_t k = 0; k < nd; k++) { const double c = (P[k].lo + P[k].hi) * 0.5; g->m[k] = iv_make(c, c); }
+    for (size_t j = 0; j < t->nc; j++) { g->GF[j] = IV_MAYBE_UNDEFINED; g->VF[j] = IV_MAYBE_UNDEFINED; }
+    for (size_t k = 0; k < nd; k++) g->X[k] = P[k];
+    for (size_t k = 0; k < nq; k++) g->X[nd + k] = Q[k];
+    s->gradient(g->X, mask, g->GR, g->GF);
+    for (size_t k = 0; k < nd; k++) g->X[k] = g->m[k];
+    s->value(g->X, mask, g->V, g->VF);
+    for (size_t j = 0; j < t->nc; j++) {
+        unsigned dom = g->GF[j] | g->VF[j];
+        for (int32_t f = t->cflag_start[j]; f < t->cflag_start[j + 1]; f++) dom |= F[t->cflag_index[f]];
+        g->ok[j] = ((mask[j / 64] >> (j % 64)) & 1u) && dom == 0u;
+    }
+}
+
+/* B (nd intervals, inside the box the enclosure was made on) narrowed to where constraint j's linear
+ * enclosure may meet T; 0 when it cannot anywhere in B. The sum C + y_1 + ... + y_nd (y_v = D_jv t_v,
+ * t_v = p_v - m_v) is met with T, then each y_v with T - C - (the others), and t_v with its preimage. */
+static int cg_narrow(const ct_tape *t, const cg_work *g, size_t j, iv *B, size_t nd, iv T)
+{
+    const size_t nv = (size_t)(g->s->np + g->s->nq);
+    const iv *d = g->GR + j * nv;
+    iv tv[IVD_MAX1(nd)], y[IVD_MAX1(nd)], pre[IVD_MAX1(nd) + 1], suf[IVD_MAX1(nd) + 1];
+    (void)t;
+    pre[0] = iv_make(0.0, 0.0);
+    for (size_t v = 0; v < nd; v++) {
+        tv[v] = iv_sub(B[v], g->m[v]);
+        y[v] = iv_mul(d[v], tv[v]);
+        pre[v + 1] = iv_add(pre[v], y[v]);
+    }
+    suf[nd] = iv_make(0.0, 0.0);
+    for (size_t v = nd; v-- > 0;) suf[v] = iv_add(suf[v + 1], y[v]);
+    const iv C = g->V[j];
+    iv total = iv_add(C, pre[nd]);
+    if (ivb_isnan(total)) return 1;
+    if (!ivb_meet(&total, T)) return 0;
+    const iv room = iv_sub(total, C);  /* what the y_v may add up to */
+    for (size_t v = 0; v < nd; v++) {
+        if (d[v].lo == 0.0 && d[v].hi == 0.0) continue;
+        const iv z = ivb_inter(y[v], iv_sub(room, iv_add(pre[v], suf[v + 1])));
+        if (ivb_is_empty(z)) return 0;
+        const iv nt = ivb_divrel(z, d[v], tv[v]);
+        if (ivb_is_empty(nt)) return 0;
+        if (!ivb_meet(&B[v], iv_add(nt, g->m[v]))) return 0;
+    }
+    return 1;
+}
+
+/* Outer gradient step: P narrowed by each constraint of the item with a linear enclosure; 0 when empty. */
+static int cg_outer(const ct_tape *t, const cg_work *g, iv *P, size_t nd)
+{
+    for (size_t j = 0; j < t->nc; j++)
+        if (g->ok[j] && !cg_narrow(t, g, j, P, nd, iv_make(-INFINITY, 0.0))) return 0;
+    return 1;
+}
+
 /* Outer contraction of P (nd intervals, in/out) with the constraints of mask over P x Q (S: slots, W:
  * scratch). `passes` forward-backward rounds at most, while a round shrinks a side of P by more than
  * `enough` of its width. Returns 0 when P is proved to hold no solution. */
@@ -183,10 +265,11 @@ static int ct_outer(const ct_tape *t, const uint64_t *mask, ct_list L, iv *P, si
 /* The hull of the inner regions N_k of the constraints of mask over P x Q (see the file's comment), in
  * *H (nd intervals): H is empty (lo > hi) when every constraint of mask holds at every point of P x Q. */
 static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct_list *own, const iv *P, size_t nd,
-                     iv *S, iv *W, unsigned *F, iv *H)
+                     iv *S, iv *W, unsigned *F, cg_work *g, iv *H)
 {
     for (size_t k = 0; k < nd; k++) { H[k] = ivb_empty(); S[k] = P[k]; }
     ct_forward(t, L, S, F);
+    if (g && g->s) cg_eval(t, g, mask, P, S + nd, nd, t->n_in - nd, F);
     for (size_t j = 0; j < t->nc; j++) {
         if (!((mask[j / 64] >> (j % 64)) & 1u)) continue;
         unsigned dom = 0u;
@@ -194,8 +277,12 @@ static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct
         if (dom & IV_UNDEFINED) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; return; }
         /* the defined part: g_j >= 0 */
         ct_restore(t, own[j], S, W);
-        if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, own[j], W, F))
-            for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
+        if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, own[j], W, F)) {
+            iv R[IVD_MAX1(nd)];
+            for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
+            if (!(g && g->s && g->ok[j] && !cg_narrow(t, g, j, R, nd, iv_make(0.0, INFINITY))))
+                for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], R[k]);
+        }
         if (dom == 0u) continue;
         /* where it may be undefined: one guard's argument outside its function's domain */
         for (int32_t gi = t->cguard_start[j]; gi < t->cguard_start[j + 1]; gi++) {
@@ -220,8 +307,8 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
                                                      size_t m, const double *plo, const double *phi,
                                                      const double *qlo, const double *qhi, const uint64_t *mask,
                                                      size_t cwords, const uint8_t *outer, const uint8_t *no_inner,
-                                                     int passes, double enough, double *olo, double *ohi,
-                                                     double *ilo, double *ihi)
+                                                     int passes, double enough, const ivd_refine_spec *gs,
+                                                     double *olo, double *ohi, double *ilo, double *ihi)
 {
     const size_t nq = t->n_in - nd;
     iv *S = malloc(IVD_MAX1(t->n_slots) * sizeof *S), *W = malloc(IVD_MAX1(t->n_slots) * sizeof *W);
@@ -230,6 +317,19 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     int32_t *item_ops = malloc(IVD_MAX1(t->n_ops) * sizeof *item_ops);
     int32_t *owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *owner_ops);
     ct_list *own = malloc(IVD_MAX1(owners) * sizeof *own);
+    /* the gradient step, with derivative programs that match the tape (the same parameters, constraints) */
+    cg_work G = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL };
+    if (gs && (size_t)gs->np == nd && (size_t)gs->nq == nq && (size_t)gs->nc == t->nc) {
+        const size_t nv = (size_t)(gs->np + gs->nq + gs->nk), owners_g = IVD_MAX1(t->nc > (size_t)gs->nk ? t->nc : (size_t)gs->nk);
+        G.X = malloc(IVD_MAX1(nv) * sizeof *G.X);
+        G.GR = malloc(owners_g * IVD_MAX1(nv) * sizeof *G.GR);
+        G.V = malloc(owners_g * sizeof *G.V);
+        G.m = malloc(IVD_MAX1(nd) * sizeof *G.m);
+        G.GF = malloc(owners_g * sizeof *G.GF);
+        G.VF = malloc(owners_g * sizeof *G.VF);
+        G.ok = malloc(IVD_MAX1(t->nc) * sizeof *G.ok);
+        if (G.X && G.GR && G.V && G.m && G.GF && G.VF && G.ok) G.s = gs;  /* else: no gradient step */
+    }
     if (!S || !W || !F || !item_ops || !owner_ops || !own) {  /* out of memory: nothing contracted, nothing proved */
         for (size_t i = 0; i < n; i++)
             for (size_t k = 0; k < nd; k++) {
@@ -239,6 +339,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         for (size_t o = 0; o < m; o++)
             for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
         free(S); free(W); free(F); free(item_ops); free(owner_ops); free(own);
+        cg_free(&G);
         return;
     }
     ct_owner_lists(t, owner_ops, own);
@@ -260,6 +361,10 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
                 ct_owners_of(t, item_mask, cwords, active);
                 for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
                 alive = ct_outer(t, item_mask, ct_list_of(t, active, item_ops), P, nd, S, W, F, passes, enough);
+                if (alive && G.s) {  /* F: the flags over a box containing P x Q */
+                    cg_eval(t, &G, item_mask, P, S + nd, nd, nq, F);
+                    alive = cg_outer(t, &G, P, nd);
+                }
             }
             for (size_t k = 0; k < nd; k++) {
                 olo[k * n + i] = alive ? P[k].lo : INFINITY;
@@ -273,7 +378,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             for (size_t w = 0; w < cwords; w++) item_mask[w] = mask[w * n + i];
             ct_owners_of(t, item_mask, cwords, active);
             for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
-            ct_inner(t, item_mask, ct_list_of(t, active, item_ops), own, P, nd, S, W, F, Hi);
+            ct_inner(t, item_mask, ct_list_of(t, active, item_ops), own, P, nd, S, W, F, &G, Hi);
             int whole = 1;
             for (size_t k = 0; k < nd; k++) {
                 H[k] = ivb_hull(H[k], Hi[k]);
@@ -293,15 +398,16 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     free(item_ops);
     free(owner_ops);
     free(own);
+    cg_free(&G);
 }
 
 void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
                   const double *phi, const double *qlo, const double *qhi, const uint64_t *mask, size_t cwords,
-                  const uint8_t *outer, const uint8_t *no_inner, int passes, double enough, double *olo,
-                  double *ohi, double *ilo, double *ihi)
+                  const uint8_t *outer, const uint8_t *no_inner, int passes, double enough, const void *gradient,
+                  double *olo, double *ohi, double *ilo, double *ihi)
 {
     const iv_fpstate saved = iv_enter(FE_UPWARD);
     contract_batch(t, t->n_design, n, owner, m, plo, phi, qlo, qhi, mask, cwords, outer, no_inner, passes, enough,
-                   olo, ohi, ilo, ihi);
+                   (const ivd_refine_spec *)gradient, olo, ohi, ilo, ihi);
     iv_leave(saved);
 }

@@ -137,6 +137,7 @@ uint64_t ivd_refine_pair(const ivd_refine_spec *s, const iv *P, const iv *Q, con
     const int np = s->np, nq = s->nq, nc = s->nc, nv = s->np + s->nq;
     uint64_t und[IVD_MAX1(s->words)];
     int any = 0;
+    if (s->form_bits == 0) return 0;  /* the programs are there for contraction only */
     for (int w = 0; w < s->words; w++) und[w] = 0;
     for (int j = 0; j < nc; j++)
         if (rf_bit(m, j) && D[j] == 0u && (all || iv_status(G[j], D[j], s->strict[j]) == IV_UNDECIDED)) {
@@ -181,7 +182,7 @@ void ivd_refine_guarded(const ivd_refine_spec *s, const iv *P, const iv *Q, cons
 {
     const int np = s->np, nq = s->nq, nc = s->nc, nk = s->nk, nv = s->np + s->nq, nvu = rf_vars(s);
     const int rw = s->refine_words;
-    if (nk == 0) return;
+    if (nk == 0 || s->form_bits == 0) return;
     uint64_t sel[IVD_MAX1(s->words)], want[IVD_MAX1(rw)];
     int any = 0;
     for (int w = 0; w < s->words; w++) sel[w] = 0;
