@@ -130,7 +130,8 @@ def shown(path: Path) -> str:
 
 FORM_HELP = ("how the constraints are enclosed: natural (as written, the default), centered (mean-value form), "
              "monotone (monotonicity), best (all of them intersected), a rewrite such as rationalized (see "
-             "`ivdesign forms`), or REWRITE+best")
+             "`ivdesign forms`), or REWRITE+best; REWRITE+gradient: the derivative programs for solve's "
+             "--contract ...+gradient, the evaluation unchanged")
 
 
 def obtained(args: argparse.Namespace, form: str | None = None, regenerate: bool = False):
