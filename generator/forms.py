@@ -21,6 +21,7 @@ from sympy.simplify.fu import TR8, TR10i
 
 from .analysis import domain_guards
 from .errors import ArchitectureError
+from .formnames import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS
 from .processes import fork_map
 from .schedule import Selection
 
@@ -98,9 +99,6 @@ REWRITES = {
     "rationalized": "sqrt(a) - sqrt(b) written (a - b) / (sqrt(a) + sqrt(b)), terms of a - b cancelled",
     "horner-<p>": "Horner's scheme in parameter p",
 }
-DERIVATIVE_FORMS = ("centered", "monotone", "best")
-# NAME+gradient: the derivative programs without refining the evaluation (for contraction's gradient step)
-DERIVATIVE_PROGRAMS = DERIVATIVE_FORMS + ("gradient",)
 
 
 def _rewrites(g: sympy.Expr, symbols: list[sympy.Symbol]) -> dict[str, sympy.Expr]:

@@ -50,7 +50,7 @@ def parse(spec: str | None) -> tuple[str, ...]:
 def module_form(form: str, contractors: tuple[str, ...]) -> str:
     """The form of the module to solve with: `form`, with the derivative programs the gradient step needs
     (FORM+gradient: generated, but the evaluation is not refined by them) when it has none."""
-    from generator.forms import DERIVATIVE_PROGRAMS
+    from generator.formnames import DERIVATIVE_PROGRAMS
 
     base, _, deriv = form.partition("+")
     if "gradient" not in contractors or deriv or base in DERIVATIVE_PROGRAMS:
