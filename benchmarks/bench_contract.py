@@ -4,7 +4,7 @@ whose tolerance box, epsilon / 2 each way, lies in the feasible boxes: sampled),
 the solving seconds, in one process, one core; the first row (natural form, no contraction) is the
 baseline of the same run, and each row's time is also given as its ratio to it.
 
-    python benchmarks/bench_contract.py [--arch NAME] [--poses points|segments|box] [--forms natural,rationalized,rationalized+best]
+    python benchmarks/bench_contract.py [--arch NAME] [--poses points|segments|box] [--forms natural,best,rationalized+best]
                                         [--contract none,outer+inner,outer+inner+gradient] [--json FILE]
 """
 from __future__ import annotations
@@ -51,7 +51,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--arch", default="active_wrist", help="a bundled architecture or a file")
     ap.add_argument("--poses", default="points", choices=["points", "segments", "box"])
-    ap.add_argument("--forms", default="natural,rationalized,rationalized+best")
+    ap.add_argument("--forms", default="natural,best,rationalized+best")
     ap.add_argument("--contract", default="none,outer+inner,outer+inner+gradient")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()

@@ -1,6 +1,7 @@
 """Forms on the active wrist: the overestimation table of every form for the three kinds of constraint
 (lower and upper stroke of a leg, its assembly), and the solve at the paper's epsilon on the check
-points and the check segments with natural, rationalized, monotone, best and rationalized+best
+points and the check segments with natural, rationalized, best (the default: the form measured tightest
+per constraint), monotone, centered, natural+best and rationalized+best
 (design boxes tested, feasible, neglected and infeasible share of the APB, seconds, one core).
 
     python benchmarks/bench_forms.py [--skip-table] [--skip-segments]
@@ -15,7 +16,7 @@ from generator.render import generate
 from generator.tightness import measure, render_table
 from kernel.session import Options, solve
 
-FORMS = ("natural", "rationalized", "monotone", "centered", "best", "rationalized+best")
+FORMS = ("natural", "rationalized", "best", "monotone", "centered", "natural+best", "rationalized+best")
 
 
 def main() -> None:

@@ -254,7 +254,7 @@ def suite(quick: bool) -> dict:
 
     print("forms (check points)", flush=True)
     out["forms"] = {f: measure("solve", poses="points", eps_scale=paper_scale, form=f)
-                    for f in ("natural", "rationalized", "best", "rationalized+best")}
+                    for f in ("natural", "rationalized", "best", "natural+best", "rationalized+best")}
 
     print("requirements and valid boxes", flush=True)
     out["requirements"] = measure("requirements", eps_scale=paper_scale)

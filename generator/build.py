@@ -36,7 +36,8 @@ from pathlib import Path
 from . import __version__, runtime
 from .cache import default_cache_dir, locked, write_index
 from .errors import BuildError, CompilerError, CompilerNotFoundError
-from .module import CompiledModule, library_name, load_module
+from .formnames import split_form
+from .module import CompiledModule, TapeRunner, library_name, load_module, load_tape_runner
 from .toolchain import COLD_FLAGS, INTERVAL_FLAGS, OPTIMIZE_FLAGS, check_flags, compiler_identity, find_compiler, user_cflags
 
 
@@ -226,6 +227,51 @@ def obtain_spec(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
         return load_module(entry, spec.module_name, spec.key), False
 
 
+TAPE_SOURCES = ("prims.c", "tape.c")  # what the tape runner links: the primitives and tape.c
+
+
+def tape_runner(cache_dir: str | os.PathLike | None = None, extra_cflags=()) -> TapeRunner:
+    """The fixed C's tape runner alone (module.TapeRunner): linked once per toolchain and flags from the
+    cached objects of TAPE_SOURCES, so that forms can be measured before anything of the architecture is
+    compiled (forms.selection's 'best')."""
+    cc, cflags = toolchain(extra_cflags)
+    units = [(name, runtime.text(name)) for name in TAPE_SOURCES]
+    parts = _compilation_key(cc, cflags) | {"tape runner": sorted(units)}
+    spec = BuildSpec("tapes", (), cc, cflags, hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest())
+    cache = Path(os.path.abspath(cache_dir if cache_dir is not None else default_cache_dir()))
+    entry = cache / spec.entry_name
+    try:
+        return load_tape_runner(entry, spec.module_name, spec.key)
+    except BuildError:
+        pass
+    cache.mkdir(parents=True, exist_ok=True)
+    with locked(cache / f"{spec.entry_name}.lock"):
+        try:
+            return load_tape_runner(entry, spec.module_name, spec.key)
+        except BuildError:
+            shutil.rmtree(entry, ignore_errors=True)
+        scratch = Path(tempfile.mkdtemp(prefix=f".build-{spec.entry_name}-", dir=cache))
+        try:
+            _link(spec, scratch, compile_units(cache, scratch, units, cc, cflags))
+            for path in scratch.iterdir():
+                if path.suffix == ".o" or path.name == "ivd_key.c":
+                    path.unlink()
+            os.replace(scratch, entry)
+        except BaseException:
+            shutil.rmtree(scratch, ignore_errors=True)
+            raise
+        return load_tape_runner(entry, spec.module_name, spec.key)
+
+
+def measured_choice(arch, cache_dir: str | os.PathLike | None = None):
+    """--form best's choice for `arch` (choice.choose), measured by the tape runner of the cache folder
+    `cache_dir` (default the user's), which keeps the candidates' tapes."""
+    from .cache import cache_folder
+    from .choice import choose
+
+    return choose(arch, tape_runner(cache_dir), cache_folder(cache_dir))
+
+
 def build(generated, *, cache_dir: str | os.PathLike | None = None,
           extra_cflags: list[str] | tuple[str, ...] = ()) -> CompiledModule:
     """The compiled module for `generated` (render.Generated), from the cache or built now (and indexed
@@ -281,4 +327,7 @@ def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
     """Generate the C for an Architecture (its constraints in `form`) and return its compiled module."""
     from .render import generate
 
-    return build(generate(arch, form), cache_dir=cache_dir, extra_cflags=extra_cflags)
+    choice = None
+    if split_form(form)[0] == "best":
+        choice = measured_choice(arch, cache_dir)
+    return build(generate(arch, form, choice=choice), cache_dir=cache_dir, extra_cflags=extra_cflags)

@@ -21,7 +21,7 @@ from sympy.simplify.fu import TR8, TR10i
 
 from .analysis import domain_guards
 from .errors import ArchitectureError
-from .formnames import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS
+from .formnames import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS, split_form
 from .processes import fork_map
 from .schedule import Selection
 
@@ -213,6 +213,12 @@ def form_of(arch, constraint, name: str) -> Form | None:
 _VERDICTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # per architecture, what _verdict found
 
 
+def proved_form(arch, constraint, name: str) -> Form | None:
+    """form_of's form when its equivalence is proved (symbolically), else None."""
+    form = form_of(arch, constraint, name)
+    return form if form is not None and form.equivalence != "numerical" else None
+
+
 def _form_verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
     """form_of's answer, and whether it depends on the parameter ranges (an equivalence decided, either
     way, only at sampled points). Each is found once per architecture object (a rewrite and its
@@ -282,34 +288,44 @@ def _verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
     return Form(name, g, how), how == "numerical"
 
 
-def selection(arch, spec: str = "natural"):
-    """What to generate for a form specification: 'natural', 'centered', 'monotone', 'best', a form name
-    (the file's alternatives, or a generated rewrite such as 'rationalized'), or NAME+DERIVATIVE
-    (a form, refined by derivatives). A constraint without the named form keeps its natural form."""
-    base, _, deriv = spec.partition("+")
-    if base in DERIVATIVE_PROGRAMS and not deriv:
-        base, deriv = "natural", base
+def selection(arch, spec: str = "natural", choice=None):
+    """What to generate for a form specification: 'natural', 'best' (per constraint, the form measured
+    tightest: `choice`, from choice.choose), a form name (the file's
+    alternatives, or a generated rewrite such as 'rationalized'), 'centered' or 'monotone' (natural,
+    refined by derivatives), or NAME+DERIVATIVE (a form, refined by derivatives: centered, monotone,
+    best = both, gradient = the programs only). A constraint without the named form keeps its natural form."""
+    base, deriv = split_form(spec)
     if deriv and deriv not in DERIVATIVE_PROGRAMS:
         raise ArchitectureError(f"unknown derivative form {deriv!r} (choose from {', '.join(DERIVATIVE_PROGRAMS)})",
                                 item=f"form '{spec}'")
     known_user = {n for forms in arch.forms.values() for n in forms}
-    if base != "natural" and base not in known_user and base not in REWRITES and not base.startswith("horner-"):
-        raise ArchitectureError(f"unknown form {base!r}: neither natural, centered, monotone, best, a "
+    if base not in ("natural", "best") and base not in known_user and base not in REWRITES \
+            and not base.startswith("horner-"):
+        raise ArchitectureError(f"unknown form {base!r}: neither natural, best, centered, monotone, a "
                                 f"generated rewrite ({', '.join(REWRITES)}) nor one of the file's forms "
                                 f"({', '.join(sorted(known_user)) or 'none'})", item=f"form '{spec}'")
-    if base != "natural":
-        find_forms(arch, arch.constraints, [base])  # (in parallel)
-    gs, guards, dependent = [], [], False
-    for c in arch.constraints:
-        form, depends = (None, False) if base == "natural" else _form_verdict(arch, c, base)
+    if base == "best":
+        if choice is None:
+            raise ValueError("form 'best': give the choice measured for it (choice.choose)")
+        names, dependent = [choice.forms[c.name] for c in arch.constraints], False
+    else:
+        if base != "natural":
+            find_forms(arch, arch.constraints, [base])  # (in parallel)
+        names, dependent = [base] * len(arch.constraints), False
+    gs, guards, chosen = [], [], []
+    for c, name in zip(arch.constraints, names):
+        form, depends = (None, False) if name == "natural" else _form_verdict(arch, c, name)
         dependent |= depends
         if form is None:
             gs.append(c.g)
             guards.append(())
+            chosen.append("natural")
         else:
             gs.append(form.g)
             guards.append(tuple(domain_guards(c.g)))
-    return Selection(spec, tuple(gs), tuple(guards), deriv or None, dependent)
+            chosen.append(name)
+    return Selection(spec, tuple(gs), tuple(guards), deriv or None, dependent,
+                     tuple(chosen) if base == "best" else None)
 
 
 def user_form(arch, constraint, name: str) -> Form:

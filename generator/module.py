@@ -117,6 +117,37 @@ def _pairing(nd: int, nq: int):
     return n, di, qi
 
 
+def run_tape(lib, ffi, tape, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A tape (generator/tape.py) run by the fixed C of `lib` (a module, or a TapeRunner's library)."""
+    lo = _as_boxes(lo, len(tape.inputs), "lo")
+    hi = _as_boxes(hi, len(tape.inputs), "hi")
+    n = lo.shape[0]
+    xlo, xhi = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
+    glo, ghi = np.empty((tape.n_outputs, n)), np.empty((tape.n_outputs, n))
+    dom = np.empty((tape.n_outputs, n), dtype=np.uintc)
+    c = (lambda a, dtype: np.ascontiguousarray(a, dtype=dtype))
+    ops, out, start, index = (c(tape.ops, np.int32), c(tape.out_slot, np.int32), c(tape.flag_start, np.int32),
+                              c(tape.flag_index, np.int32))
+    klo, khi = c(tape.klo, np.float64), c(tape.khi, np.float64)
+    ptr = (lambda ctype, a: ffi.cast(ctype, a.ctypes.data))
+    d, i32 = "double *", "int32_t *"
+    lib.ivd_tape(len(ops), ptr(i32, ops), tape.n_slots, len(tape.inputs), ptr(d, klo), ptr(d, khi), len(klo),
+                 tape.n_flags, tape.n_outputs, ptr(i32, out), ptr(i32, start), ptr(i32, index), n, ptr(d, xlo),
+                 ptr(d, xhi), ptr(d, glo), ptr(d, ghi), ptr("unsigned *", dom))
+    return glo.T, ghi.T, dom.T
+
+
+class TapeRunner:
+    """The fixed C's tape runner alone (prims.c and tape.c, linked once per toolchain: build.tape_runner),
+    for measuring forms before any module of the architecture is compiled."""
+
+    def __init__(self, lib, ffi, path: Path):
+        self.lib, self.ffi, self.path = lib, ffi, Path(path)
+
+    def run_tape(self, tape, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return run_tape(self.lib, self.ffi, tape, lo, hi)
+
+
 class CompiledModule:
     """The compiled evaluator of one architecture. `meta` is what the C says about itself (names,
     constraints, form) merged with the numbers of its `description` (ranges, epsilon, workspace, check
@@ -337,22 +368,7 @@ class CompiledModule:
     def run_tape(self, tape, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(lo, hi, domain flags), each (n, n_outputs), of a tape (generator/tape.py) over n boxes of its
         inputs (rows of lo, hi); NaN bounds where an output is defined nowhere."""
-        lo = _as_boxes(lo, len(tape.inputs), "lo")
-        hi = _as_boxes(hi, len(tape.inputs), "hi")
-        n = lo.shape[0]
-        xlo, xhi = np.ascontiguousarray(lo.T), np.ascontiguousarray(hi.T)
-        glo, ghi = np.empty((tape.n_outputs, n)), np.empty((tape.n_outputs, n))
-        dom = np.empty((tape.n_outputs, n), dtype=np.uintc)
-        c = (lambda a, dtype: np.ascontiguousarray(a, dtype=dtype))
-        ops, out, start, index = (c(tape.ops, np.int32), c(tape.out_slot, np.int32), c(tape.flag_start, np.int32),
-                                  c(tape.flag_index, np.int32))
-        klo, khi = c(tape.klo, np.float64), c(tape.khi, np.float64)
-        d, i32 = "double *", "int32_t *"
-        self.lib.ivd_tape(len(ops), self._ptr(i32, ops), tape.n_slots, len(tape.inputs), self._ptr(d, klo),
-                          self._ptr(d, khi), len(klo), tape.n_flags, tape.n_outputs, self._ptr(i32, out),
-                          self._ptr(i32, start), self._ptr(i32, index), n, self._ptr(d, xlo), self._ptr(d, xhi),
-                          self._ptr(d, glo), self._ptr(d, ghi), self._ptr("unsigned *", dom))
-        return glo.T, ghi.T, dom.T
+        return run_tape(self.lib, self.ffi, tape, lo, hi)
 
     def contract(self, plo, phi, owner, qlo, qhi, mask, outer, no_inner, passes: int = 4, enough: float = 0.1,
                  tape=None, gradient: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -453,13 +469,10 @@ def _interface():
     return _ffi
 
 
-def load_module(folder: str | Path, module_name: str, key: str | None = None) -> CompiledModule:
-    """Load a built module (a shared library) from its cache folder; raises BuildError if it does not
-    load or is not the module expected (a different key)."""
-    folder = Path(folder)
+def _open(folder: Path, module_name: str, key: str | None):
+    """(lib, ffi, path, key found) of a built shared library; BuildError if it does not load or is not
+    the one expected (a different key)."""
     path = folder / library_name(module_name)
-    if module_name in _loaded:
-        return _loaded[module_name]
     ffi = _interface()
     try:
         if not path.is_file():
@@ -470,6 +483,20 @@ def load_module(folder: str | Path, module_name: str, key: str | None = None) ->
         raise BuildError(f"cannot load the compiled module {path}: {exc}") from None
     if key is not None and found != key:
         raise BuildError(f"the compiled module {path} is not the one expected (key {found[:16]})")
-    module = CompiledModule(lib, ffi, path, found)
+    return lib, ffi, path, found
+
+
+def load_module(folder: str | Path, module_name: str, key: str | None = None) -> CompiledModule:
+    """Load a built module (a shared library) from its cache folder; raises BuildError if it does not
+    load or is not the module expected (a different key)."""
+    if module_name in _loaded:
+        return _loaded[module_name]
+    module = CompiledModule(*_open(Path(folder), module_name, key))
     _loaded[module_name] = module
     return module
+
+
+def load_tape_runner(folder: str | Path, module_name: str, key: str) -> TapeRunner:
+    """Load a tape runner (build.tape_runner); BuildError as load_module."""
+    lib, ffi, path, _ = _open(Path(folder), module_name, key)
+    return TapeRunner(lib, ffi, path)

@@ -4,7 +4,9 @@
    and its description are loaded; the file is not run, sympy is not imported.
 2. The file changed, but not what shapes the C (signature.shape_key: only ranges, epsilon, the
    workspace, check points, accuracy bounds, criteria or drawings were edited): the file runs (it is
-   Python, with sympy) and its new numbers are used with the module already built.
+   Python, with sympy) and its new numbers are used with the module already built. With --form best,
+   the choice of each constraint's form (choice.py: measured in the ranges, from tapes the cache
+   keeps) is part of what shapes the C: a module is found again when the new ranges choose the same.
 3. Otherwise the C is generated (J^-1's units are taken from the cache when only the constraints or the
    form changed) and compiled: units already compiled are not compiled again.
 Every command that needs a module (gen, eval, solve, verify) obtains it here.
@@ -17,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from .formnames import shape_form, split_form
 from .cache import cache_folder, find_cached, find_shape, find_units, write_index, write_shape, write_units
 from .locate import resolve, source_digest
 from .module import CompiledModule
@@ -66,7 +69,12 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
     from .render import AccuracyUnits, accuracy_units, generate
 
     arch = load_architecture(file)
-    shape = signature.shape_key(arch, form)
+    choice = None
+    if split_form(form)[0] == "best":  # the choice first (cheap when its tapes are cached): it shapes the C
+        from .build import measured_choice
+
+        choice = measured_choice(arch, cache)
+    shape = signature.shape_key(arch, shape_form(form, None if choice is None else choice.forms))
     description = dataclasses.replace(describe(arch), shape_key=shape)
     ranges = signature.ranges_key(description)
     seconds["load"] = time.perf_counter() - start
@@ -85,7 +93,7 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
         else:
             accuracy = accuracy_units(arch)
             write_units(cache, jkey, accuracy.files, accuracy.meta)
-    generated = dataclasses.replace(generate(arch, form, accuracy=accuracy), description=description)
+    generated = dataclasses.replace(generate(arch, form, accuracy=accuracy, choice=choice), description=description)
     seconds["generate"] = time.perf_counter() - start
     module = build(generated, cache_dir=cache, extra_cflags=extra_cflags)
     seconds["compile"] = module.build_seconds or 0.0

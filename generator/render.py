@@ -133,6 +133,8 @@ def metadata(arch: Architecture, plan_: Plan, accuracy: dict | None = None) -> d
         "operations": plan_.n_ops,
         "form": plan_.selection,
     }
+    if plan_.forms is not None:  # --form best: what was chosen for each constraint
+        meta["forms"] = {c.name: f for c, f in zip(arch.constraints, plan_.forms)}
     if accuracy is not None:
         meta["accuracy"] = accuracy
     return meta
@@ -186,12 +188,13 @@ def _derivative_programs(plan_: Plan) -> dict:
 
 
 def generate(arch: Architecture, form: str = "natural", *, accuracy: AccuracyUnits | None = None,
-             with_accuracy: bool = True) -> Generated:
+             with_accuracy: bool = True, choice=None) -> Generated:
     """The C sources for `arch`, its constraints written in `form` (see forms.selection); raises
     UnsupportedExpressionError for an unprintable expression. `accuracy`: J^-1's units when already
-    generated (else generated here); `with_accuracy=False`: a module of the constraints only."""
+    generated (else generated here); `with_accuracy=False`: a module of the constraints only; `choice`:
+    what --form best chose (choice.choose), for that form."""
     start = time.perf_counter()
-    chosen = selection(arch, form)
+    chosen = selection(arch, form, choice)
     plan_ = refined(arch, chosen, plan(arch, chosen))
     if accuracy is None and with_accuracy:
         accuracy = accuracy_units(arch)

@@ -54,6 +54,7 @@ class Plan:
     flags: tuple[str, ...]
     temps: tuple[str, ...]
     selection: str = "natural"
+    forms: tuple[str, ...] | None = None   # each constraint's form by name (Selection.forms)
     values: frozenset[str] = frozenset()   # temporaries the values of g need (not the guards'): the point evaluator's
     # set by refinement.refined (which builds on this module): the derivative-based forms' programs
     gradient: Any = None   # refinement.GradientPlan | None
@@ -96,6 +97,7 @@ class Selection:
     guards: tuple[tuple[sympy.Expr, ...], ...]
     derivatives: str | None = None
     range_dependent: bool = False   # a form accepted or refused at sampled points of the ranges only
+    forms: tuple[str, ...] | None = None  # each constraint's form by name, when they differ (--form best)
 
 
 def natural(arch: Architecture) -> Selection:
@@ -176,6 +178,6 @@ def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants
         outputs=outputs,
         flags=tuple(op.flag for op in used if op.flag is not None),
         temps=tuple(t for op in used for t in op.targets),
-        selection=selection.name,
+        selection=selection.name, forms=selection.forms,
         values=values,
     )

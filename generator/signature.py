@@ -50,6 +50,14 @@ def shape_key(arch, form: str) -> str:
         "jinv": jinv_key(arch)})
 
 
+def candidates_key(arch, candidates: list[str]) -> str:
+    """What shapes the tapes of --form best's candidates (choice.py): the code that writes them, the
+    parameters, the constraints, the file's forms; not the ranges."""
+    return _hash({"ivdesign": __version__, "generator": generator_digest(), "candidates": candidates,
+                  "parameters": _parameters(arch), "constraints": [sympy.srepr(c.g) for c in arch.constraints],
+                  "forms": {c: {f: sympy.srepr(g) for f, g in fs.items()} for c, fs in sorted(arch.forms.items())}})
+
+
 def ranges_key(description) -> str:
     """The ranges of a description (description.Description), for modules whose C depends on them."""
     return _hash([[r.name, r.lo, r.hi] for r in description.design + description.pose])

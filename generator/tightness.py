@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .build import build
-from .forms import DERIVATIVE_FORMS, REWRITES, find_forms, form_of, selection
+from .build import build, measured_choice
+from .formnames import split_form
+from .forms import REWRITES, find_forms, form_of, selection
 from .processes import fork_map
 from .render import generate
 from .schedule import constraints_tape
@@ -116,7 +117,7 @@ def form_names(arch, constraints) -> list[str]:
         for name in arch.forms.get(c.name, {}):
             if name not in names:
                 names.append(name)
-    return names + list(DERIVATIVE_FORMS)
+    return names + ["centered", "monotone", "natural+best"]
 
 
 _JOB: list = []  # (architecture, constraints) for _prepare in forked workers
@@ -126,13 +127,16 @@ def _prepare(spec: str):
     """One form's part of the table: (spec, derivative forms or not, {constraint: how it is equivalent}
     for the constraints it changes, and the tape (generator/tape.py) of its constraints, or for a
     derivative form the generated C of its module (constraints only)."""
-    arch, constraints = _JOB[0]
-    sel = selection(arch, spec)
-    base = spec.partition("+")[0]
+    arch, constraints, choice = _JOB[0]
+    base, deriv = split_form(spec)
+    choice = choice if base == "best" else None
+    sel = selection(arch, spec, choice)
     usable = {}
     for c in constraints:
-        if base in ("natural",) + DERIVATIVE_FORMS:
-            usable[c.name] = "identical" if base == "natural" else "derivatives"
+        if base == "natural":
+            usable[c.name] = "derivatives" if deriv else "identical"
+        elif base == "best":
+            usable[c.name] = f"best: {choice.forms[c.name]}"
         else:
             f = form_of(arch, c, base)
             if f is not None:
@@ -140,7 +144,7 @@ def _prepare(spec: str):
     if not usable:
         return spec, False, usable, None
     if sel.derivatives:
-        return spec, True, usable, generate(arch, spec, with_accuracy=False)
+        return spec, True, usable, generate(arch, spec, with_accuracy=False, choice=choice)
     return spec, False, usable, constraints_tape(arch, sel)
 
 
@@ -155,8 +159,11 @@ def measure(arch, constraint_names: list[str] | None = None, forms: list[str] | 
     forms = forms or form_names(arch, constraints)
     rng = np.random.default_rng(seed)
     say(f"writing {len(forms)} forms of {len(constraints)} constraint(s)")
-    find_forms(arch, constraints, [spec.partition("+")[0] for spec in forms])
-    _JOB[:] = [(arch, constraints)]
+    find_forms(arch, constraints, [split_form(spec)[0] for spec in forms])
+    choice = None
+    if any(split_form(spec)[0] == "best" for spec in forms):  # (measured here, once, for the workers)
+        choice = measured_choice(arch, cache_dir)
+    _JOB[:] = [(arch, constraints, choice)]
     try:
         prepared = [p for p in fork_map(_prepare, forms) if p[2]]
     finally:

@@ -50,10 +50,9 @@ def parse(spec: str | None) -> tuple[str, ...]:
 def module_form(form: str, contractors: tuple[str, ...]) -> str:
     """The form of the module to solve with: `form`, with the derivative programs the gradient step needs
     (FORM+gradient: generated, but the evaluation is not refined by them) when it has none."""
-    from generator.formnames import DERIVATIVE_PROGRAMS
+    from generator.formnames import split_form
 
-    base, _, deriv = form.partition("+")
-    if "gradient" not in contractors or deriv or base in DERIVATIVE_PROGRAMS:
+    if "gradient" not in contractors or split_form(form)[1]:
         return form
     return f"{form}+gradient"
 

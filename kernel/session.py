@@ -117,6 +117,7 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
         "source": options.source,
         "module_key": module.key,
         "form": module.meta.get("form", "natural"),
+        "forms": module.meta.get("forms"),  # --form best: each constraint's form (None: all in `form`)
         "contract": "+".join(options.features.contract) or "none",
         "design_names": [p["name"] for p in meta["design"]],
         "apb_lo": [p["lo"] for p in meta["design"]],

@@ -41,6 +41,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from generator.formnames import split_form
+
 from .errors import SolveError
 from .evaluator import Evaluator
 from .bisection import Bisector
@@ -277,7 +279,7 @@ class Solver:
         self.has_design = bool(problem.design_bits.any())
         # with derivative-based forms the module says in which pose parameters a pair is monotone
         form = module.meta.get("form", "natural")
-        self.use_monotone = poses.kind == "box" and any(d in form for d in ("monotone", "best"))
+        self.use_monotone = poses.kind == "box" and split_form(form)[1] in ("monotone", "best")
         # the pose piece the design-only constraints are evaluated with (any pose would do)
         self.workspace_piece = int(self.table.add(Pieces(*self._workspace_params(), np.zeros(1, np.int64)),
                                                   np.ones(1, dtype=bool))[0]) if self.has_design else -1

@@ -118,12 +118,19 @@ def _row(result: subprocess.CompletedProcess, name: str) -> list[str]:
 
 def test_eval_form_is_solves_form_and_shares_its_module(tmp_path):
     """--form square encloses x^2 + x on [-1, 1] as (x + 1/2)^2 - 1/4: [-1/4, 2], not the natural [-1, 2];
-    the module built by `solve --form square` is the one eval finds (same cache index)."""
+    the module built by `solve --form square` is the one eval finds (same cache index); the default form
+    (best) measures the file's form tighter and takes it."""
     (tmp_path / "sq.py").write_text(SQUARE)
-    natural = ivdesign("eval", "sq.py", "--pose", "q=0", cwd=tmp_path)
+    natural = ivdesign("eval", "sq.py", "--pose", "q=0", "--form", "natural", cwd=tmp_path)
     assert natural.returncode == 0, natural.stderr
     assert [float(v) for v in _row(natural, "f")[1:3]] == [-5.0, -2.0]
     assert "(module built)" in natural.stdout
+    best = ivdesign("eval", "sq.py", "--pose", "q=0", cwd=tmp_path)
+    assert best.returncode == 0, best.stderr
+    assert [float(v) for v in _row(best, "f")[1:3]] == [-4.25, -2.0]
+    assert "form best" in best.stdout
+    gen = ivdesign("gen", "sq.py", cwd=tmp_path)
+    assert "forms          square (1): f" in gen.stdout, gen.stdout
     assert ivdesign("solve", "sq.py", "--form", "square", "-q", "--out", "r.npz", cwd=tmp_path).returncode == 0
     square = ivdesign("eval", "sq.py", "--pose", "q=0", "--form", "square", cwd=tmp_path)
     assert square.returncode == 0, square.stderr

@@ -30,7 +30,7 @@ def test_the_papers_alternative_is_measured_exact():
     rows = {r.form: r for r in table["f"]}
     assert rows["square"].median[0] == pytest.approx(1.0, abs=1e-6)   # [-1/4, 2]: the exact range
     assert rows["natural"].median[0] == pytest.approx(3 / 2.25, rel=1e-6)   # [-1, 2] over [-1/4, 2]
-    assert rows["best"].median[0] <= rows["natural"].median[0] + 1e-12
+    assert rows["natural+best"].median[0] <= rows["natural"].median[0] + 1e-12
 
 
 def test_a_form_that_is_not_equivalent_is_refused():
@@ -72,10 +72,10 @@ def wrist_forms(wrist_arch, compile_strict):
 
     # the constraints' forms only: the accuracy code is the same for every form (tests/test_accuracy.py)
     return {f: build(generate(wrist_arch, f, with_accuracy=False), extra_cflags=STRICT_CFLAGS)
-            for f in ("natural", "rationalized", "centered", "monotone", "best", "rationalized+best")}
+            for f in ("natural", "rationalized", "centered", "monotone", "natural+best", "rationalized+best")}
 
 
-@pytest.mark.parametrize("form", ["rationalized", "centered", "monotone", "best", "rationalized+best"])
+@pytest.mark.parametrize("form", ["rationalized", "centered", "monotone", "natural+best", "rationalized+best"])
 def test_every_form_encloses_the_true_range(wrist_arch, wrist_forms, form):
     """Random sub-boxes of APB x workspace at several sizes, 300 points each at 40 digits: every value
     lies in the form's enclosure (refined for every constraint, not only undecided ones)."""
@@ -109,13 +109,13 @@ def test_best_is_never_wider_than_natural_or_centered(wrist_forms):
     lo = lo0 + rng.uniform(size=(200, 12)) * (hi0 - lo0 - w)
     hi = lo + w
     widths = {}
-    for form in ("natural", "centered", "best"):
+    for form in ("natural", "centered", "natural+best"):
         ev = wrist_forms[form].evaluate(lo[:, :6], hi[:, :6], lo[:, 6:], hi[:, 6:], refine_all=True)
         widths[form] = ev.hi - ev.lo
     ok = np.isfinite(widths["natural"])
-    assert np.all(widths["best"][ok] <= widths["natural"][ok])
-    assert np.all(widths["best"][ok] <= widths["centered"][ok])
-    assert np.mean(widths["best"][ok] < widths["natural"][ok]) > 0.5   # and usually tighter
+    assert np.all(widths["natural+best"][ok] <= widths["natural"][ok])
+    assert np.all(widths["natural+best"][ok] <= widths["centered"][ok])
+    assert np.mean(widths["natural+best"][ok] < widths["natural"][ok]) > 0.5   # and usually tighter
 
 
 def _excess(module, centre, sizes, exact):
@@ -187,7 +187,7 @@ def test_derivative_forms_leave_what_has_no_derivative_alone():
     with a margin it does not have."""
     arch = Architecture(name="kink", design={x: (-2, 2)}, epsilon={x: 0.1}, pose={y: (0, 1)},
                         constraints={"g": sp.Abs(x) + y - 1, "h": sp.Max(x, 2 * x) - y})
-    for form in ("centered", "monotone", "best"):
+    for form in ("centered", "monotone", "natural+best"):
         ev = compile_architecture(arch, form=form).evaluate(
             np.array([-1.0]), np.array([1.0]), np.array([0.0]), np.array([0.0]), refine_all=True)
         assert ev.lo[0, 0] <= -1 and ev.hi[0, 0] >= 0, form
@@ -211,7 +211,7 @@ def test_the_guarded_form_decides_a_constraint_that_only_looks_partly_defined():
     lo, hi, none = np.array([0.75]), np.array([1.25]), np.empty(0)
     natural = compile_architecture(arch).evaluate(lo, hi, none, none)
     assert list(natural.status[0]) == [0, 0, 0]
-    best = compile_architecture(arch, form="best")
+    best = compile_architecture(arch, form="natural+best")
     ev = best.evaluate(lo, hi, none, none)
     assert list(ev.status[0]) == [1, -1, 0]
     b_lo, b_hi = math.sqrt(0.5), math.sqrt(9 / 16)
@@ -221,14 +221,14 @@ def test_the_guarded_form_decides_a_constraint_that_only_looks_partly_defined():
     assert ev.status[0, 2] == -1 and math.isnan(ev.lo[0, 2])
 
 
-@pytest.mark.parametrize("form, share", [("best", 0.25), ("rationalized+best", 0.52)])
+@pytest.mark.parametrize("form, share", [("natural+best", 0.25), ("rationalized+best", 0.52)])
 def test_guarded_forms_are_sound_where_the_wrist_is_partly_defined(wrist_arch, wrist_forms, form, share):
     """Design boxes of 1 to 4 epsilon at the check points, kept where natural evaluation leaves a
     constraint undecided (mostly where a leg's reach, under a square root, may be < 0): 60 points each
     (8 corners among them) at 40 digits. A constraint reported satisfied is defined and <= 0 at every
     point; one reported violated is undefined or > 0 at every point; the enclosure holds every defined
-    value. And the form decides `share` of the pairs natural evaluation leaves undecided (measured: best
-    0.276, rationalized+best 0.556; 0.229 and 0.495 without the guarded forms)."""
+    value. And the form decides `share` of the pairs natural evaluation leaves undecided (measured:
+    natural+best 0.276, rationalized+best 0.556; 0.229 and 0.495 without the guarded forms)."""
     a = wrist_arch
     rng = np.random.default_rng(11)
     lo0 = np.array([p.lo for p in a.design])

@@ -71,7 +71,9 @@ def test_stop_then_resume_from_the_command_line(tmp_path):
     assert resumed.returncode == 0, resumed.stderr
     _, a = load(tmp_path / "whole.npz")
     _, b = load(tmp_path / "part.npz")
-    assert a["counts"] == b["counts"] and a["volumes"] == b["volumes"]
+    assert a["counts"] == b["counts"] and same_paving(tmp_path / "whole.npz", tmp_path / "part.npz")
+    # (the volumes are sums taken in another order: equal to the last bits)
+    assert all(b["volumes"][c] == pytest.approx(v, rel=1e-12, abs=1e-9) for c, v in a["volumes"].items())
     assert a["stats"]["boxes_tested"] == b["stats"]["boxes_tested"]
     assert not (tmp_path / "part.checkpoint.npz").exists()
 
@@ -121,7 +123,7 @@ def test_repeating_an_interrupted_command_with_resume_added(tmp_path):
     assert first.returncode == 0 and "stopped (time limit)" in first.stderr, first.stderr
     assert "--resume results/active_wrist-points.checkpoint.npz" in first.stderr and checkpoint.is_file()
     for _ in range(40):
-        again = ivdesign(*command, "--eps-scale", "1.0", "--form", "natural", "--accuracy-test", "certified",
+        again = ivdesign(*command, "--eps-scale", "1.0", "--form", "best", "--accuracy-test", "certified",
                          "--resume", "results/active_wrist-points.checkpoint.npz", cwd=tmp_path)
         assert again.returncode == 0, again.stderr
         if not checkpoint.exists():
@@ -136,7 +138,7 @@ def test_repeating_an_interrupted_command_with_resume_added(tmp_path):
 @pytest.mark.parametrize("changed, words", [
     (("--poses", "segments"), "--poses segments differs from the checkpoint's --poses points"),
     (("--eps-scale", "3"), "--eps-scale 3 differs from the checkpoint's --eps-scale 2"),
-    (("--form", "best"), "--form best differs from the checkpoint's --form natural"),
+    (("--form", "natural"), "--form natural differs from the checkpoint's --form best"),
     (("--require", "strokes"), "--require strokes differs from the checkpoint's --require (not given: every constraint)"),
     (("--delta-x", "x=0.5"), "--delta-x x=0.5 differs from the checkpoint's --delta-x (not given: the file's bounds)"),
     (("--delta-rho", "0.2"), "--delta-rho 0.2 differs from the checkpoint's --delta-rho (not given"),
@@ -204,8 +206,9 @@ def test_solve_contract_writes_cells_and_witnesses_and_checks_its_value(tmp_path
                     "g.npz", cwd=tmp_path)
     assert grad.returncode == 0, grad.stderr
     garrays, gmeta = load(tmp_path / "g.npz")
-    # the gradient step's derivative programs were built for it (the evaluation left natural)
-    assert gmeta["contract"] == "outer+inner+gradient" and gmeta["form"] == "natural+gradient"
+    # the default form (best) with the gradient step's derivative programs (the evaluation not refined)
+    assert gmeta["contract"] == "outer+inner+gradient" and gmeta["form"] == "best+gradient"
+    assert gmeta["forms"] == {c: "natural" for c in gmeta["constraints"]}  # (no rewrite is tighter here)
     volume = (lambda a, c: float(np.prod(a[f"{c}_hi"] - a[f"{c}_lo"], axis=1).sum()))
     whole = float(np.prod(np.array(gmeta["apb_hi"]) - gmeta["apb_lo"]))
     assert abs(sum(volume(garrays, c) for c in ("feasible", "neglected", "infeasible")) - whole) <= 1e-9 * whole

@@ -5,6 +5,8 @@ import argparse
 import time
 from pathlib import Path
 
+from generator.formnames import DEFAULT_FORM
+
 from .common import FORM_HELP, add_file_arguments, compiled_module, obtained, parse_box, say, shown
 
 
@@ -20,7 +22,7 @@ def add_parser(subparsers) -> None:
     add_file_arguments(p)
     p.add_argument("--build-dir", metavar="DIR", default=None,
                    help="where to write the generated C (default: build/<name>/ under the current folder)")
-    p.add_argument("--form", default="natural", metavar="FORM", help=FORM_HELP + " (as solve --form)")
+    p.add_argument("--form", default=DEFAULT_FORM, metavar="FORM", help=FORM_HELP + " (as solve --form)")
     p.add_argument("--regenerate", action="store_true",
                    help="generate the C again even when the cache has the module (after changing a file the "
                         "architecture file imports: the cache knows only the file's own bytes)")
@@ -36,7 +38,7 @@ def add_parser(subparsers) -> None:
                         "a 'deg' suffix); parameters left out take their whole allowed range")
     p.add_argument("--pose", metavar="BOX", default=None,
                    help="the pose box, written the same way; left-out parameters span the workspace")
-    p.add_argument("--form", default="natural", metavar="FORM", help=FORM_HELP + " (as solve --form)")
+    p.add_argument("--form", default=DEFAULT_FORM, metavar="FORM", help=FORM_HELP + " (as solve --form)")
     p.set_defaults(func=run_eval)
 
 
@@ -67,6 +69,12 @@ def run_gen(args: argparse.Namespace) -> int:
            f"{module.n_pose} pose ({', '.join(module.pose_names) or 'none'})")
     say(q, f"  constraints    {module.n_constraints} ("
            + ", ".join(f"{n} {k}" for k, n in sorted(kinds.items())) + ")")
+    if "forms" in meta:  # --form best: the form measured tightest for each constraint
+        chosen: dict[str, list[str]] = {}
+        for c, f in meta["forms"].items():
+            chosen.setdefault(f, []).append(c)
+        for k, (f, cs) in enumerate(sorted(chosen.items(), key=lambda item: -len(item[1]))):
+            say(q, f"  {'forms' if k == 0 else '':15s}{f} ({len(cs)}): {', '.join(cs)}")
     say(q, f"  operations     {meta['operations']} after common-subexpression elimination"
            + (f" (and {meta['accuracy']['operations']} for J^-1)" if module.has_accuracy else ""))
     say(q, f"  generated C    {shown(paths[0])}  ({len(files)} unit(s), with the fixed C they include)")

@@ -5,6 +5,7 @@ import argparse
 from pathlib import Path
 
 from generator import __version__
+from generator.formnames import DEFAULT_FORM
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
@@ -50,7 +51,7 @@ def add_parser(subparsers) -> None:
     p.add_argument("--varpi", type=float, default=None, metavar="F",
                    help="pose threshold as a fraction of each pose range (default 1/8)")
     p.add_argument("--require", metavar="LIST", default=None, help="the requirements to check (see solve)")
-    p.add_argument("--form", default="natural", metavar="FORM", help="enclosure form (see solve)")
+    p.add_argument("--form", default=DEFAULT_FORM, metavar="FORM", help="enclosure form (see solve)")
     p.set_defaults(func=run_verify)
 
     p = subparsers.add_parser(

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 from generator.errors import IvdesignError
+from generator.formnames import DEFAULT_FORM, shape_form
 
 from ..errors import UsageError
 
@@ -128,10 +129,12 @@ def shown(path: Path) -> str:
     return str(path) if rel.startswith("..") else rel
 
 
-FORM_HELP = ("how the constraints are enclosed: natural (as written, the default), centered (mean-value form), "
-             "monotone (monotonicity), best (all of them intersected), a rewrite such as rationalized (see "
-             "`ivdesign forms`), or REWRITE+best; REWRITE+gradient: the derivative programs for solve's "
-             "--contract ...+gradient, the evaluation unchanged")
+FORM_HELP = ("how the constraints are enclosed: best (the default: per constraint, the form measured tightest "
+             "on random boxes of the ranges, among natural, the rewrites expanded, factored, collected, "
+             "trig-contracted, rationalized and the file's own forms), natural (as written), a rewrite such as "
+             "rationalized (see `ivdesign forms`), centered (mean-value form), monotone (monotonicity), or "
+             "FORM+centered, FORM+monotone, FORM+best (both, intersected); FORM+gradient: the derivative "
+             "programs for solve's --contract ...+gradient, the evaluation unchanged")
 
 
 def obtained(args: argparse.Namespace, form: str | None = None, regenerate: bool = False):
@@ -139,7 +142,7 @@ def obtained(args: argparse.Namespace, form: str | None = None, regenerate: bool
     (generator.pipeline.Obtained): the one way every command obtains its module."""
     from generator.pipeline import obtain_module
 
-    form = form or getattr(args, "form", None) or "natural"
+    form = form or getattr(args, "form", None) or DEFAULT_FORM
     return obtain_module(args.file, form, extra_cflags=cflags(args), cache_dir=args.cache_dir, regenerate=regenerate)
 
 
@@ -185,5 +188,6 @@ def _same_problem(arch, meta: dict) -> bool:
         recorded = Description.from_json(meta["description"])
     except (KeyError, TypeError, BuildError):
         return False
-    now = dataclasses.replace(describe(arch), shape_key=signature.shape_key(arch, meta.get("form", "natural")))
+    now = dataclasses.replace(describe(arch), shape_key=signature.shape_key(
+        arch, shape_form(meta.get("form", "natural"), meta.get("forms"))))
     return now.same_problem(recorded)

@@ -12,13 +12,15 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from generator.formnames import DEFAULT_FORM
+
 from ..errors import UsageError
 from .common import positive
 
 DEFAULTS = {"poses": "box", "eps_scale": 1.0, "varpi": None, "require": None, "accuracy_test": "certified",
-            "delta_x": None, "delta_rho": None, "form": "natural", "contract": "none"}
+            "delta_x": None, "delta_rho": None, "form": DEFAULT_FORM, "contract": "none"}
 NOT_GIVEN = {"varpi": "the pose set's default", "require": "every constraint", "delta_x": "the file's bounds",
-             "delta_rho": "the file's bound", "form": "natural", "contract": "none"}
+             "delta_rho": "the file's bound", "form": DEFAULT_FORM, "contract": "none"}
 
 
 def _parse_delta_x(text: str | None) -> dict | None:
