@@ -290,10 +290,10 @@ def _verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
 
 def selection(arch, spec: str = "natural", choice=None):
     """What to generate for a form specification: 'natural', 'best' (per constraint, the form measured
-    tightest: `choice`, from choice.choose), a form name (the file's
-    alternatives, or a generated rewrite such as 'rationalized'), 'centered' or 'monotone' (natural,
-    refined by derivatives), or NAME+DERIVATIVE (a form, refined by derivatives: centered, monotone,
-    best = both, gradient = the programs only). A constraint without the named form keeps its natural form."""
+    tightest: `choice`, from choice.choose), a form name (the file's alternatives, or a generated rewrite
+    such as 'rationalized'), 'centered' or 'monotone' (natural, refined by derivatives), or
+    NAME+DERIVATIVE (a form, refined by derivatives: centered, monotone, best = both, gradient = the
+    programs only). A constraint without the named form keeps its natural form."""
     base, deriv = split_form(spec)
     if deriv and deriv not in DERIVATIVE_PROGRAMS:
         raise ArchitectureError(f"unknown derivative form {deriv!r} (choose from {', '.join(DERIVATIVE_PROGRAMS)})",
