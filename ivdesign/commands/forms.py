@@ -13,9 +13,11 @@ def add_parser(subparsers) -> None:
         "forms", help="compare rewritten forms of each constraint for tighter enclosures",
         description="For each constraint: its candidate forms (as written, rewrites such as expanded, factored, "
                     "Horner, trigonometric, rationalized square-root differences, the file's own forms, and the "
-                    "derivative-based centered, monotone and best), each checked equivalent, and how much each "
-                    "overestimates on random boxes of relative sizes 1, 1/4, 1/16, 1/64: enclosure width over an "
-                    "inner estimate of the true range (median and worst). Use the tightest with solve --form.")
+                    "derivative-based centered, monotone and natural+best), each checked equivalent, and how much "
+                    "each overestimates on random boxes of relative sizes 1, 1/4, 1/16, 1/64: enclosure width over "
+                    "an inner estimate of the true range (median and worst). solve's default form, best, already "
+                    "takes the tightest rewrite of each constraint (--form best adds its choice to the table); "
+                    "give another with solve --form.")
     add_file_arguments(p)
     p.add_argument("--constraint", action="append", metavar="NAME", help="only this constraint (repeatable)")
     p.add_argument("--form", action="append", metavar="FORM", help="only this form (repeatable)")
