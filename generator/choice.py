@@ -47,17 +47,15 @@ def candidates(arch) -> list[str]:
     return names
 
 
-def _boxes(arch, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def random_boxes(arch, size: float, count: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """`count` random sub-boxes of APB x workspace (rows: design, then pose), each side `size` of its
+    range (also the boxes of `ivdesign forms`, tightness.py)."""
     params = arch.design + arch.pose
     lo = np.array([float(p.lo) for p in params])
     hi = np.array([float(p.hi) for p in params])
-    out_lo, out_hi = [], []
-    for size in SIZES:
-        width = (hi - lo) * size
-        a = lo + rng.uniform(size=(BOXES, len(lo))) * (hi - lo - width)
-        out_lo.append(a)
-        out_hi.append(a + width)
-    return np.vstack(out_lo), np.vstack(out_hi)
+    width = (hi - lo) * size
+    a = lo + rng.uniform(size=(count, len(lo))) * (hi - lo - width)
+    return a, a + width
 
 
 # -- the candidates' tapes (sympy work), kept in the cache -----------------------------------------------
@@ -123,7 +121,8 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
         tapes = _tapes(arch)
         if path is not None:
             _save(path, tapes)
-    lo, hi = _boxes(arch, np.random.default_rng(SEED))
+    rng = np.random.default_rng(SEED)
+    lo, hi = (np.vstack(b) for b in zip(*(random_boxes(arch, size, BOXES, rng) for size in SIZES)))
     natural = None
     scores = {c.name: {} for c in arch.constraints}
     for name, changed, tape in tapes:

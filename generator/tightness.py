@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .build import build, measured_choice
+from .choice import random_boxes
 from .formnames import split_form
 from .forms import REWRITES, find_forms, form_of, selection
 from .processes import fork_map
@@ -32,15 +33,6 @@ class Row:
     equivalence: str
     median: list[float] = field(default_factory=list)
     worst: list[float] = field(default_factory=list)
-
-
-def _boxes(arch, size: float, count: int, rng: np.random.Generator):
-    params = arch.design + arch.pose
-    lo = np.array([p.lo for p in params])
-    hi = np.array([p.hi for p in params])
-    width = (hi - lo) * size
-    a = lo + rng.uniform(size=(count, len(lo))) * (hi - lo - width)
-    return a, a + width
 
 
 def inner_range(module, lo: np.ndarray, hi: np.ndarray, samples: int, rng: np.random.Generator):
@@ -174,7 +166,7 @@ def measure(arch, constraint_names: list[str] | None = None, forms: list[str] | 
                     for spec, derivative, _, what in prepared if derivative}
         if compiled:
             say(f"compiling the modules of {', '.join(compiled)}")
-        box_sets = [_boxes(arch, size, boxes, rng) for size in sizes]
+        box_sets = [random_boxes(arch, size, boxes, rng) for size in sizes]
         inner = []
         for size, (lo, hi) in zip(sizes, box_sets):
             say(f"inner estimates of the true ranges on {boxes} boxes of relative size {size:g}")
