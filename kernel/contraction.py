@@ -7,11 +7,12 @@ still undecided), in the compiled module:
   lies inside the workspace: those designs are infeasible, the piece is their witness (kept in the
   results). With `witness`, each piece's centre (a pose of its own) is tried as well: one pose where
   every design of a part violates proves that part infeasible, and a point contracts much better than a
-  box;
+  box (IBEX's CtcForAll samples the pose box so). With `counterexample`, the pose is searched instead:
+  where the box's centre design violates most (dReal's counterexample-guided forall contractor);
 - inner: over the outer box O, the hull H of the designs that may violate a pair's constraint (or leave
   its domain) at some pose of its piece; the designs of O outside H satisfy every pending pair at every
   pose: they are feasible (the pairs already proved satisfied hold on all of R).
-With `gradient` (a module built with a derivative form, `--form NAME+centered|best`), both are also
+With `gradient` (a module with derivative programs: `--form FORM+gradient`, built for it), both are also
 done with each pair's mean-value enclosure g(m, Q) + sum_v D_v (p_v - m_v) (m the box's centre, D the
 interval gradient over the pair), which HC4 lacks where a parameter occurs several times.
 So R is R \\ O (infeasible) + O \\ H (feasible) + H (still unknown). The two differences are written as
@@ -27,9 +28,10 @@ import numpy as np
 
 from .errors import SolveError
 
-CONTRACTORS = ("outer", "inner", "witness", "gradient")
+CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient")
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width
+SEARCH_ROUNDS = 3   # rounds of the counterexample search in each pose piece
 
 
 def parse(spec: str | None) -> tuple[str, ...]:
@@ -40,8 +42,9 @@ def parse(spec: str | None) -> tuple[str, ...]:
     bad = [n for n in names if n not in CONTRACTORS]
     if bad or not names:
         raise SolveError(f"--contract: {spec!r} (give none, or some of {', '.join(CONTRACTORS)} joined by '+')")
-    if "witness" in names and "outer" not in names:
-        raise SolveError("--contract: witness poses are used by the outer contractor: add outer")
+    for name in ("witness", "counterexample"):
+        if name in names and "outer" not in names:
+            raise SolveError(f"--contract: {name} poses are used by the outer contractor: add outer")
     if "gradient" in names and not ({"outer", "inner"} & set(names)):
         raise SolveError("--contract: the gradient step narrows what outer and inner contract: add one of them")
     return tuple(n for n in CONTRACTORS if n in names)
@@ -116,6 +119,39 @@ class Contractor:
             raise SolveError("--contract ...+gradient needs the derivative programs of a derivative form: solve "
                              "with --form NAME+centered (or +best, or +monotone), e.g. --form natural+centered")
 
+    def counterexamples(self, lo, hi, owner, qlo, qhi, mask) -> np.ndarray:
+        """For each item (box owner, pose box qlo, qhi, constraint mask), a pose of its box where the box's
+        centre design violates one of the item's constraints the most, as dReal's forall contractor looks
+        for one: from the box's centre, SEARCH_ROUNDS rounds of steps along each pose axis (half the
+        box's half-width, halved each round), kept where the worst pending g grows (double precision,
+        NaN counting as a violation). Returns the poses (n_pose, n). Any pose of the box would be sound:
+        the contraction with it is interval arithmetic; the search only picks a better one."""
+        nq, n = qlo.shape
+        if n == 0:
+            return np.empty((nq, 0))
+        design = np.ascontiguousarray(((lo + hi) / 2)[:, owner].T)
+        nc = self.module.n_constraints
+        bits = np.arange(nc)
+        pending = ((mask[bits // 64] >> (bits % 64).astype(np.uint64)[:, None]) & np.uint64(1)).astype(bool).T
+
+        def worst(q):  # (n,) the largest pending g at the centre design (inf where one is undefined)
+            g = self.module.point(design, q)
+            return np.max(np.where(pending, np.where(np.isnan(g), np.inf, g), -np.inf), axis=1)
+
+        best = np.ascontiguousarray(((qlo + qhi) / 2).T)
+        value = worst(best)
+        step = (qhi - qlo).T / 4
+        for _ in range(SEARCH_ROUNDS):
+            for k in range(nq):
+                for sign in (-1.0, 1.0):
+                    q = best.copy()
+                    q[:, k] = np.clip(q[:, k] + sign * step[:, k], qlo[k], qhi[k])
+                    v = worst(q)
+                    better = v > value
+                    best[better], value[better] = q[better], v[better]
+            step = step / 2
+        return np.ascontiguousarray(best.T)
+
     def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests) -> Contracted:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
         (n_pose, n), constraint masks (words, n), inside (n,) (the piece lies inside the workspace),
@@ -126,23 +162,31 @@ class Contractor:
             return Contracted(lo.copy(), hi.copy(), none, none + (np.empty((nq, 0)), np.empty((nq, 0))))
         outer = inside & ("outer" in self.names)
         no_inner = tests | ("inner" not in self.names)
-        if "witness" in self.names:  # the centre of each piece inside the workspace, before the piece
-            wide = outer & np.any(qhi > qlo, axis=0)
-            w = np.flatnonzero(wide)
-            centre = (qlo[:, w] + qhi[:, w]) / 2
+        # witness poses, each an item of its own before its piece: inside each wide piece inside the
+        # workspace, its centre (witness) or a searched counterexample (counterexample)
+        wide = np.flatnonzero(outer & np.any(qhi > qlo, axis=0))
+        extra, poses = [], []
+        if "witness" in self.names:
+            extra.append(wide)
+            poses.append((qlo[:, wide] + qhi[:, wide]) / 2)
+        if "counterexample" in self.names:
+            extra.append(wide)
+            poses.append(self.counterexamples(lo, hi, owner[wide], qlo[:, wide], qhi[:, wide], mask[:, wide]))
+        skip = np.zeros(len(owner), bool)
+        if extra:
+            w = np.concatenate(extra)
+            centre = np.hstack(poses)
+            n0 = len(owner)
             order = np.argsort(np.concatenate([owner, owner[w]]) * 2 +
-                               np.concatenate([np.ones(len(owner), np.int64), np.zeros(len(w), np.int64)]),
-                               kind="stable")
+                               np.concatenate([np.ones(n0, np.int64), np.zeros(len(w), np.int64)]), kind="stable")
             owner = np.concatenate([owner, owner[w]])[order]
             qlo = np.concatenate([qlo, centre], axis=1)[:, order]
             qhi = np.concatenate([qhi, centre], axis=1)[:, order]
             mask = np.concatenate([mask, mask[:, w]], axis=1)[:, order]
             outer = np.concatenate([outer, np.ones(len(w), bool)])[order]
-            # a centre holds no inner proof of its own (its piece does)
+            # a witness pose holds no inner proof of its own (its piece does)
             no_inner = np.concatenate([no_inner, np.zeros(len(w), bool)])[order]
-            skip = np.concatenate([np.zeros(len(owner) - len(w), bool), np.ones(len(w), bool)])[order]
-        else:
-            skip = np.zeros(len(owner), bool)
+            skip = np.concatenate([np.zeros(n0, bool), np.ones(len(w), bool)])[order]
         codes = np.where(skip, 2, no_inner.astype(np.uint8)).astype(np.uint8)
         olo, ohi, ilo, ihi = self.module.contract(lo, hi, owner, qlo, qhi, mask[:self.words], outer, codes,
                                                   PASSES, ENOUGH, gradient="gradient" in self.names)

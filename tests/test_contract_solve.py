@@ -117,7 +117,8 @@ def test_interrupted_resumed_and_parallel_runs_give_the_same_boxes(planar, tmp_p
 def test_contractor_names_are_checked():
     assert parse("none") == () and parse("inner+outer") == ("outer", "inner")
     assert parse("gradient+inner") == ("inner", "gradient")
-    for bad in ("hc4", "outer+", "witness", "gradient", ""):
+    assert parse("counterexample+outer") == ("outer", "counterexample")
+    for bad in ("hc4", "outer+", "witness", "counterexample+inner", "gradient", ""):
         with pytest.raises(SolveError, match="--contract"):
             parse(bad)
 
@@ -186,3 +187,60 @@ def test_refining_a_contracted_paving_keeps_its_account(planar, tmp_path):
     assert not np.any(f & _inside(points, *coarse.solver.paving.boxes("infeasible")).any(axis=1))
     assert not np.any(i & _inside(points, *coarse.solver.paving.boxes("feasible")).any(axis=1))
     assert fine.solver.paving.nodes("feasible") is not None
+
+
+def test_the_counterexample_search_keeps_inside_and_never_finds_worse(modules):
+    """The searched pose of each piece lies in it, and the box's centre design violates there at least as
+    much as at the piece's centre (where `witness` tries it)."""
+    from kernel.contraction import Contractor
+
+    module = modules["natural"]
+    rng = np.random.default_rng(4)
+    meta = module.meta
+    dlo0, dhi0 = (np.array([p[k] for p in meta["design"]]) for k in ("lo", "hi"))
+    qlo0, qhi0 = (np.array([p[k] for p in meta["pose"]]) for k in ("lo", "hi"))
+    n = 400
+    dw = (dhi0 - dlo0) / 16
+    lo = (dlo0 + rng.uniform(size=(n, len(dlo0))) * (dhi0 - dlo0 - dw)).T
+    hi = lo + dw[:, None]
+    qw = (qhi0 - qlo0) * rng.uniform(0.05, 0.5, size=(n, len(qlo0)))
+    qlo = (qlo0 + rng.uniform(size=(n, len(qlo0))) * (qhi0 - qlo0 - qw)).T
+    qhi = qlo + qw.T
+    mask = np.full((1, n), np.uint64((1 << module.n_constraints) - 1))
+    found = Contractor(module, ("outer", "counterexample"), 1).counterexamples(lo, hi, np.arange(n), qlo, qhi, mask)
+    assert np.all((qlo <= found) & (found <= qhi))
+    centre_design = ((lo + hi) / 2).T
+    worst = (lambda q: np.nanmax(module.point(centre_design, q.T), axis=1))
+    at_found, at_centre = worst(found), worst((qlo + qhi) / 2)
+    assert np.all(at_found >= at_centre) and np.mean(at_found > at_centre) > 0.5
+
+
+def test_counterexample_witnesses_on_the_whole_workspace(modules):
+    """On the planar 3-RPR's whole workspace box (epsilon x 2), the searched counterexamples: the paving
+    accounts for the allowed box, every infeasible part contraction proved violates at its recorded pose
+    (40 digits; the searched poses are points), and it never disagrees with the plain solve."""
+    arch = load_architecture("planar_3rpr")
+    module = modules["natural"]
+    run = (lambda contract: solve(module, Options(poses="box", eps_scale=2, features=Features(contract=contract))))
+    out, plain = run(("outer", "inner", "counterexample")), run(())
+    v = out.meta["volumes"]
+    total = float(np.prod(np.array(out.meta["apb_hi"]) - out.meta["apb_lo"]))
+    assert abs(sum(v.values()) - total) <= 1e-9 * total
+    exact = exact_g(arch)
+    strict = np.array([c.strict for c in arch.constraints])
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    points = np.flatnonzero(~np.isnan(wlo[:, 0]) & np.all(wlo == whi, axis=1))
+    assert len(points) > 0, "no part proved infeasible at a searched pose"
+    rng = np.random.default_rng(6)
+    for k in rng.choice(points, size=min(60, len(points)), replace=False):
+        design = xlo[k] + rng.uniform(size=xlo.shape[1]) * (xhi[k] - xlo[k])
+        g = exact(np.concatenate([design, wlo[k]]))
+        assert np.any(np.isnan(g) | np.where(strict, g >= 0, g > 0)), f"design {design} feasible at its witness"
+    lo0, hi0 = np.array(out.meta["apb_lo"]), np.array(out.meta["apb_hi"])
+    sample = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
+    fa = _inside(sample, *out.solver.paving.boxes("feasible")).any(axis=1)
+    ia = _inside(sample, *out.solver.paving.boxes("infeasible")).any(axis=1)
+    fb = _inside(sample, *plain.solver.paving.boxes("feasible")).any(axis=1)
+    ib = _inside(sample, *plain.solver.paving.boxes("infeasible")).any(axis=1)
+    assert not np.any(fa & ib) and not np.any(ia & fb)
