@@ -308,6 +308,8 @@ def selection(arch, spec: str = "natural", choice=None):
         if choice is None:
             raise ValueError("form 'best': give the choice measured for it (choice.choose)")
         names, dependent = [choice.forms[c.name] for c in arch.constraints], False
+        for name in sorted(set(names) - {"natural"}):  # the chosen rewrites (in parallel; known when measured here)
+            find_forms(arch, [c for c, n in zip(arch.constraints, names) if n == name], [name])
     else:
         if base != "natural":
             find_forms(arch, arch.constraints, [base])  # (in parallel)

@@ -142,19 +142,23 @@ def _geometry_holds(design, pose, slack: float) -> bool:
 
 
 @pytest.mark.parametrize("form, contract", [("natural", ()), ("natural", ("outer", "inner", "witness")),
-                                            ("rationalized+best", ())])
+                                            ("rationalized+best", ()), ("best", ()),
+                                            ("best+gradient", ("outer", "inner", "gradient"))])
 def test_the_wrist_solves_agree_with_an_independent_geometry(wrist_arch, form, contract):
     """Feasible boxes (check points, epsilon x 2): at their corners and random points every leg can be
     assembled and stays within its stroke at every check point; infeasible ones: some leg fails at some
     check point (a witness pose where contraction recorded one). Round-off of this double-precision
     geometry is allowed for with a relative slack of 1e-9."""
     from conftest import STRICT_CFLAGS
-    from generator.build import build
+    from generator.build import build, measured_choice
     from generator.render import generate
     from kernel.session import Options, solve
     from kernel.solver import Features
 
-    module = build(generate(wrist_arch, form, with_accuracy=False), extra_cflags=STRICT_CFLAGS)
+    choice = measured_choice(wrist_arch) if form.startswith("best") else None  # (the default form)
+    module = build(generate(wrist_arch, form, with_accuracy=False, choice=choice), extra_cflags=STRICT_CFLAGS)
+    if choice is not None:  # best composes with the derivative programs like any form
+        assert module.meta["forms"]["rho0_min"] == "rationalized" and module.has_gradient == ("gradient" in form)
     out = solve(module, Options(poses="points", eps_scale=2.0, features=Features(contract=contract)))
     points = [np.array([float(v) for v in c.lo]) for c in wrist_arch.checkpoints]
     rng = np.random.default_rng(21)

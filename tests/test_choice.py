@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import numpy as np
-import pytest
 
 from generator import forms as forms_module
 from generator.build import tape_runner
@@ -110,11 +109,3 @@ def test_the_default_solve_records_each_constraints_form(tmp_path):
 
     assert not np.any(inside(b, "feasible") & inside(n, "infeasible"))
     assert not np.any(inside(n, "feasible") & inside(b, "infeasible"))
-
-
-@pytest.mark.parametrize("form", ["best+centered", "best+gradient"])
-def test_best_takes_derivative_refinements(wrist_arch, compile_strict, form):
-    """best composes with the derivative forms like any base form: the chosen rewrites, refined."""
-    module = compile_strict(wrist_arch, form=form)
-    assert module.meta["form"] == form and module.meta["forms"]["rho0_min"] == "rationalized"
-    assert module.has_gradient
