@@ -17,6 +17,7 @@ numbers it is measured again, from the candidates' tapes the cache keeps (no sym
 from __future__ import annotations
 
 import os
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -104,15 +105,14 @@ def _load(path: Path):
                             **{field: z[f"{field}_{k}"] for field in _TAPE_FIELDS})
                 out.append((str(name), [int(j) for j in z[f"changed_{k}"]], tape))
             return out
-    except (OSError, KeyError, ValueError):
+    except (OSError, KeyError, ValueError, EOFError, zipfile.BadZipFile):  # (then written again)
         return None
 
 
 def choose(arch, runner, cache: Path | None = None) -> Choice:
-    """The choice for `arch`, its enclosures computed by `runner` (a module or build.tape_runner(); with
-    both from a cache folder: build.measured_choice). With
+    """The choice for `arch`, its enclosures computed by `runner` (a module, or build.tape_runner()). With
     `cache` (a cache folder), the candidates' tapes are kept there (`forms/`), so that after an edit of
-    the numbers only the measurement runs."""
+    the numbers only the measurement runs. build.measured_choice gives both from a cache folder."""
     from .signature import candidates_key
 
     path = None if cache is None else Path(cache) / "forms" / f"{candidates_key(arch, candidates(arch))[:32]}.npz"
