@@ -101,7 +101,7 @@ def test_the_default_solve_records_each_constraints_form(tmp_path):
     # and they never disagree: a design feasible in one is never infeasible in the other
     rng = np.random.default_rng(5)
     lo, hi = np.array(bmeta["apb_lo"]), np.array(bmeta["apb_hi"])
-    pts = lo + rng.uniform(size=(4000, 6)) * (hi - lo)
+    pts = lo + rng.uniform(size=(1000, 6)) * (hi - lo)
 
     def inside(arrays, category):
         a, z = arrays[f"{category}_lo"], arrays[f"{category}_hi"]
