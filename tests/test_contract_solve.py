@@ -49,6 +49,11 @@ def _inside(points, lo, hi):
     return np.all((lo[None] <= points[:, None]) & (points[:, None] <= hi[None]), axis=2)
 
 
+def _verdicts(outcome, points):
+    """(in a feasible box, in an infeasible box) for each point (designs, rows)."""
+    return tuple(_inside(points, *outcome.solver.paving.boxes(c)).any(axis=1) for c in ("feasible", "infeasible"))
+
+
 def test_contraction_accounts_for_the_whole_box_and_decides_more(planar):
     arch, module, contract = planar
     plain = _run(module, ())
@@ -93,10 +98,7 @@ def test_contracted_and_plain_solves_never_disagree(planar):
     rng = np.random.default_rng(8)
     lo0, hi0 = np.array(a.meta["apb_lo"]), np.array(a.meta["apb_hi"])
     points = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
-    fa = _inside(points, *a.solver.paving.boxes("feasible")).any(axis=1)
-    ia = _inside(points, *a.solver.paving.boxes("infeasible")).any(axis=1)
-    fb = _inside(points, *b.solver.paving.boxes("feasible")).any(axis=1)
-    ib = _inside(points, *b.solver.paving.boxes("infeasible")).any(axis=1)
+    (fa, ia), (fb, ib) = _verdicts(a, points), _verdicts(b, points)
     assert not np.any(fa & ib) and not np.any(ia & fb)
     assert fa.sum() >= fb.sum() and ia.sum() >= ib.sum()
 
@@ -155,10 +157,7 @@ def test_the_intersection_of_contracted_pavings_is_exact():
     rng = np.random.default_rng(2)
     lo0, hi0 = np.array(a.meta["apb_lo"]), np.array(a.meta["apb_hi"])
     points = lo0 + rng.uniform(size=(1500, 6)) * (hi0 - lo0)
-    fa = _inside(points, *a.solver.paving.boxes("feasible")).any(axis=1)
-    ia = _inside(points, *a.solver.paving.boxes("infeasible")).any(axis=1)
-    fb = _inside(points, *b.solver.paving.boxes("feasible")).any(axis=1)
-    ib = _inside(points, *b.solver.paving.boxes("infeasible")).any(axis=1)
+    (fa, ia), (fb, ib) = _verdicts(a, points), _verdicts(b, points)
     assert not np.any(fa & ib) and not np.any(ia & fb) and fa.sum() >= fb.sum()
     simultaneous = solve_valid(module, Options(**opts, features=Features(contract=CONTRACT)), "simultaneous")
     fs = _inside(points, *simultaneous.solver.paving.boxes("feasible")).any(axis=1)
@@ -239,8 +238,5 @@ def test_counterexample_witnesses_on_the_whole_workspace(modules):
         assert np.any(np.isnan(g) | np.where(strict, g >= 0, g > 0)), f"design {design} feasible at its witness"
     lo0, hi0 = np.array(out.meta["apb_lo"]), np.array(out.meta["apb_hi"])
     sample = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
-    fa = _inside(sample, *out.solver.paving.boxes("feasible")).any(axis=1)
-    ia = _inside(sample, *out.solver.paving.boxes("infeasible")).any(axis=1)
-    fb = _inside(sample, *plain.solver.paving.boxes("feasible")).any(axis=1)
-    ib = _inside(sample, *plain.solver.paving.boxes("infeasible")).any(axis=1)
+    (fa, ia), (fb, ib) = _verdicts(out, sample), _verdicts(plain, sample)
     assert not np.any(fa & ib) and not np.any(ia & fb)
