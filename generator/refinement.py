@@ -31,9 +31,13 @@ from .schedule import Plan, Selection, constraint_labels
 
 @dataclass(frozen=True)
 class GradientPlan:
-    """d g_j / d x_v over a pair, for every constraint j and variable v (design, then pose parameters)."""
+    """d g_j / d x_v over a pair, for every constraint j and variable v (design, then pose parameters),
+    and g_j itself owner by owner (`value`): the forms evaluate one constraint at a time on its faces, and
+    the module's own pair evaluation would compute every constraint's design and pose parts for it."""
 
     program: Owned
+    design: Owned   # the derivatives in the design parameters only, the pose slots 0 (`design_only`)
+    value: Owned
     form_bits: int  # 1 centred, 2 monotone (0: the programs only, for contraction)
 
 
@@ -51,7 +55,20 @@ def gradient_plan(arch, selection: Selection, inputs: Inputs, labels: list[str])
     variables = arch.design_symbols + arch.pose_symbols
     derivs, where, rough = gradients(list(selection.gs), variables)
     program = owned(derivs, where, inputs.symbols, variables, set(inputs.taken), "g", labels, len(variables), rough)
-    return GradientPlan(program, {"gradient": 0, "centered": 1, "monotone": 2, "best": 3}[selection.derivatives])
+    dd, wd = design_only(derivs, where, len(arch.design_symbols), len(arch.pose_symbols))
+    design = owned(dd, wd, inputs.symbols, variables, set(inputs.taken), "gp", labels, len(variables), rough)
+    gs = list(selection.gs)
+    value = owned([[g] for g in gs], [[0]] * len(gs), inputs.symbols, variables, set(inputs.taken), "gv", labels, 1)
+    return GradientPlan(program, design, value, {"gradient": 0, "centered": 1, "monotone": 2, "best": 3}[selection.derivatives])
+
+
+def design_only(derivs: list[list], where: list[list[int]], n_design: int, n_pose: int):
+    """The derivatives by the variables that are not pose parameters (slots n_design .. n_design + n_pose
+    - 1 are): where the pose is a point (the check points), the pose derivatives multiply 0 in the
+    mean-value form and fix nothing on a face, and the contractors' gradient step uses the design ones
+    alone. Without them a program is about half as long."""
+    keep = [[k for k, v in enumerate(ws) if not n_design <= v < n_design + n_pose] for ws in where]
+    return [[d[k] for k in ks] for d, ks in zip(derivs, keep)], [[ws[k] for k in ks] for ws, ks in zip(where, keep)]
 
 
 @dataclass(frozen=True)
@@ -63,9 +80,11 @@ class GuardPlan:
     of: tuple[tuple[int, ...], ...]
     args: Owned        # b_k over X (owners k)
     args_grad: Owned   # d b_k / d x_v
+    args_grad_design: Owned  # the same, the pose slots 0
     apply: Owned       # u_k = f_k(b_k) from the refined enclosures of b (input array B)
     h: Owned           # H_j(x, u) (owners j; inputs X then U)
     h_grad: Owned      # d H_j / d (x, u)
+    h_grad_design: Owned  # the same, the pose slots 0
 
     @property
     def n_guards(self) -> int:
@@ -96,6 +115,9 @@ def guard_plan(arch, selection: Selection, inputs: Inputs, labels: list[str]) ->
     args = owned([[b] for b in arguments], [[0]] * len(nodes), inputs.symbols, variables, taken, "ga", node_labels, 1)
     darg, wherea, rougha = gradients(arguments, variables)
     args_grad = owned(darg, wherea, inputs.symbols, variables, taken, "gb", node_labels, len(variables), rougha)
+    n_design, n_pose = len(arch.design_symbols), len(arch.pose_symbols)
+    args_grad_design = owned(*design_only(darg, wherea, n_design, n_pose), inputs.symbols, variables, taken, "gd",
+                             node_labels, len(variables), rougha)
     applied = [n.func(beta, *n.args[1:]) if isinstance(n, sympy.Pow) else n.func(beta)
                for n, beta in zip(nodes, betas)]
     apply = owned([[a] for a in applied], [[0]] * len(nodes), beta_in, betas, taken, "gc", node_labels, 1)
@@ -109,4 +131,7 @@ def guard_plan(arch, selection: Selection, inputs: Inputs, labels: list[str]) ->
     h = owned([[e] for e in hs], [[0]] * len(hs), h_inputs, h_vars, taken, "gh", labels, 1)
     dh, whereh, roughh = gradients(hs, h_vars)
     h_grad = owned(dh, whereh, h_inputs, h_vars, taken, "gi", labels, len(h_vars), roughh)
-    return GuardPlan(tuple(str(n) for n in nodes), tuple(of), args, args_grad, apply, h, h_grad)
+    h_grad_design = owned(*design_only(dh, whereh, n_design, n_pose), h_inputs, h_vars, taken, "gj", labels,
+                          len(h_vars), roughh)
+    return GuardPlan(tuple(str(n) for n in nodes), tuple(of), args, args_grad, args_grad_design, apply, h, h_grad,
+                     h_grad_design)

@@ -176,14 +176,18 @@ def _derivative_programs(plan_: Plan) -> dict:
     computes)}, each printed in a unit of its own."""
     if plan_.gradient is None:
         return {}
-    out = {"grad_pair": (plan_.gradient.program, "X", "d g_j / d x_v over the pair X (design then pose)")}
+    out = {"value_pair": (plan_.gradient.value, "X", "g_j over the pair X, owner by owner (the forms' centres and faces)"),
+           "grad_pair": (plan_.gradient.program, "X", "d g_j / d x_v over the pair X (design then pose)"),
+           "grad_design": (plan_.gradient.design, "X", "d g_j / d p_v over the pair X (the pose slots 0)")}
     gd = plan_.guards
     if gd is not None:
         out |= {"guard_args": (gd.args, "X", "the arguments b_k of the guarded sub-expressions w_k = f_k(b_k)"),
                 "guard_args_grad": (gd.args_grad, "X", "d b_k / d x_v"),
+                "guard_args_grad_design": (gd.args_grad_design, "X", "d b_k / d p_v (the pose slots 0)"),
                 "guard_apply": (gd.apply, "B", "u_k = f_k(b_k) from the enclosures B of the arguments"),
                 "guard_h": (gd.h, "X", "H_j(x, u): the constraints with the guarded sub-expressions as variables"),
-                "guard_h_grad": (gd.h_grad, "X", "d H_j / d (x, u)")}
+                "guard_h_grad": (gd.h_grad, "X", "d H_j / d (x, u)"),
+                "guard_h_grad_design": (gd.h_grad_design, "X", "d H_j / d (p, u) (the pose slots 0)")}
     return out
 
 

@@ -74,6 +74,7 @@ void bh_meet(size_t n, double *x, const double *y, int *ok);
 void bh_forward_unary(int op, size_t n, const double *x, double *z, unsigned *dom, int n_pow, const double *e);
 void bh_forward_binary(int op, size_t n, const double *x, const double *y, double *z, unsigned *dom);
 void bh_pt_atan2(size_t n, const double *y, const double *x, double *out);
+void bh_cold_sincos(size_t n, const double *x, double *s, double *c);
 """
 
 
@@ -131,6 +132,12 @@ class Harness:
                                    self._buf(dom, "unsigned[]"))
         return z, dom
 
+    def cold_sincos(self, x):
+        x = self._ivs(x)
+        s, c = np.zeros_like(x), np.zeros_like(x)
+        self.lib.bh_cold_sincos(len(x), self._buf(x), self._buf(s), self._buf(c))
+        return s, c
+
     def pt_atan2(self, y, x):
         y, x = np.array(y, dtype=np.float64), np.array(x, dtype=np.float64)
         out = np.zeros_like(x)
@@ -143,7 +150,7 @@ def harness(tmp_path_factory) -> Harness:
     """The harness built with exactly the modules' flags, warnings as errors."""
     out = tmp_path_factory.mktemp("backward") / "backward_harness.so"
     cmd = [*find_compiler(), *OPTIMIZE_FLAGS, *INTERVAL_FLAGS, *STRICT_CFLAGS, "-shared", f"-I{RUNTIME}",
-           str(HARNESS), "-o", str(out), "-lm"]
+           str(HARNESS), str(RUNTIME / "prims.c"), "-o", str(out), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
     ffi = cffi.FFI()
@@ -1170,6 +1177,28 @@ def test_sincos_effective(harness):
         assert res[i, 0] <= a and b <= res[i, 1]
         assert b - a <= res[i, 1] - res[i, 0] <= (b - a) + 1e-9, (res[i], sub[i])
         assert alone[i, 1] - alone[i, 0] > 0.5  # the other branch is kept by sin alone
+
+
+def test_cold_sincos_remembers_exactly(harness):
+    """The out-of-line sin and cos of prims.c (the derivative forms' programs) keep a table of recent
+    arguments: with arguments that repeat, collide in the table and replace each other (a pool of 600
+    intervals drawn 20,000 times, with points, huge, infinite, reversed and NaN ones among them, and
+    200 with the same lower end), they
+    give the inline primitives' enclosures bit for bit."""
+    rng = np.random.default_rng(2026)
+    a = rng.uniform(-10, 10, 600)
+    w = 10.0 ** rng.uniform(-17, 1, 600)
+    pool = np.stack([a, a + w], axis=1)
+    pool[:40, 1] = pool[:40, 0]                                   # points
+    pool[40:50] = [(-INF, 0.0), (0.0, INF), (-INF, INF), (NAN, 1.0), (1.0, NAN), (NAN, NAN), (1e300, 1e301),
+                   (-3e15, 3e15), (2.0, 1.0), (-0.0, 0.0)]
+    pool[50:60, 1] = np.nextafter(pool[50:60, 0], INF)            # one ulp apart
+    pool[60:260] = np.stack([np.full(200, 0.5), 0.5 + np.arange(1, 201) * 1e-3], axis=1)  # one lower end
+    x = pool[rng.integers(0, len(pool), 20_000)]
+    s, c = harness.cold_sincos(x)
+    want_s, _ = harness.forward_unary("sin", x)
+    want_c, _ = harness.forward_unary("cos", x)
+    assert s.tobytes() == want_s.tobytes() and c.tobytes() == want_c.tobytes()
 
 
 def test_meet(harness):

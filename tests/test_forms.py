@@ -194,6 +194,36 @@ def test_derivative_forms_leave_what_has_no_derivative_alone():
         assert ev.lo[0, 1] <= -1 and ev.hi[0, 1] >= 2, form   # max(x, 2x) over [-1, 1] is [-1, 2]
 
 
+@pytest.mark.parametrize("form", ["centered", "monotone", "natural+best"])
+def test_a_pose_that_is_a_point_is_held_as_it_is(compile_strict, form):
+    """Where the pose is a point but for its rounding (a check point), the forms take the values over
+    the whole pose box and leave out the pose derivatives (templates/runtime/refine.c, rf_held). The pose
+    box here is 2^-42 wide, held by that rule, and g decreases in y: the enclosures still hold g at every
+    corner, at 40 digits, and monotonicity still gives g's range. (Taking the pose at its centre, or fixing it at an end by the left-out
+    derivative, loses the corners: checked once.)"""
+    g = x * (3 - y) + sp.sin(x)
+    arch = Architecture(name="held", design={x: (0.5, 2)}, epsilon={x: 0.01}, pose={y: (1, 2)},
+                        constraints={"g": g, "partial": sp.sqrt(x - 1) * (3 - y) - 1})
+    module = compile_strict(arch, form=form)
+    q0 = 1.5
+    q1 = q0 + 2.0**-42
+    lo = np.array([0.5, 0.9, 1.25, 0.5])
+    hi = np.array([2.0, 1.1, 1.5, 0.75])
+    ev = module.evaluate(lo[:, None], hi[:, None], np.full((4, 1), q0), np.full((4, 1), q1), refine_all=True)
+    exact = [sp.lambdify((x, y), e, "mpmath") for e in (g, sp.sqrt(x - 1) * (3 - y) - 1)]
+    with mpmath.workdps(40):
+        for i in range(4):
+            for xv in (lo[i], hi[i]):
+                for yv in (q0, q1):
+                    for j, f in enumerate(exact):
+                        v = f(mpmath.mpf(xv), mpmath.mpf(yv))
+                        if isinstance(v, mpmath.mpc):
+                            continue
+                        assert mpmath.mpf(ev.lo[i, j]) <= v <= mpmath.mpf(ev.hi[i, j]), (form, i, j, xv, yv)
+    if form != "centered":  # g increases in x: on its faces, its range to rounding
+        assert np.all(ev.hi[:, 0] - ev.lo[:, 0] < 1.001 * (np.sin(hi) - np.sin(lo) + (3 - q0) * (hi - lo)))
+
+
 def _guard_toy():
     """b = x^2 - 2x + 3/2 = (x - 1)^2 + 1/2 > 0 everywhere, but its natural enclosure over [3/4, 5/4] is
     [-7/16, 25/16]: sqrt(b) looks defined on part of the box only."""

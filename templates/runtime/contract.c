@@ -185,7 +185,7 @@ static void cg_eval(const ct_tape *t, cg_work *g, const uint64_t *mask, const iv
     for (size_t j = 0; j < t->nc; j++) { g->GF[j] = IV_MAYBE_UNDEFINED; g->VF[j] = IV_MAYBE_UNDEFINED; }
     for (size_t k = 0; k < nd; k++) g->X[k] = P[k];
     for (size_t k = 0; k < nq; k++) g->X[nd + k] = Q[k];
-    s->gradient(g->X, mask, g->GR, g->GF);
+    s->gradient_design(g->X, mask, g->GR, g->GF); /* the design derivatives are all it uses */
     for (size_t k = 0; k < nd; k++) g->X[k] = g->m[k];
     s->value(g->X, mask, g->V, g->VF);
     for (size_t j = 0; j < t->nc; j++) {

@@ -32,15 +32,17 @@ typedef struct {
     int words;               /* 64-bit words of a constraint mask */
     int form_bits;           /* 1: the mean-value form, 2: monotonicity (3: both) */
     const int *strict;       /* nc: 1 where the constraint is g < 0 */
-    ivd_owned value;         /* every constraint of mask over X = (design, pose) */
+    ivd_owned value;         /* every constraint of mask over X = (design, pose), owner by owner */
     ivd_owned gradient;      /* d g_j / d x_v (stride np + nq) */
+    ivd_owned gradient_design;  /* the same with the pose slots 0: for a pose that is a point */
     /* the guarded forms (nk = 0: none), see generator/refinement.py */
     int nk;                  /* guarded sub-expressions w_k = f_k(b_k) */
     int refine_words;        /* words of a mask of constraints or of guarded sub-expressions */
     const uint64_t *guards_of;  /* nc rows of refine_words: constraint j's guarded sub-expressions */
-    ivd_owned args, args_grad;  /* b_k over X, d b_k / d x */
+    ivd_owned args, args_grad, args_grad_design;  /* b_k over X, d b_k / d x (the pose slots 0) */
     ivd_owned apply;            /* u_k = f_k(b_k) from the enclosures of b */
-    ivd_owned h, h_grad;        /* H_j(x, u) over X x U and its gradient (stride np + nq + nk) */
+    ivd_owned h, h_grad, h_grad_design;  /* H_j(x, u) over X x U, its gradient (stride np + nq + nk; the
+                                          * pose slots 0) */
 } ivd_refine_spec;
 
 /* Tighten the enclosures G (domain flags D) of the constraints of mask m left undecided on the pair (P, Q)

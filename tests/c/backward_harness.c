@@ -4,8 +4,10 @@
  * Intervals travel as arrays of n (lo, hi) pairs of doubles. Each entry point switches to upward
  * rounding with iv_enter / iv_leave around one batch, as the generated modules do; the work itself is
  * done by a separate non-inlined function that reads its inputs from memory and writes its results to
- * memory (see ivruntime.h). */
+ * memory (see ivruntime.h). Linked with prims.c, for the out-of-line sine and cosine (bh_cold_sincos). */
 #include "ivcontract.h"
+#define IVCOLD_DEFINE /* the declarations of prims.c's copies, without renaming the inline primitives */
+#include "ivcold.h"
 
 #include <stddef.h>
 
@@ -199,5 +201,23 @@ void bh_pt_atan2(size_t n, const double *y, const double *x, double *out)
 {
     const iv_fpstate saved = iv_enter(FE_TONEAREST);
     pt_atan2_batch(n, y, x, out);
+    iv_leave(saved);
+}
+
+/* sin and cos of each x[i] by prims.c's copy, which remembers its recent arguments (ivcold.h). */
+static __attribute__((noinline)) void cold_sincos_batch(size_t n, const double *x, double *s, double *c)
+{
+    for (size_t i = 0; i < n; i++) {
+        iv si, ci;
+        ivx_sincos(load(x, i), &si, &ci);
+        save(s, i, si);
+        save(c, i, ci);
+    }
+}
+
+void bh_cold_sincos(size_t n, const double *x, double *s, double *c)
+{
+    const iv_fpstate saved = iv_enter(FE_UPWARD);
+    cold_sincos_batch(n, x, s, c);
     iv_leave(saved);
 }
