@@ -63,16 +63,17 @@ def random_boxes(arch, size: float, count: int, rng: np.random.Generator) -> tup
 _TAPE_FIELDS = ("ops", "klo", "khi", "out_slot", "flag_start", "flag_index")
 
 
-def _tapes(arch) -> list[tuple[str, list[int], Tape]]:
+def _tapes(arch, cache: Path | None = None) -> list[tuple[str, list[int], Tape]]:
     """[(candidate, the constraints it changes, the tape of the constraints in it)]: the rewrites and
     their equivalence checks (sympy, one process per core). Only a form proved equivalent (symbolically)
     is a candidate: one that agrees at sampled points only may differ elsewhere, and which forms are
-    candidates must not depend on the ranges (the tapes are kept across edits of the numbers)."""
+    candidates must not depend on the ranges (the tapes are kept across edits of the numbers). With
+    `cache`, each constraint's rewrites are kept there too (verdicts.py)."""
     from .forms import find_forms, proved_form, selection
     from .schedule import constraints_tape
 
     names = candidates(arch)
-    find_forms(arch, arch.constraints, names[1:])
+    find_forms(arch, arch.constraints, names[1:], cache)
     out = []
     for name in names:
         changed = [j for j, c in enumerate(arch.constraints) if name == "natural" or proved_form(arch, c, name)]
@@ -118,7 +119,7 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
     path = None if cache is None else Path(cache) / "forms" / f"{candidates_key(arch, candidates(arch))[:32]}.npz"
     tapes = None if path is None or not path.is_file() else _load(path)
     if tapes is None:
-        tapes = _tapes(arch)
+        tapes = _tapes(arch, cache)
         if path is not None:
             _save(path, tapes)
     rng = np.random.default_rng(SEED)

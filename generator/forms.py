@@ -24,6 +24,7 @@ from .errors import ArchitectureError
 from .formnames import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS, split_form
 from .processes import fork_map
 from .schedule import Selection
+from .verdicts import Store
 
 # A rewrite that grows the expression beyond this many times its operation count is not offered, nor
 # one that takes longer than REWRITE_SECONDS (some sympy simplifications take minutes on a robot).
@@ -233,32 +234,69 @@ def _form_verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
 _FIND: list = []  # the architecture for _find_one in forked workers
 
 
-def _find_one(task) -> tuple[Form | None, bool]:
+def _find_one(task) -> tuple[Form | None, bool, bool]:
     constraint_name, name = task
     arch = _FIND[0]
-    return _verdict(arch, arch.constraint(constraint_name), name)
+    return _rewrite_verdict(arch, arch.constraint(constraint_name), name)
 
 
-def find_forms(arch, constraints, names: list[str]) -> None:
+def find_forms(arch, constraints, names: list[str], cache_dir=None) -> None:
     """Find every constraint's form of each name (rewrites and equivalence checks: seconds each), by one
-    process per core, and remember them for form_of and selection. The longest kinds first."""
+    process per core, and remember them for form_of and selection. The longest kinds first. With
+    `cache_dir`, the generated rewrites' verdicts are kept in that cache folder and taken from it
+    (verdicts.py): an edited file costs the rewrites of its edited constraints only."""
     known = _VERDICTS.setdefault(arch, {})
     slow = ("trig-product-to-sum", "trig-expanded", "rationalized", "factored")
     order = sorted(names, key=lambda n: slow.index(n) if n in slow else len(slow))
     tasks = [(c.name, n) for n in order for c in constraints if (c.name, n) not in known
              and n not in ("natural",) + DERIVATIVE_FORMS]
+    store = None if cache_dir is None else Store(cache_dir)
+    if store is not None:
+        tasks = [t for t in tasks if not _recalled(arch, store, *t)]
     _FIND[:] = [arch]
     try:
         found = fork_map(_find_one, tasks)
     finally:
         _FIND.clear()
-    known.update(zip(tasks, found))
+    for (cname, name), (form, depends, keep) in zip(tasks, found):
+        known[cname, name] = (form, depends)
+        if keep and store is not None:
+            store.save(arch.constraint(cname).g, name, None if form is None else form.g,
+                       None if form is None else form.equivalence)
+
+
+def recall(arch, spec: str, choice, cache_dir) -> None:
+    """find_forms, with the verdicts of the cache folder `cache_dir`, for the rewrites that
+    selection(arch, spec, choice) will use."""
+    base = split_form(spec)[0]
+    if base == "best" and choice is not None:
+        for name in sorted(set(choice.forms.values()) - {"natural"}):
+            find_forms(arch, [c for c in arch.constraints if choice.forms[c.name] == name], [name], cache_dir)
+    elif base not in ("natural", "best"):
+        find_forms(arch, arch.constraints, [base], cache_dir)
+
+
+def _recalled(arch, store, cname: str, name: str) -> bool:
+    """Whether the verdict of rewrite `name` of constraint `cname` was in the store (then remembered)."""
+    if name in arch.forms.get(cname, {}):
+        return False
+    g = arch.constraint(cname).g
+    found, form, how = store.load(g, name)
+    if found:
+        _VERDICTS.setdefault(arch, {})[cname, name] = (None if form is None else Form(name, form, how), False)
+    return found
 
 
 def _verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
+    return _rewrite_verdict(arch, constraint, name)[:2]
+
+
+def _rewrite_verdict(arch, constraint, name: str) -> tuple[Form | None, bool, bool]:
+    """(the form or None, whether that depends on the ranges, whether it may be kept in the cache: a
+    generated rewrite's verdict that is a function of the expression alone)."""
     if name in arch.forms.get(constraint.name, {}):
         form = user_form(arch, constraint, name)
-        return form, form.equivalence == "numerical"
+        return form, form.equivalence == "numerical", False
     symbols = [s for s in arch.design_symbols + arch.pose_symbols if constraint.g.has(s)]
     maker = {
         "expanded": lambda g: sympy.expand(g),
@@ -273,19 +311,21 @@ def _verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
         sym = next((s for s in symbols if s.name == name[len("horner-"):]), None)
         maker = None if sym is None else (lambda g: sympy.horner(g, wrt=sym))
     if maker is None:
-        return None, False
+        return None, False, False
     try:
         g = _timed(lambda: maker(constraint.g))
-    except (_TooSlow, sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError):
-        return None, False
+    except _TooSlow:
+        return None, False, False
+    except (sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError):
+        return None, False, True
     if g == constraint.g:
-        return None, False
+        return None, False, True
     ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
     try:
         how = equivalence(constraint.g, g, symbols, ranges)
     except NotEquivalent as exc:
-        return None, exc.sampled
-    return Form(name, g, how), how == "numerical"
+        return None, exc.sampled, not exc.sampled
+    return Form(name, g, how), how == "numerical", how != "numerical"
 
 
 def selection(arch, spec: str = "natural", choice=None):

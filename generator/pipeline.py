@@ -66,6 +66,7 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
     from .build import build
     from .description import describe
     from .loader import load_architecture
+    from .forms import recall
     from .render import AccuracyUnits, accuracy_units, generate
 
     arch = load_architecture(file)
@@ -93,6 +94,7 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
         else:
             accuracy = accuracy_units(arch)
             write_units(cache, jkey, accuracy.files, accuracy.meta)
+    recall(arch, form, choice, cache)  # the rewrites it uses, from the cache where it has them
     generated = dataclasses.replace(generate(arch, form, accuracy=accuracy, choice=choice), description=description)
     seconds["generate"] = time.perf_counter() - start
     module = build(generated, cache_dir=cache, extra_cflags=extra_cflags)

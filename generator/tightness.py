@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .build import build, measured_choice
+from .cache import cache_folder
 from .choice import random_boxes
 from .formnames import split_form
 from .forms import REWRITES, find_forms, form_of, selection
@@ -151,7 +152,7 @@ def measure(arch, constraint_names: list[str] | None = None, forms: list[str] | 
     forms = forms or form_names(arch, constraints)
     rng = np.random.default_rng(seed)
     say(f"writing {len(forms)} forms of {len(constraints)} constraint(s)")
-    find_forms(arch, constraints, [split_form(spec)[0] for spec in forms])
+    find_forms(arch, constraints, [split_form(spec)[0] for spec in forms], cache_folder(cache_dir))
     choice = None
     if any(split_form(spec)[0] == "best" for spec in forms):  # (measured here, once, for the workers)
         choice = measured_choice(arch, cache_dir)
