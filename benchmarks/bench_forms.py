@@ -11,7 +11,8 @@ from __future__ import annotations
 import argparse
 
 from generator import load_architecture
-from generator.build import build
+from generator.build import build, measured_choice
+from generator.formnames import split_form
 from generator.render import generate
 from generator.tightness import measure, render_table
 from kernel.session import Options, solve
@@ -32,7 +33,8 @@ def main() -> None:
     for poses in ("points",) + (() if args.skip_segments else ("segments",)):
         print(f"active wrist, paper's epsilon, {poses}:")
         for form in FORMS:
-            module = build(generate(arch, form))
+            choice = measured_choice(arch) if split_form(form)[0] == "best" else None
+            module = build(generate(arch, form, choice=choice))
             o = solve(module, Options(poses=poses))
             v, t, st = o.meta["volumes"], o.meta["apb_volume"], o.meta["stats"]
             print(f"  {form:18s} {st['boxes_tested']:>9,} boxes  feasible {v['feasible'] / t:6.1%}  "
