@@ -5,7 +5,7 @@ the solving seconds, in one process, one core; the first row (natural form, no c
 baseline of the same run, and each row's time is also given as its ratio to it.
 
     python benchmarks/bench_contract.py [--arch NAME] [--poses points|segments|box] [--forms natural,best,rationalized+best]
-                                        [--contract none,outer+inner,outer+inner+gradient] [--json FILE]
+                                        [--contract none,outer+inner,outer+inner+gradient,...+shave] [--json FILE]
 """
 from __future__ import annotations
 
@@ -52,16 +52,16 @@ def main() -> int:
     ap.add_argument("--arch", default="active_wrist", help="a bundled architecture or a file")
     ap.add_argument("--poses", default="points", choices=["points", "segments", "box"])
     ap.add_argument("--forms", default="natural,best,rationalized+best")
-    ap.add_argument("--contract", default="none,outer+inner,outer+inner+gradient")
+    ap.add_argument("--contract", default="none,outer+inner,outer+inner+gradient,outer+inner+gradient+shave")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
     rows = [measure(args.arch, args.poses, f, c) for f in args.forms.split(",") for c in args.contract.split(",")]
     base = rows[0]["seconds"]
     print(f"{args.arch}, --poses {args.poses}, epsilon x 1, one core")
-    print(f"{'form':<22} {'--contract':<22} {'boxes':>9} {'feasible':>9} {'neglected':>10} {'infeasible':>11}"
+    print(f"{'form':<22} {'--contract':<28} {'boxes':>9} {'feasible':>9} {'neglected':>10} {'infeasible':>11}"
           f" {'robust':>7} {'seconds':>8} {'ratio':>6}")
     for r in rows:
-        print(f"{r['form']:<22} {r['contract']:<22} {r['boxes_tested']:>9,} {100 * r['feasible_share']:>8.1f}%"
+        print(f"{r['form']:<22} {r['contract']:<28} {r['boxes_tested']:>9,} {100 * r['feasible_share']:>8.1f}%"
               f" {100 * r['neglected_share']:>9.1f}% {100 * r['infeasible_share']:>10.1f}%"
               f" {100 * r['robust_share']:>6.1f}% {r['seconds']:>8.2f} {r['seconds'] / base:>6.1f}")
     if args.json:

@@ -371,7 +371,8 @@ class CompiledModule:
         return run_tape(self.lib, self.ffi, tape, lo, hi)
 
     def contract(self, plo, phi, owner, qlo, qhi, mask, outer, no_inner, passes: int = 4, enough: float = 0.1,
-                 tape=None, gradient: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 tape=None, gradient: bool = False,
+                 shave_below=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Contraction of design boxes (templates/runtime/contract.c) on the module's own tape of its
         constraints, or on `tape` (a generator.tape.ContractTape): boxes plo, phi (n_design, m) in C
         layout, n items sorted by box (owner (n,)) with their pose boxes qlo, qhi (n_pose, n), masks
@@ -382,7 +383,8 @@ class CompiledModule:
         empty), and (ilo, ihi) (n_design, m), per box the hull of its inner regions (+inf, -inf: none).
         At most `passes` forward-backward rounds an item, while a round narrows a side by more than
         `enough` of its width. `gradient`: each item is also contracted by its mean-value enclosure, from
-        the module's derivative programs (has_gradient; not with a `tape` of another form)."""
+        the module's derivative programs (has_gradient; not with a `tape` of another form). `shave_below`
+        (n_design widths): a box's inner remainder narrower than it on every side is shaved (contract.c)."""
         c = (lambda a, dtype: np.ascontiguousarray(a, dtype=dtype))
         ct, keep = (self.lib.ivd_contract_tape(), None) if tape is None else self._ctape(tape)
         nd, m, n = ct.n_design, plo.shape[1], len(owner)
@@ -391,12 +393,16 @@ class CompiledModule:
         own, plo, phi, qlo, qhi = c(owner, np.int64), c(plo, np.float64), c(phi, np.float64), \
             c(qlo, np.float64), c(qhi, np.float64)
         mask, outer, ni = c(mask, np.uint64), c(outer, np.uint8), c(no_inner, np.uint8)
+        shave = None if shave_below is None else c(shave_below, np.float64)
+        if shave is not None and shave.shape != (nd,):
+            raise ValueError(f"shave_below: expected {nd} widths, got shape {shave.shape}")
         d = "double *"
         self.lib.ivd_contract(ct, n, self._ptr("int64_t *", own), m, self._ptr(d, plo), self._ptr(d, phi),
                               self._ptr(d, qlo), self._ptr(d, qhi), self._ptr("uint64_t *", mask), mask.shape[0],
                               self._ptr("uint8_t *", outer), self._ptr("uint8_t *", ni), int(passes),
                               float(enough), self.lib.ivd_gradient_programs() if gradient else self.ffi.NULL,
-                              self._ptr(d, olo), self._ptr(d, ohi), self._ptr(d, ilo), self._ptr(d, ihi))
+                              self.ffi.NULL if shave is None else self._ptr(d, shave), self._ptr(d, olo),
+                              self._ptr(d, ohi), self._ptr(d, ilo), self._ptr(d, ihi))
         del keep
         return olo, ohi, ilo, ihi
 

@@ -11,7 +11,10 @@ still undecided), in the compiled module:
   where the box's centre design violates most (dReal's counterexample-guided forall contractor);
 - inner: over the outer box O, the hull H of the designs that may violate a pair's constraint (or leave
   its domain) at some pose of its piece; the designs of O outside H satisfy every pending pair at every
-  pose: they are feasible (the pairs already proved satisfied hold on all of R).
+  pose: they are feasible (the pairs already proved satisfied hold on all of R). With `shave`, an H
+  about to be neglected (every side narrower than epsilon) is cut by the slabs of it (a quarter of its
+  width at each side of each parameter) that the inner contraction over the slab proves feasible: the
+  3B filtering of ALIAS, on the inner side.
 With `gradient` (a module with derivative programs: `--form FORM+gradient`, built for it), both are also
 done with each pair's mean-value enclosure g(m, Q) + sum_v D_v (p_v - m_v) (m the box's centre, D the
 interval gradient over the pair), which HC4 lacks where a parameter occurs several times.
@@ -28,7 +31,7 @@ import numpy as np
 
 from .errors import SolveError
 
-CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient")
+CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave")
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width
 SEARCH_ROUNDS = 3   # rounds of the counterexample search in each pose piece
@@ -47,6 +50,8 @@ def parse(spec: str | None) -> tuple[str, ...]:
             raise SolveError(f"--contract: {name} poses are used by the outer contractor: add outer")
     if "gradient" in names and not ({"outer", "inner"} & set(names)):
         raise SolveError("--contract: the gradient step narrows what outer and inner contract: add one of them")
+    if "shave" in names and "inner" not in names:
+        raise SolveError("--contract: shave proves slabs feasible by the inner contraction: add inner")
     return tuple(n for n in CONTRACTORS if n in names)
 
 
@@ -106,10 +111,12 @@ class Contracted:
 
 
 class Contractor:
-    def __init__(self, module, names: tuple[str, ...], words: int):
+    def __init__(self, module, names: tuple[str, ...], words: int, epsilon: np.ndarray | None = None):
         self.module = module
         self.names = names
         self.words = words  # the constraints' mask words (a built-in test's word is not on the tape)
+        # shave: the unknown remainders about to be neglected (every side narrower than epsilon)
+        self.shave_below = None if "shave" not in names or epsilon is None else np.asarray(epsilon, np.float64)
         try:
             module.lib.ivd_contract_tape
         except AttributeError:
@@ -189,7 +196,8 @@ class Contractor:
             skip = np.concatenate([np.zeros(n0, bool), np.ones(len(w), bool)])[order]
         codes = np.where(skip, 2, no_inner.astype(np.uint8)).astype(np.uint8)
         olo, ohi, ilo, ihi = self.module.contract(lo, hi, owner, qlo, qhi, mask[:self.words], outer, codes,
-                                                  PASSES, ENOUGH, gradient="gradient" in self.names)
+                                                  PASSES, ENOUGH, gradient="gradient" in self.names,
+                                                  shave_below=self.shave_below)
         # the outer chain: what item i removes from the box its predecessor left
         first = np.r_[True, owner[1:] != owner[:-1]]
         plo = np.where(first, lo[:, owner], np.roll(olo, 1, axis=1))

@@ -287,7 +287,8 @@ class Solver:
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
         self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
-        self.contractor = Contractor(module, features.contract, problem.words) if features.contract else None
+        self.contractor = Contractor(module, features.contract, problem.words,
+                                     problem.epsilon) if features.contract else None
 
     # -- the pending work -----------------------------------------------------------------------
     def start(self, lo: np.ndarray, hi: np.ndarray) -> None:

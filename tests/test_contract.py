@@ -43,14 +43,15 @@ def _points(lo, hi, rng, count: int) -> np.ndarray:
     return np.unique(np.vstack([corners, lo + rng.uniform(size=(count, d)) * (hi - lo)]), axis=0)
 
 
-def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False):
+def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False, shave=False):
     """One box and one pose box: contract with every constraint in the mask (and with their mean-value
-    enclosures: `gradient`), then check by sampling."""
+    enclosures: `gradient`; shaving the inner remainder, whatever its size: `shave`), then check by
+    sampling."""
     nd, nc = len(arch.design), len(arch.constraints)
     mask = np.array([[sum(1 << k for k in range(nc))]], dtype=np.uint64)
     olo, ohi, ilo, ihi = module.contract(lo[:, None], hi[:, None], np.zeros(1, np.int64), qlo[:, None],
                                          qhi[:, None], mask, np.ones(1, bool), np.zeros(1, bool),
-                                         gradient=gradient)
+                                         gradient=gradient, shave_below=np.full(nd, np.inf) if shave else None)
     O = (olo[:, 0], ohi[:, 0])
     H = (ilo[:, 0], ihi[:, 0])
     exact = exact_g(arch)
@@ -71,11 +72,15 @@ def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False):
     return removed, kept_feasible
 
 
-@pytest.mark.parametrize("gradient", [False, True], ids=["hc4", "hc4+gradient"])
+MODES = {"hc4": {}, "hc4+gradient": {"gradient": True}, "hc4+shave": {"shave": True}}
+
+
+@pytest.mark.parametrize("mode", sorted(MODES))
 @pytest.mark.parametrize("name", sorted(TOYS))
-def test_contraction_removes_no_design_it_should_keep(name, gradient, compile_strict):
+def test_contraction_removes_no_design_it_should_keep(name, mode, compile_strict):
     arch = _toy(name)
-    module = compile_strict(arch, form="natural+gradient") if gradient else compile_strict(arch)
+    kw = MODES[mode]
+    module = compile_strict(arch, form="natural+gradient") if kw.get("gradient") else compile_strict(arch)
     rng = np.random.default_rng(hash(name) % 2**32)
     lo0 = np.array([p.lo for p in arch.design])
     hi0 = np.array([p.hi for p in arch.design])
@@ -85,8 +90,32 @@ def test_contraction_removes_no_design_it_should_keep(name, gradient, compile_st
         lo = lo0 + rng.uniform(size=2) * (hi0 - lo0 - w)
         ql = rng.uniform(-1, 1)
         qw = rng.choice([0.0, 0.0, 0.05, 0.5]) * (1 - ql)
-        totals += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql + qw]), rng, gradient=gradient)
+        totals += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql + qw]), rng, **kw)
     assert totals.sum() > 0, "the contraction decided nothing: the test would not see an unsound operator"
+
+
+def test_shaving_proves_more_designs_feasible(compile_strict):
+    """On the toys' boxes, shaving the inner remainder proves designs feasible that the inner contraction
+    of the whole remainder leaves unknown (and the sampled check above holds them to it)."""
+    gained = 0
+    for name in sorted(TOYS):
+        arch = _toy(name)
+        module = compile_strict(arch)
+        lo0 = np.array([p.lo for p in arch.design])
+        hi0 = np.array([p.hi for p in arch.design])
+        counts = []
+        for shave in (False, True):
+            rng = np.random.default_rng(7)
+            total = 0
+            for _ in range(25):
+                w = (hi0 - lo0) * rng.choice([1.0, 0.4, 0.1])
+                lo = lo0 + rng.uniform(size=2) * (hi0 - lo0 - w)
+                ql = rng.uniform(-1, 1)
+                total += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql]), rng, shave=shave)[1]
+            counts.append(total)
+        assert counts[1] >= counts[0], name
+        gained += counts[1] - counts[0]
+    assert gained > 20  # measured: 36 sampled designs
 
 
 def test_a_simple_boundary_is_contracted_exactly(compile_strict):

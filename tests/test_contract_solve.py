@@ -23,8 +23,10 @@ def modules():
     return {form: obtain_module("planar_3rpr", form).module for form in ("natural", "natural+gradient")}
 
 
-# (module form, contractors): propagation alone, and with the gradient step (its derivative programs)
-RUNS = {"hc4": ("natural", CONTRACT), "hc4+gradient": ("natural+gradient", CONTRACT + ("gradient",))}
+# (module form, contractors): propagation alone, with the gradient step (its derivative programs), and
+# with shaving too
+RUNS = {"hc4": ("natural", CONTRACT), "hc4+gradient": ("natural+gradient", CONTRACT + ("gradient",)),
+        "hc4+gradient+shave": ("natural+gradient", CONTRACT + ("gradient", "shave"))}
 
 
 @pytest.fixture(scope="module", params=sorted(RUNS))

@@ -12,6 +12,8 @@
  *    of Q makes g_k(p, q) >= 0 or undefined: the defined part by propagation from g_k >= 0, the undefined
  *    part by one propagation per guard of k, from its argument outside the function's domain. The designs
  *    of P outside the hull of the N_k satisfy every constraint of the mask at every pose of Q.
+ *  - shaving (ct_shave): the unknown remainder of a box about to be neglected is cut by slabs of it proved
+ *    feasible by the inner contraction over each slab.
  *
  * With the module's derivative programs (a module built with a derivative form, refine.c), each item is
  * also contracted by its linear (mean-value) enclosure, which HC4 lacks where a parameter occurs several
@@ -296,6 +298,55 @@ static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct
     }
 }
 
+/* Whether every side of H (nd intervals, not empty) is narrower than below[k]. */
+static int ct_narrow(const iv *H, const double *below, size_t nd)
+{
+    if (ivb_is_empty(H[0])) return 0;
+    for (size_t k = 0; k < nd; k++)
+        if (!(H[k].hi - H[k].lo < below[k])) return 0;
+    return 1;
+}
+
+/* Shaving (the 3B filtering of ALIAS, on the inner side): H, the unknown remainder of a box, narrowed by
+ * the slabs of it proved feasible. For each side of each parameter, the slab T of H that is SHAVE_SHARE
+ * of its width there: the inner regions of the box's items a .. b - 1 over T, whose hull N leaves out of
+ * T designs that satisfy every pending item at every pose (an item with no inner proof stops it); the
+ * part of T beyond N on that side (all of T when N is empty) is feasible, and H is cut there. Over a
+ * thin slab the forward enclosures are tighter than over H, so this proves what the inner contraction of
+ * H cannot. */
+#define SHAVE_SHARE 0.25
+static void ct_shave(const ct_tape *t, size_t a, size_t b, const uint64_t *mask, size_t n, size_t cwords,
+                     const double *qlo, const double *qhi, const uint8_t *no_inner, uint64_t *item_mask,
+                     uint64_t *active, int32_t *item_ops, const ct_list *own, size_t nd, size_t nq, iv *S, iv *W,
+                     unsigned *F, cg_work *g, iv *H)
+{
+    iv T[IVD_MAX1(nd)], N[IVD_MAX1(nd)], R[IVD_MAX1(nd)];
+    for (size_t k = 0; k < nd; k++)
+        for (int side = 0; side < 2; side++) {
+            const double w = H[k].hi - H[k].lo;
+            if (!(w > 0.0)) continue;
+            for (size_t v = 0; v < nd; v++) { T[v] = H[v]; N[v] = ivb_empty(); }
+            if (side == 0) T[k].hi = H[k].lo + SHAVE_SHARE * w; else T[k].lo = H[k].hi - SHAVE_SHARE * w;
+            for (size_t i = a; i < b; i++) {
+                if (no_inner[i] == 2) continue;
+                if (no_inner[i]) return;  /* an item without inner proofs: nothing is proved feasible */
+                for (size_t x = 0; x < cwords; x++) item_mask[x] = mask[x * n + i];
+                ct_owners_of(t, item_mask, cwords, active);
+                for (size_t v = 0; v < nq; v++) S[nd + v] = iv_make(qlo[v * n + i], qhi[v * n + i]);
+                ct_inner(t, item_mask, ct_list_of(t, active, item_ops), own, T, nd, S, W, F, g, R);
+                for (size_t v = 0; v < nd; v++) N[v] = ivb_hull(N[v], R[v]);
+                if (N[k].lo <= T[k].lo && N[k].hi >= T[k].hi) break;  /* nothing of T left to prove */
+            }
+            if (ivb_is_empty(N[k])) {  /* all of T is feasible */
+                if (side == 0) H[k].lo = T[k].hi; else H[k].hi = T[k].lo;
+            } else if (side == 0) {
+                if (N[k].lo > H[k].lo) H[k].lo = N[k].lo;
+            } else if (N[k].hi < H[k].hi) {
+                H[k].hi = N[k].hi;
+            }
+        }
+}
+
 /* n items (design box, pose box) sorted by box (owner): per box, first the outer contraction with each of
  * its items in turn (allowed where outer[i]: a piece inside the workspace), then the hull of the inner
  * regions of its items over the contracted box (no_inner[i] 1: the item has an undecided test the tape
@@ -308,7 +359,8 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
                                                      const double *qlo, const double *qhi, const uint64_t *mask,
                                                      size_t cwords, const uint8_t *outer, const uint8_t *no_inner,
                                                      int passes, double enough, const ivd_refine_spec *gs,
-                                                     double *olo, double *ohi, double *ilo, double *ihi)
+                                                     const double *shave_below, double *olo, double *ohi,
+                                                     double *ilo, double *ihi)
 {
     const size_t nq = t->n_in - nd;
     iv *S = malloc(IVD_MAX1(t->n_slots) * sizeof *S), *W = malloc(IVD_MAX1(t->n_slots) * sizeof *W);
@@ -386,6 +438,9 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             }
             if (whole) break;  /* the region is the whole box already */
         }
+        if (alive && shave_below && ct_narrow(H, shave_below, nd))
+            ct_shave(t, a, b, mask, n, cwords, qlo, qhi, no_inner, item_mask, active, item_ops, own, nd, nq, S, W, F,
+                     &G, H);
         for (size_t k = 0; k < nd; k++) {
             ilo[k * m + o] = alive ? H[k].lo : INFINITY;
             ihi[k * m + o] = alive ? H[k].hi : -INFINITY;
@@ -404,10 +459,10 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
 void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
                   const double *phi, const double *qlo, const double *qhi, const uint64_t *mask, size_t cwords,
                   const uint8_t *outer, const uint8_t *no_inner, int passes, double enough, const void *gradient,
-                  double *olo, double *ohi, double *ilo, double *ihi)
+                  const double *shave_below, double *olo, double *ohi, double *ilo, double *ihi)
 {
     const iv_fpstate saved = iv_enter(FE_UPWARD);
     contract_batch(t, t->n_design, n, owner, m, plo, phi, qlo, qhi, mask, cwords, outer, no_inner, passes, enough,
-                   (const ivd_refine_spec *)gradient, olo, ohi, ilo, ihi);
+                   (const ivd_refine_spec *)gradient, shave_below, olo, ohi, ilo, ihi);
     iv_leave(saved);
 }

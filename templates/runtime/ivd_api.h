@@ -131,8 +131,8 @@ IVD_EXPORT const ivd_ctape *ivd_contract_tape(void);
 IVD_EXPORT void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
                              const double *phi, const double *qlo, const double *qhi, const uint64_t *mask,
                              size_t cwords, const uint8_t *outer, const uint8_t *no_inner, int passes,
-                             double enough, const void *gradient, double *olo, double *ohi, double *ilo,
-                             double *ihi);
+                             double enough, const void *gradient, const double *shave_below, double *olo,
+                             double *ohi, double *ilo, double *ihi);
 /* The module's derivative programs for the gradient step of ivd_contract (NULL: a module without a
  * derivative form). */
 IVD_EXPORT const void *ivd_gradient_programs(void);
