@@ -371,8 +371,7 @@ class CompiledModule:
         return run_tape(self.lib, self.ffi, tape, lo, hi)
 
     def contract(self, plo, phi, owner, qlo, qhi, mask, outer, no_inner, passes: int = 4, enough: float = 0.1,
-                 tape=None, gradient: bool = False,
-                 shave_below=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+                 tape=None, gradient: bool = False, shave_below=None, cuts: bool = False) -> tuple:
         """Contraction of design boxes (templates/runtime/contract.c) on the module's own tape of its
         constraints, or on `tape` (a generator.tape.ContractTape): boxes plo, phi (n_design, m) in C
         layout, n items sorted by box (owner (n,)) with their pose boxes qlo, qhi (n_pose, n), masks
@@ -384,7 +383,11 @@ class CompiledModule:
         At most `passes` forward-backward rounds an item, while a round narrows a side by more than
         `enough` of its width. `gradient`: each item is also contracted by its mean-value enclosure, from
         the module's derivative programs (has_gradient; not with a `tape` of another form). `shave_below`
-        (n_design widths): a box's inner remainder narrower than it on every side is shaved (contract.c)."""
+        (n_design widths): a box's inner remainder narrower than it on every side is shaved (contract.c),
+        where (ilo, ihi) are after the slabs proved feasible; with `cuts`, it is also cut by slabs proved
+        infeasible, given as (cut_item, cut_at) (2 n_design, m): at c = 2 k + side, the item that witnesses
+        the cut (-1: none) and the remainder's new bound of parameter k (side 0 its lower, 1 its upper
+        bound), the cuts made in the order of c from (ilo, ihi). Returns the four arrays, and the two."""
         c = (lambda a, dtype: np.ascontiguousarray(a, dtype=dtype))
         ct, keep = (self.lib.ivd_contract_tape(), None) if tape is None else self._ctape(tape)
         nd, m, n = ct.n_design, plo.shape[1], len(owner)
@@ -397,13 +400,17 @@ class CompiledModule:
         if shave is not None and shave.shape != (nd,):
             raise ValueError(f"shave_below: expected {nd} widths, got shape {shave.shape}")
         d = "double *"
+        cut_item, cut_at = (np.empty((m, 2 * nd), np.int64), np.empty((m, 2 * nd))) if cuts else (None, None)
         self.lib.ivd_contract(ct, n, self._ptr("int64_t *", own), m, self._ptr(d, plo), self._ptr(d, phi),
                               self._ptr(d, qlo), self._ptr(d, qhi), self._ptr("uint64_t *", mask), mask.shape[0],
                               self._ptr("uint8_t *", outer), self._ptr("uint8_t *", ni), int(passes),
                               float(enough), self.lib.ivd_gradient_programs() if gradient else self.ffi.NULL,
                               self.ffi.NULL if shave is None else self._ptr(d, shave), self._ptr(d, olo),
-                              self._ptr(d, ohi), self._ptr(d, ilo), self._ptr(d, ihi))
+                              self._ptr(d, ohi), self._ptr(d, ilo), self._ptr(d, ihi),
+                              self._ptr("int64_t *", cut_item), self._ptr(d, cut_at))
         del keep
+        if cuts:
+            return olo, ohi, ilo, ihi, cut_item.T.copy(), cut_at.T.copy()
         return olo, ohi, ilo, ihi
 
     @property

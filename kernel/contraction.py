@@ -13,8 +13,9 @@ still undecided), in the compiled module:
   its domain) at some pose of its piece; the designs of O outside H satisfy every pending pair at every
   pose: they are feasible (the pairs already proved satisfied hold on all of R). With `shave`, an H
   about to be neglected (every side narrower than epsilon) is cut by the slabs of it (a quarter of its
-  width at each side of each parameter) that the inner contraction over the slab proves feasible: the
-  3B filtering of ALIAS, on the inner side.
+  width at each side of each parameter) that the inner contraction over the slab proves feasible, then
+  by those that one item's outer contraction proves infeasible (its piece is their witness): the 3B
+  filtering of ALIAS.
 With `gradient` (a module with derivative programs: `--form FORM+gradient`, built for it), both are also
 done with each pair's mean-value enclosure g(m, Q) + sum_v D_v (p_v - m_v) (m the box's centre, D the
 interval gradient over the pair), which HC4 lacks where a parameter occurs several times.
@@ -195,9 +196,10 @@ class Contractor:
             no_inner = np.concatenate([no_inner, np.zeros(len(w), bool)])[order]
             skip = np.concatenate([np.zeros(n0, bool), np.ones(len(w), bool)])[order]
         codes = np.where(skip, 2, no_inner.astype(np.uint8)).astype(np.uint8)
-        olo, ohi, ilo, ihi = self.module.contract(lo, hi, owner, qlo, qhi, mask[:self.words], outer, codes,
-                                                  PASSES, ENOUGH, gradient="gradient" in self.names,
-                                                  shave_below=self.shave_below)
+        shave = self.shave_below is not None
+        olo, ohi, ilo, ihi, *cuts = self.module.contract(lo, hi, owner, qlo, qhi, mask[:self.words], outer, codes,
+                                                         PASSES, ENOUGH, gradient="gradient" in self.names,
+                                                         shave_below=self.shave_below, cuts=shave)
         # the outer chain: what item i removes from the box its predecessor left
         first = np.r_[True, owner[1:] != owner[:-1]]
         plo = np.where(first, lo[:, owner], np.roll(olo, 1, axis=1))
@@ -207,7 +209,7 @@ class Contractor:
         c = np.flatnonzero(changed)
         xlo, xhi, src = difference(plo[:, c], phi[:, c], olo[:, c], ohi[:, c])
         items = c[src]
-        infeasible = (xlo, xhi, owner[items], qlo[:, items], qhi[:, items])
+        infeasible = [(xlo, xhi, owner[items], qlo[:, items], qhi[:, items])]
         # the last item of each box holds its outer box O
         last = np.flatnonzero(np.r_[owner[1:] != owner[:-1], True])
         Olo, Ohi = lo.copy(), hi.copy()
@@ -218,4 +220,17 @@ class Contractor:
         feasible = (flo, fhi, a[fsrc])
         rlo = np.where(o_alive, ilo, np.inf)
         rhi = np.where(o_alive, ihi, -np.inf)
+        if shave:  # the slabs shaved off the remainders as infeasible, in the order they were cut
+            cut_item, cut_at = cuts
+            for cut in range(cut_item.shape[0]):
+                k, side = divmod(cut, 2)
+                b = np.flatnonzero(cut_item[cut] >= 0)
+                if len(b) == 0:
+                    continue
+                slo, shi = rlo[:, b].copy(), rhi[:, b].copy()
+                (shi if side == 0 else slo)[k] = cut_at[cut, b]
+                (rlo if side == 0 else rhi)[k, b] = cut_at[cut, b]
+                item = cut_item[cut, b]
+                infeasible.append((slo, shi, b, qlo[:, item], qhi[:, item]))
+        infeasible = tuple(np.concatenate(parts, axis=-1) for parts in zip(*infeasible))
         return Contracted(rlo, rhi, feasible, infeasible)

@@ -49,11 +49,22 @@ def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False, shav
     sampling."""
     nd, nc = len(arch.design), len(arch.constraints)
     mask = np.array([[sum(1 << k for k in range(nc))]], dtype=np.uint64)
-    olo, ohi, ilo, ihi = module.contract(lo[:, None], hi[:, None], np.zeros(1, np.int64), qlo[:, None],
-                                         qhi[:, None], mask, np.ones(1, bool), np.zeros(1, bool),
-                                         gradient=gradient, shave_below=np.full(nd, np.inf) if shave else None)
+    olo, ohi, ilo, ihi, *cuts = module.contract(
+        lo[:, None], hi[:, None], np.zeros(1, np.int64), qlo[:, None], qhi[:, None], mask, np.ones(1, bool),
+        np.zeros(1, bool), gradient=gradient, shave_below=np.full(nd, np.inf) if shave else None, cuts=shave)
     O = (olo[:, 0], ohi[:, 0])
     H = (ilo[:, 0], ihi[:, 0])
+    slabs = []  # the slabs shaved off H as infeasible, in the order of the cuts
+    if shave:
+        rest = [H[0].copy(), H[1].copy()]
+        for c, (item, at) in enumerate(zip(cuts[0][:, 0], cuts[1][:, 0])):
+            if item < 0:
+                continue
+            k, side = divmod(c, 2)
+            slab = [rest[0].copy(), rest[1].copy()]
+            slab[1 - side][k] = at
+            rest[side][k] = at
+            slabs.append(slab)
     exact = exact_g(arch)
     poses = _points(qlo, qhi, rng, 12)
     strict = np.array([c.strict for c in arch.constraints])
@@ -63,7 +74,8 @@ def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False, shav
         inside_h = np.all(H[0] <= p) and np.all(p <= H[1])
         gs = np.array([exact(np.concatenate([p, pose])) for pose in poses])       # (poses, constraints)
         holds = np.where(strict, gs < 0, gs <= 0) & ~np.isnan(gs)
-        if not inside_o:   # removed as infeasible: at every pose some constraint fails
+        in_slab = any(np.all(sl[0] <= p) and np.all(p <= sl[1]) for sl in slabs)
+        if not inside_o or in_slab:   # removed as infeasible: at every pose some constraint fails
             removed += 1
             assert np.all(~np.all(holds, axis=1)), f"design {p} removed but feasible at a pose"
         elif not inside_h:  # kept outside the inner hull: proved feasible at every pose
@@ -94,10 +106,11 @@ def test_contraction_removes_no_design_it_should_keep(name, mode, compile_strict
     assert totals.sum() > 0, "the contraction decided nothing: the test would not see an unsound operator"
 
 
-def test_shaving_proves_more_designs_feasible(compile_strict):
-    """On the toys' boxes, shaving the inner remainder proves designs feasible that the inner contraction
-    of the whole remainder leaves unknown (and the sampled check above holds them to it)."""
-    gained = 0
+def test_shaving_proves_more_designs_feasible_and_infeasible(compile_strict):
+    """On the toys' boxes, shaving the remainder proves designs feasible that the inner contraction of the
+    whole remainder leaves unknown, and infeasible that the outer contraction leaves (the sampled check
+    above holds them to it)."""
+    gained = removed = 0
     for name in sorted(TOYS):
         arch = _toy(name)
         module = compile_strict(arch)
@@ -106,16 +119,17 @@ def test_shaving_proves_more_designs_feasible(compile_strict):
         counts = []
         for shave in (False, True):
             rng = np.random.default_rng(7)
-            total = 0
+            total = np.zeros(2, dtype=int)
             for _ in range(25):
                 w = (hi0 - lo0) * rng.choice([1.0, 0.4, 0.1])
                 lo = lo0 + rng.uniform(size=2) * (hi0 - lo0 - w)
                 ql = rng.uniform(-1, 1)
-                total += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql]), rng, shave=shave)[1]
+                total += np.array(_check(arch, module, lo, lo + w, np.array([ql]), np.array([ql]), rng, shave=shave))
             counts.append(total)
-        assert counts[1] >= counts[0], name
-        gained += counts[1] - counts[0]
-    assert gained > 20  # measured: 36 sampled designs
+        assert np.all(counts[1] >= counts[0]), name
+        removed += counts[1][0] - counts[0][0]
+        gained += counts[1][1] - counts[0][1]
+    assert gained > 20 and removed > 100, (gained, removed)  # measured: 36 and 213 sampled designs
 
 
 def test_a_simple_boundary_is_contracted_exactly(compile_strict):

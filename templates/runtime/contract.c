@@ -12,8 +12,9 @@
  *    of Q makes g_k(p, q) >= 0 or undefined: the defined part by propagation from g_k >= 0, the undefined
  *    part by one propagation per guard of k, from its argument outside the function's domain. The designs
  *    of P outside the hull of the N_k satisfy every constraint of the mask at every pose of Q.
- *  - shaving (ct_shave): the unknown remainder of a box about to be neglected is cut by slabs of it proved
- *    feasible by the inner contraction over each slab.
+ *  - shaving (ct_shave, ct_shave_outer): the unknown remainder of a box about to be neglected is cut by
+ *    slabs of it proved feasible by the inner contraction over each slab, then by slabs that one item
+ *    proves infeasible (that item's piece is their witness).
  *
  * With the module's derivative programs (a module built with a derivative form, refine.c), each item is
  * also contracted by its linear (mean-value) enclosure, which HC4 lacks where a parameter occurs several
@@ -347,6 +348,53 @@ static void ct_shave(const ct_tape *t, size_t a, size_t b, const uint64_t *mask,
         }
 }
 
+/* Shaving on the outer side: H (the remainder after ct_shave) cut by slabs of it that one item proves
+ * infeasible. For each side of each parameter in turn, the slab T of H that is SHAVE_SHARE of its width
+ * there is contracted by each item of the box inside the workspace (outer[i]) on its own (one
+ * forward-backward round, and the gradient step with the derivative programs: on the wrist's check points
+ * 4x the time of the contraction without shaving, the neglected share 10.9% -> 9.2%; without the gradient
+ * step here 2.9x and 9.7%; with PASSES rounds 4.6x and 9.2%); the item that
+ * leaves least of T on that side is its witness, and the part of T it removes beyond what it leaves
+ * (all of T when it proves T empty) is cut from H. cut_item[c], cut_at[c] (c = 2 k + side, nd x 2
+ * of them) receive the item (-1: no cut) and H's new bound there; the cuts are made in the order of c, so
+ * the slab cut at c is H as the cuts before c left it, between its old and new bound. */
+static void ct_shave_outer(const ct_tape *t, size_t a, size_t b, const uint64_t *mask, size_t n, size_t cwords,
+                           const double *qlo, const double *qhi, const uint8_t *outer, uint64_t *item_mask,
+                           uint64_t *active, int32_t *item_ops, size_t nd, size_t nq, iv *S, iv *W, unsigned *F,
+                           int passes, double enough, cg_work *g, iv *H, int64_t *cut_item, double *cut_at)
+{
+    iv T[IVD_MAX1(nd)], C[IVD_MAX1(nd)];
+    for (size_t c = 0; c < 2 * nd; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
+    for (size_t k = 0; k < nd; k++)
+        for (int side = 0; side < 2; side++) {
+            const double w = H[k].hi - H[k].lo;
+            if (!(w > 0.0)) continue;
+            for (size_t v = 0; v < nd; v++) T[v] = H[v];
+            if (side == 0) T[k].hi = H[k].lo + SHAVE_SHARE * w; else T[k].lo = H[k].hi - SHAVE_SHARE * w;
+            double best = side == 0 ? H[k].lo : H[k].hi;
+            int64_t who = -1;
+            for (size_t i = a; i < b; i++) {
+                if (!outer[i]) continue;
+                for (size_t x = 0; x < cwords; x++) item_mask[x] = mask[x * n + i];
+                ct_owners_of(t, item_mask, cwords, active);
+                for (size_t v = 0; v < nq; v++) S[nd + v] = iv_make(qlo[v * n + i], qhi[v * n + i]);
+                for (size_t v = 0; v < nd; v++) C[v] = T[v];
+                int alive = ct_outer(t, item_mask, ct_list_of(t, active, item_ops), C, nd, S, W, F, passes, enough);
+                if (alive && g && g->s) {
+                    cg_eval(t, g, item_mask, C, S + nd, nd, nq, F);
+                    alive = cg_outer(t, g, C, nd);
+                }
+                const double at = side == 0 ? (alive ? C[k].lo : T[k].hi) : (alive ? C[k].hi : T[k].lo);
+                if (side == 0 ? at > best : at < best) { best = at; who = (int64_t)i; }
+                if (!alive) break;  /* all of the slab: no item can do more */
+            }
+            if (who < 0) continue;
+            cut_item[2 * k + (size_t)side] = who;
+            cut_at[2 * k + (size_t)side] = best;
+            if (side == 0) H[k].lo = best; else H[k].hi = best;
+        }
+}
+
 /* n items (design box, pose box) sorted by box (owner): per box, first the outer contraction with each of
  * its items in turn (allowed where outer[i]: a piece inside the workspace), then the hull of the inner
  * regions of its items over the contracted box (no_inner[i] 1: the item has an undecided test the tape
@@ -360,7 +408,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
                                                      size_t cwords, const uint8_t *outer, const uint8_t *no_inner,
                                                      int passes, double enough, const ivd_refine_spec *gs,
                                                      const double *shave_below, double *olo, double *ohi,
-                                                     double *ilo, double *ihi)
+                                                     double *ilo, double *ihi, int64_t *cut_item, double *cut_at)
 {
     const size_t nq = t->n_in - nd;
     iv *S = malloc(IVD_MAX1(t->n_slots) * sizeof *S), *W = malloc(IVD_MAX1(t->n_slots) * sizeof *W);
@@ -390,6 +438,8 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             }
         for (size_t o = 0; o < m; o++)
             for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
+        if (cut_item)
+            for (size_t c = 0; c < 2 * nd * m; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
         free(S); free(W); free(F); free(item_ops); free(owner_ops); free(own);
         cg_free(&G);
         return;
@@ -398,8 +448,11 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     for (size_t k = 0; k < t->nk; k++) S[t->n_in + k] = iv_make(t->klo[k], t->khi[k]);
     uint64_t item_mask[IVD_MAX1(cwords)], active[IVD_MAX1(t->words)];
     iv P[IVD_MAX1(nd)], H[IVD_MAX1(nd)], Hi[IVD_MAX1(nd)];
-    for (size_t o = 0; o < m; o++)  /* a box without items: nothing proved */
+    for (size_t o = 0; o < m; o++) {  /* a box without items: nothing proved */
         for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
+        if (cut_item)
+            for (size_t c = 0; c < 2 * nd; c++) { cut_item[2 * nd * o + c] = -1; cut_at[2 * nd * o + c] = NAN; }
+    }
     size_t a = 0;
     while (a < n) {
         const size_t o = (size_t)owner[a];
@@ -438,12 +491,22 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             }
             if (whole) break;  /* the region is the whole box already */
         }
-        if (alive && shave_below && ct_narrow(H, shave_below, nd))
+        const int shave = alive && shave_below && ct_narrow(H, shave_below, nd);
+        if (shave)
             ct_shave(t, a, b, mask, n, cwords, qlo, qhi, no_inner, item_mask, active, item_ops, own, nd, nq, S, W, F,
                      &G, H);
         for (size_t k = 0; k < nd; k++) {
             ilo[k * m + o] = alive ? H[k].lo : INFINITY;
             ihi[k * m + o] = alive ? H[k].hi : -INFINITY;
+        }
+        if (cut_item) {
+            int64_t *ci = cut_item + 2 * nd * o;
+            double *ca = cut_at + 2 * nd * o;
+            if (shave && !ivb_is_empty(H[0]))
+                ct_shave_outer(t, a, b, mask, n, cwords, qlo, qhi, outer, item_mask, active, item_ops, nd, nq, S, W,
+                               F, 1, enough, &G, H, ci, ca);
+            else
+                for (size_t c = 0; c < 2 * nd; c++) { ci[c] = -1; ca[c] = NAN; }
         }
         a = b;
     }
@@ -459,10 +522,11 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
 void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
                   const double *phi, const double *qlo, const double *qhi, const uint64_t *mask, size_t cwords,
                   const uint8_t *outer, const uint8_t *no_inner, int passes, double enough, const void *gradient,
-                  const double *shave_below, double *olo, double *ohi, double *ilo, double *ihi)
+                  const double *shave_below, double *olo, double *ohi, double *ilo, double *ihi,
+                  int64_t *cut_item, double *cut_at)
 {
     const iv_fpstate saved = iv_enter(FE_UPWARD);
     contract_batch(t, t->n_design, n, owner, m, plo, phi, qlo, qhi, mask, cwords, outer, no_inner, passes, enough,
-                   (const ivd_refine_spec *)gradient, shave_below, olo, ohi, ilo, ihi);
+                   (const ivd_refine_spec *)gradient, shave_below, olo, ohi, ilo, ihi, cut_item, cut_at);
     iv_leave(saved);
 }

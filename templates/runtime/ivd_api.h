@@ -132,7 +132,7 @@ IVD_EXPORT void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner,
                              const double *phi, const double *qlo, const double *qhi, const uint64_t *mask,
                              size_t cwords, const uint8_t *outer, const uint8_t *no_inner, int passes,
                              double enough, const void *gradient, const double *shave_below, double *olo,
-                             double *ohi, double *ilo, double *ihi);
+                             double *ohi, double *ilo, double *ihi, int64_t *cut_item, double *cut_at);
 /* The module's derivative programs for the gradient step of ivd_contract (NULL: a module without a
  * derivative form). */
 IVD_EXPORT const void *ivd_gradient_programs(void);
