@@ -122,7 +122,8 @@ def test_contractor_names_are_checked():
     assert parse("none") == () and parse("inner+outer") == ("outer", "inner")
     assert parse("gradient+inner") == ("inner", "gradient")
     assert parse("counterexample+outer") == ("outer", "counterexample")
-    for bad in ("hc4", "outer+", "witness", "counterexample+inner", "gradient", ""):
+    assert parse("shave+inner+outer") == ("outer", "inner", "shave")
+    for bad in ("hc4", "outer+", "witness", "counterexample+inner", "gradient", "", "outer+shave"):
         with pytest.raises(SolveError, match="--contract"):
             parse(bad)
 
