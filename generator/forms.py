@@ -211,7 +211,7 @@ def form_of(arch, constraint, name: str) -> Form | None:
     return _form_verdict(arch, constraint, name)[0]
 
 
-_VERDICTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # per architecture, what _verdict found
+_VERDICTS: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()  # per architecture, what _rewrite_verdict found
 
 
 def proved_form(arch, constraint, name: str) -> Form | None:
@@ -227,7 +227,7 @@ def _form_verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
     known = _VERDICTS.setdefault(arch, {})
     key = (constraint.name, name)
     if key not in known:
-        known[key] = _verdict(arch, constraint, name)
+        known[key] = _rewrite_verdict(arch, constraint, name)[:2]
     return known[key]
 
 
@@ -285,10 +285,6 @@ def _recalled(arch, store, cname: str, name: str) -> bool:
     if found:
         _VERDICTS.setdefault(arch, {})[cname, name] = (None if form is None else Form(name, form, how), False)
     return found
-
-
-def _verdict(arch, constraint, name: str) -> tuple[Form | None, bool]:
-    return _rewrite_verdict(arch, constraint, name)[:2]
 
 
 def _rewrite_verdict(arch, constraint, name: str) -> tuple[Form | None, bool, bool]:

@@ -299,6 +299,25 @@ static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct
     }
 }
 
+/* The items of a batch (see contract_batch), and scratch for the one at hand. */
+typedef struct {
+    const uint64_t *mask;          /* cwords x n: each item's constraints */
+    size_t n, cwords;
+    const double *qlo, *qhi;       /* nq x n: each item's pose box */
+    uint64_t *item_mask, *active;  /* scratch: the item's mask (cwords), its owners (tape words) */
+    int32_t *item_ops;             /* scratch: its operations */
+} ct_items;
+
+/* Item i made current: its mask in it->item_mask, its pose box in the pose slots of S (after the nd
+ * design slots); returns the operations of its owners. */
+static ct_list ct_item(const ct_tape *t, const ct_items *it, size_t i, size_t nd, iv *S)
+{
+    for (size_t w = 0; w < it->cwords; w++) it->item_mask[w] = it->mask[w * it->n + i];
+    ct_owners_of(t, it->item_mask, it->cwords, it->active);
+    for (size_t k = 0; k < t->n_in - nd; k++) S[nd + k] = iv_make(it->qlo[k * it->n + i], it->qhi[k * it->n + i]);
+    return ct_list_of(t, it->active, it->item_ops);
+}
+
 /* Whether every side of H (nd intervals, not empty) is narrower than below[k]. */
 static int ct_narrow(const iv *H, const double *below, size_t nd)
 {
@@ -316,10 +335,8 @@ static int ct_narrow(const iv *H, const double *below, size_t nd)
  * thin slab the forward enclosures are tighter than over H, so this proves what the inner contraction of
  * H cannot. */
 #define SHAVE_SHARE 0.25
-static void ct_shave(const ct_tape *t, size_t a, size_t b, const uint64_t *mask, size_t n, size_t cwords,
-                     const double *qlo, const double *qhi, const uint8_t *no_inner, uint64_t *item_mask,
-                     uint64_t *active, int32_t *item_ops, const ct_list *own, size_t nd, size_t nq, iv *S, iv *W,
-                     unsigned *F, cg_work *g, iv *H)
+static void ct_shave(const ct_tape *t, const ct_items *it, size_t a, size_t b, const uint8_t *no_inner,
+                     const ct_list *own, size_t nd, iv *S, iv *W, unsigned *F, cg_work *g, iv *H)
 {
     iv T[IVD_MAX1(nd)], N[IVD_MAX1(nd)], R[IVD_MAX1(nd)];
     for (size_t k = 0; k < nd; k++)
@@ -331,10 +348,8 @@ static void ct_shave(const ct_tape *t, size_t a, size_t b, const uint64_t *mask,
             for (size_t i = a; i < b; i++) {
                 if (no_inner[i] == 2) continue;
                 if (no_inner[i]) return;  /* an item without inner proofs: nothing is proved feasible */
-                for (size_t x = 0; x < cwords; x++) item_mask[x] = mask[x * n + i];
-                ct_owners_of(t, item_mask, cwords, active);
-                for (size_t v = 0; v < nq; v++) S[nd + v] = iv_make(qlo[v * n + i], qhi[v * n + i]);
-                ct_inner(t, item_mask, ct_list_of(t, active, item_ops), own, T, nd, S, W, F, g, R);
+                const ct_list L = ct_item(t, it, i, nd, S);
+                ct_inner(t, it->item_mask, L, own, T, nd, S, W, F, g, R);
                 for (size_t v = 0; v < nd; v++) N[v] = ivb_hull(N[v], R[v]);
                 if (N[k].lo <= T[k].lo && N[k].hi >= T[k].hi) break;  /* nothing of T left to prove */
             }
@@ -358,10 +373,9 @@ static void ct_shave(const ct_tape *t, size_t a, size_t b, const uint64_t *mask,
  * (all of T when it proves T empty) is cut from H. cut_item[c], cut_at[c] (c = 2 k + side, nd x 2
  * of them) receive the item (-1: no cut) and H's new bound there; the cuts are made in the order of c, so
  * the slab cut at c is H as the cuts before c left it, between its old and new bound. */
-static void ct_shave_outer(const ct_tape *t, size_t a, size_t b, const uint64_t *mask, size_t n, size_t cwords,
-                           const double *qlo, const double *qhi, const uint8_t *outer, uint64_t *item_mask,
-                           uint64_t *active, int32_t *item_ops, size_t nd, size_t nq, iv *S, iv *W, unsigned *F,
-                           int passes, double enough, cg_work *g, iv *H, int64_t *cut_item, double *cut_at)
+static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_t b, const uint8_t *outer,
+                           size_t nd, iv *S, iv *W, unsigned *F, int passes, double enough, cg_work *g, iv *H,
+                           int64_t *cut_item, double *cut_at)
 {
     iv T[IVD_MAX1(nd)], C[IVD_MAX1(nd)];
     for (size_t c = 0; c < 2 * nd; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
@@ -375,13 +389,11 @@ static void ct_shave_outer(const ct_tape *t, size_t a, size_t b, const uint64_t 
             int64_t who = -1;
             for (size_t i = a; i < b; i++) {
                 if (!outer[i]) continue;
-                for (size_t x = 0; x < cwords; x++) item_mask[x] = mask[x * n + i];
-                ct_owners_of(t, item_mask, cwords, active);
-                for (size_t v = 0; v < nq; v++) S[nd + v] = iv_make(qlo[v * n + i], qhi[v * n + i]);
+                const ct_list L = ct_item(t, it, i, nd, S);
                 for (size_t v = 0; v < nd; v++) C[v] = T[v];
-                int alive = ct_outer(t, item_mask, ct_list_of(t, active, item_ops), C, nd, S, W, F, passes, enough);
+                int alive = ct_outer(t, it->item_mask, L, C, nd, S, W, F, passes, enough);
                 if (alive && g && g->s) {
-                    cg_eval(t, g, item_mask, C, S + nd, nd, nq, F);
+                    cg_eval(t, g, it->item_mask, C, S + nd, nd, t->n_in - nd, F);
                     alive = cg_outer(t, g, C, nd);
                 }
                 const double at = side == 0 ? (alive ? C[k].lo : T[k].hi) : (alive ? C[k].hi : T[k].lo);
@@ -447,6 +459,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     ct_owner_lists(t, owner_ops, own);
     for (size_t k = 0; k < t->nk; k++) S[t->n_in + k] = iv_make(t->klo[k], t->khi[k]);
     uint64_t item_mask[IVD_MAX1(cwords)], active[IVD_MAX1(t->words)];
+    const ct_items items = { mask, n, cwords, qlo, qhi, item_mask, active, item_ops };
     iv P[IVD_MAX1(nd)], H[IVD_MAX1(nd)], Hi[IVD_MAX1(nd)];
     for (size_t o = 0; o < m; o++) {  /* a box without items: nothing proved */
         for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
@@ -462,10 +475,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         int alive = 1;
         for (size_t i = a; i < b; i++) {
             if (alive && outer[i]) {
-                for (size_t w = 0; w < cwords; w++) item_mask[w] = mask[w * n + i];
-                ct_owners_of(t, item_mask, cwords, active);
-                for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
-                alive = ct_outer(t, item_mask, ct_list_of(t, active, item_ops), P, nd, S, W, F, passes, enough);
+                alive = ct_outer(t, item_mask, ct_item(t, &items, i, nd, S), P, nd, S, W, F, passes, enough);
                 if (alive && G.s) {  /* F: the flags over a box containing P x Q */
                     cg_eval(t, &G, item_mask, P, S + nd, nd, nq, F);
                     alive = cg_outer(t, &G, P, nd);
@@ -480,10 +490,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         for (size_t i = a; alive && i < b; i++) {
             if (no_inner[i] == 2) continue;  /* an item for the outer contraction only */
             if (no_inner[i]) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; break; }
-            for (size_t w = 0; w < cwords; w++) item_mask[w] = mask[w * n + i];
-            ct_owners_of(t, item_mask, cwords, active);
-            for (size_t k = 0; k < nq; k++) S[nd + k] = iv_make(qlo[k * n + i], qhi[k * n + i]);
-            ct_inner(t, item_mask, ct_list_of(t, active, item_ops), own, P, nd, S, W, F, &G, Hi);
+            ct_inner(t, item_mask, ct_item(t, &items, i, nd, S), own, P, nd, S, W, F, &G, Hi);
             int whole = 1;
             for (size_t k = 0; k < nd; k++) {
                 H[k] = ivb_hull(H[k], Hi[k]);
@@ -493,8 +500,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         }
         const int shave = alive && shave_below && ct_narrow(H, shave_below, nd);
         if (shave)
-            ct_shave(t, a, b, mask, n, cwords, qlo, qhi, no_inner, item_mask, active, item_ops, own, nd, nq, S, W, F,
-                     &G, H);
+            ct_shave(t, &items, a, b, no_inner, own, nd, S, W, F, &G, H);
         for (size_t k = 0; k < nd; k++) {
             ilo[k * m + o] = alive ? H[k].lo : INFINITY;
             ihi[k * m + o] = alive ? H[k].hi : -INFINITY;
@@ -503,8 +509,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             int64_t *ci = cut_item + 2 * nd * o;
             double *ca = cut_at + 2 * nd * o;
             if (shave && !ivb_is_empty(H[0]))
-                ct_shave_outer(t, a, b, mask, n, cwords, qlo, qhi, outer, item_mask, active, item_ops, nd, nq, S, W,
-                               F, 1, enough, &G, H, ci, ca);
+                ct_shave_outer(t, &items, a, b, outer, nd, S, W, F, 1, enough, &G, H, ci, ca);
             else
                 for (size_t c = 0; c < 2 * nd; c++) { ci[c] = -1; ca[c] = NAN; }
         }
