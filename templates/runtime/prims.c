@@ -24,7 +24,9 @@ iv ivx_powr(iv x, iv e, unsigned *dom) { return iv_powr(x, e, dom); }
 /* The derivative forms run the cold programs many times per pair, on boxes that share most of their
  * parameters (the pair's midpoint, its faces), and every program starts with the sines and cosines of
  * the same angles: a small table per thread, keyed by the bits of both ends, returns the enclosure the
- * inline primitive computed for the same argument. The result is the same, bit for bit. */
+ * inline primitive computed for the same argument. The result is the same, bit for bit, because every
+ * entry point that runs these programs computes under upward rounding (iv_enter): the table never
+ * holds a result of another rounding mode. */
 #define IVX_TRIG_MEMO 256 /* a power of 2 */
 typedef struct { uint64_t lo, hi; iv s, c; int full; } ivx_trig_entry;
 static _Thread_local ivx_trig_entry ivx_trig_memo[IVX_TRIG_MEMO];
