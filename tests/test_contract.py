@@ -250,3 +250,34 @@ def test_the_gradient_step_decides_what_hc4_leaves_on_the_wrist(compile_strict):
     # measured with this seed: 3% less kept by the outer box, 26% less left unknown
     assert np.sum(outer(*with_gradient[:2])) < 0.99 * np.sum(outer(*plain[:2]))
     assert np.sum(unknown(*with_gradient[2:])) < 0.85 * np.sum(unknown(*plain[2:]))
+
+
+@pytest.mark.parametrize("name", sorted(TOYS) + ["active_wrist"])
+def test_skipping_the_operators_that_cannot_narrow_changes_nothing(name, module_cache):
+    """The backward pass skips an everywhere-defined operation whose result no user narrowed (contract.c
+    ct_unchanged): on random boxes, with the gradient step and shaving, the contraction is bit for bit the
+    one of a build that runs every backward operator (-DCT_FULL_BACKWARD), and it does contract."""
+    from conftest import STRICT_CFLAGS
+    from generator import compile_architecture
+
+    arch = _toy(name) if name in TOYS else load_architecture(name)
+    fast, full = (compile_architecture(arch, cache_dir=module_cache, extra_cflags=STRICT_CFLAGS + flags,
+                                       form="natural+gradient") for flags in ((), ("-DCT_FULL_BACKWARD",)))
+    rng = np.random.default_rng(3)
+    lo0 = np.array([p.lo for p in arch.design])
+    hi0 = np.array([p.hi for p in arch.design])
+    nd, m = len(lo0), 300
+    width = (hi0 - lo0)[:, None] * rng.choice([0.5, 0.1, 0.02], size=m)
+    lo = lo0[:, None] + rng.uniform(size=(nd, m)) * (hi0[:, None] - lo0[:, None] - width)
+    pose_lo = np.array([p.lo for p in arch.pose])
+    pose_hi = np.array([p.hi for p in arch.pose])
+    qlo = pose_lo[:, None] + rng.uniform(size=(len(pose_lo), m)) * (pose_hi - pose_lo)[:, None] * 0.9
+    qhi = qlo + (pose_hi - pose_lo)[:, None] * rng.choice([0.0, 0.01, 0.1], size=m)
+    mask = np.full((1, m), (1 << len(arch.constraints)) - 1, dtype=np.uint64)
+    args = (lo, lo + width, np.arange(m), qlo, qhi, mask, np.ones(m, bool), np.zeros(m, np.uint8))
+    for kw in ({}, {"gradient": True}, {"gradient": True, "shave_below": np.full(nd, np.inf), "cuts": True}):
+        ours, theirs = fast.contract(*args, **kw), full.contract(*args, **kw)
+        for x, y in zip(ours, theirs):
+            assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), kw
+    olo, ohi = ours[0], ours[1]
+    assert np.any(~np.isfinite(olo[0]) | np.any(ohi - olo < width, axis=0)), "nothing contracted"

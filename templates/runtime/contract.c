@@ -68,16 +68,47 @@ static void ct_forward(const ct_tape *t, ct_list L, iv *S, unsigned *F)
     for (size_t i = 0; i < L.n; i++) tape_op(t->ops + (size_t)L.idx[i] * T_FIELDS, S, F);
 }
 
+/* Whether slot k still holds its forward value (no user narrowed it). */
+static inline int ct_same(const iv *W, const iv *S, int k)
+{
+    return W[k].lo == S[k].lo && W[k].hi == S[k].hi;
+}
+
+/* Whether the backward operator of op may be skipped: a function defined everywhere (its backward
+ * operator removes only the points whose image lies outside the result) whose result (results, for
+ * sincos) still holds its forward value S, which contains the image of the arguments as they are
+ * now (they only narrow): nothing would be removed. The functions with a domain (division, roots,
+ * logarithms, ..., negative integer powers) are always run: they also remove where they are undefined. */
+static inline int ct_unchanged(const int32_t *op, const iv *W, const iv *S)
+{
+    switch (op[0]) {
+    case T_ADD: case T_SUB: case T_NEG: case T_MUL: case T_SQR: case T_EXP: case T_SIN: case T_COS:
+    case T_ATAN: case T_ABS: case T_MIN: case T_MAX:
+        return ct_same(W, S, op[1]);
+    case T_POWI:
+        return op[3] >= 0 && ct_same(W, S, op[1]);
+    case T_SINCOS:
+        return ct_same(W, S, op[1]) && ct_same(W, S, op[3]);
+    default:
+        return 0;
+    }
+}
+
 /* Backward over the operations of the owners `active`, in reverse order (keep = 0: the relations hold
- * where every function is defined). W holds the forward values, each root already narrowed; 0 when the
+ * where every function is defined). W holds the forward values S, each root already narrowed; 0 when the
  * relations were proved to have no solution in the box. An operation whose flag says it is undefined on
  * the whole box has no solution there. */
-static int ct_backward(const ct_tape *t, ct_list L, iv *W, const unsigned *F)
+static int ct_backward(const ct_tape *t, ct_list L, iv *W, const iv *S, const unsigned *F)
 {
     for (size_t i = L.n; i-- > 0;) {
         const int32_t *op = t->ops + (size_t)L.idx[i] * T_FIELDS;
         const int s = op[1], a = op[2], b = op[3];
         if (op[4] >= 0 && (F[op[4]] & IV_UNDEFINED)) return 0;
+#ifndef CT_FULL_BACKWARD  /* (every operator run: tests/test_contract.py checks that nothing changes) */
+        if (ct_unchanged(op, W, S)) continue;
+#else
+        (void)S;
+#endif
         int ok = 1;
         switch (op[0]) {
         case T_ADD: ok = ivb_add(W[s], &W[a], &W[b]); break;
@@ -254,7 +285,7 @@ static int ct_outer(const ct_tape *t, const uint64_t *mask, ct_list L, iv *P, si
             if (!ivb_meet(&W[t->root[j]], iv_make(-INFINITY, 0.0))) return 0;
         }
         /* (the guards' operations are among their constraints': L is the constraints' operations) */
-        if (!ct_backward(t, L, W, F)) return 0;
+        if (!ct_backward(t, L, W, S, F)) return 0;
         iv before[IVD_MAX1(nd)];
         for (size_t k = 0; k < nd; k++) {
             before[k] = P[k];
@@ -280,7 +311,7 @@ static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct
         if (dom & IV_UNDEFINED) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; return; }
         /* the defined part: g_j >= 0 */
         ct_restore(t, own[j], S, W);
-        if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, own[j], W, F)) {
+        if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, own[j], W, S, F)) {
             iv R[IVD_MAX1(nd)];
             for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
             if (!(g && g->s && g->ok[j] && !cg_narrow(t, g, j, R, nd, iv_make(0.0, INFINITY))))
@@ -293,7 +324,7 @@ static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct
             if (!F[t->guard_flag[g]]) continue;  /* defined on the whole box */
             const ct_list G = own[t->nc + (size_t)g];
             ct_restore(t, G, S, W);
-            if (ivb_meet(&W[t->root[t->nc + g]], iv_make(t->guard_lo[g], t->guard_hi[g])) && ct_backward(t, G, W, F))
+            if (ivb_meet(&W[t->root[t->nc + g]], iv_make(t->guard_lo[g], t->guard_hi[g])) && ct_backward(t, G, W, S, F))
                 for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
         }
     }
@@ -305,8 +336,31 @@ typedef struct {
     size_t n, cwords;
     const double *qlo, *qhi;       /* nq x n: each item's pose box */
     uint64_t *item_mask, *active;  /* scratch: the item's mask (cwords), its owners (tape words) */
-    int32_t *item_ops;             /* scratch: its operations */
+    int32_t *item_ops;             /* the operations of the last CT_LISTS owner sets met (n_ops each), */
+    uint64_t *keys;                /* those sets (tape words each), */
+    size_t *lens;                  /* and their lists' lengths (SIZE_MAX: a free entry) */
 } ct_items;
+
+/* Owner sets remembered with their operations: boxes share their items' constraint sets. */
+#define CT_LISTS 32
+
+/* The operations of the owners it->active: a remembered list (entry by a hash of the set), else found
+ * and remembered. Valid until the next call. */
+static ct_list ct_list_cached(const ct_tape *t, const ct_items *it)
+{
+    uint64_t h = 0x9e3779b97f4a7c15u;
+    for (size_t w = 0; w < t->words; w++) h = (h ^ it->active[w]) * 0xff51afd7ed558ccdu;
+    const size_t e = (size_t)(h >> 59) % CT_LISTS;
+    uint64_t *key = it->keys + e * t->words;
+    int32_t *ops = it->item_ops + e * t->n_ops;
+    int same = it->lens[e] != SIZE_MAX;
+    for (size_t w = 0; same && w < t->words; w++) same = key[w] == it->active[w];
+    if (same) return (ct_list){ ops, it->lens[e] };
+    const ct_list L = ct_list_of(t, it->active, ops);
+    for (size_t w = 0; w < t->words; w++) key[w] = it->active[w];
+    it->lens[e] = L.n;
+    return L;
+}
 
 /* Item i made current: its mask in it->item_mask, its pose box in the pose slots of S (after the nd
  * design slots); returns the operations of its owners. */
@@ -315,7 +369,7 @@ static ct_list ct_item(const ct_tape *t, const ct_items *it, size_t i, size_t nd
     for (size_t w = 0; w < it->cwords; w++) it->item_mask[w] = it->mask[w * it->n + i];
     ct_owners_of(t, it->item_mask, it->cwords, it->active);
     for (size_t k = 0; k < t->n_in - nd; k++) S[nd + k] = iv_make(it->qlo[k * it->n + i], it->qhi[k * it->n + i]);
-    return ct_list_of(t, it->active, it->item_ops);
+    return ct_list_cached(t, it);
 }
 
 /* Whether every side of H (nd intervals, not empty) is narrower than below[k]. */
@@ -426,7 +480,9 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     iv *S = malloc(IVD_MAX1(t->n_slots) * sizeof *S), *W = malloc(IVD_MAX1(t->n_slots) * sizeof *W);
     unsigned *F = malloc(IVD_MAX1(t->n_flags) * sizeof *F);
     const size_t owners = t->nc + t->ng;
-    int32_t *item_ops = malloc(IVD_MAX1(t->n_ops) * sizeof *item_ops);
+    int32_t *item_ops = malloc(CT_LISTS * IVD_MAX1(t->n_ops) * sizeof *item_ops);
+    uint64_t *keys = malloc(CT_LISTS * IVD_MAX1(t->words) * sizeof *keys);
+    size_t *lens = malloc(CT_LISTS * sizeof *lens);
     int32_t *owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *owner_ops);
     ct_list *own = malloc(IVD_MAX1(owners) * sizeof *own);
     /* the gradient step, with derivative programs that match the tape (the same parameters, constraints) */
@@ -442,7 +498,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         G.ok = malloc(IVD_MAX1(t->nc) * sizeof *G.ok);
         if (G.X && G.GR && G.V && G.m && G.GF && G.VF && G.ok) G.s = gs;  /* else: no gradient step */
     }
-    if (!S || !W || !F || !item_ops || !owner_ops || !own) {  /* out of memory: nothing contracted, nothing proved */
+    if (!S || !W || !F || !item_ops || !keys || !lens || !owner_ops || !own) {  /* out of memory: nothing contracted, nothing proved */
         for (size_t i = 0; i < n; i++)
             for (size_t k = 0; k < nd; k++) {
                 olo[k * n + i] = plo[k * m + (size_t)owner[i]];
@@ -452,14 +508,15 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
         if (cut_item)
             for (size_t c = 0; c < 2 * nd * m; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
-        free(S); free(W); free(F); free(item_ops); free(owner_ops); free(own);
+        free(S); free(W); free(F); free(item_ops); free(keys); free(lens); free(owner_ops); free(own);
         cg_free(&G);
         return;
     }
     ct_owner_lists(t, owner_ops, own);
     for (size_t k = 0; k < t->nk; k++) S[t->n_in + k] = iv_make(t->klo[k], t->khi[k]);
     uint64_t item_mask[IVD_MAX1(cwords)], active[IVD_MAX1(t->words)];
-    const ct_items items = { mask, n, cwords, qlo, qhi, item_mask, active, item_ops };
+    for (size_t e = 0; e < CT_LISTS; e++) lens[e] = SIZE_MAX;
+    const ct_items items = { mask, n, cwords, qlo, qhi, item_mask, active, item_ops, keys, lens };
     iv P[IVD_MAX1(nd)], H[IVD_MAX1(nd)], Hi[IVD_MAX1(nd)];
     for (size_t o = 0; o < m; o++) {  /* a box without items: nothing proved */
         for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
@@ -519,6 +576,8 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     free(W);
     free(F);
     free(item_ops);
+    free(keys);
+    free(lens);
     free(owner_ops);
     free(own);
     cg_free(&G);
