@@ -201,11 +201,39 @@ typedef struct {
     iv *X, *GR, *V, *m;         /* scratch: the pair, the gradients (nc x (np + nq)), the values, P's centre */
     unsigned *GF, *VF;
     uint8_t *ok;                /* per constraint: its linear enclosure holds over P x Q */
+    size_t gr_room, gf_room;    /* the intervals of GR, the flags of GF */
 } cg_work;
 
 static void cg_free(cg_work *g)
 {
     free(g->X); free(g->GR); free(g->V); free(g->m); free(g->GF); free(g->VF); free(g->ok);
+}
+
+/* The interval gradients over P x Q of the constraints of mask, in g->GR and their flags in g->GF. */
+static void cg_gradient(const ct_tape *t, cg_work *g, const uint64_t *mask, const iv *P, const iv *Q, size_t nd,
+                        size_t nq)
+{
+    for (size_t j = 0; j < t->nc; j++) g->GF[j] = IV_MAYBE_UNDEFINED;
+    for (size_t k = 0; k < nd; k++) g->X[k] = P[k];
+    for (size_t k = 0; k < nq; k++) g->X[nd + k] = Q[k];
+    g->s->gradient_design(g->X, mask, g->GR, g->GF); /* the design derivatives are all it uses */
+}
+
+/* With the gradients in g->GR (over a box containing P x Q): the values at P's centre, and which
+ * constraints have a linear enclosure over P x Q. */
+static void cg_value(const ct_tape *t, cg_work *g, const uint64_t *mask, const iv *P, const iv *Q, size_t nd,
+                     size_t nq, const unsigned *F)
+{
+    for (size_t k = 0; k < nd; k++) { const double c = (P[k].lo + P[k].hi) * 0.5; g->m[k] = iv_make(c, c); }
+    for (size_t j = 0; j < t->nc; j++) g->VF[j] = IV_MAYBE_UNDEFINED;
+    for (size_t k = 0; k < nd; k++) g->X[k] = g->m[k];
+    for (size_t k = 0; k < nq; k++) g->X[nd + k] = Q[k];
+    g->s->value(g->X, mask, g->V, g->VF);
+    for (size_t j = 0; j < t->nc; j++) {
+        unsigned dom = g->GF[j] | g->VF[j];
+        for (int32_t f = t->cflag_start[j]; f < t->cflag_start[j + 1]; f++) dom |= F[t->cflag_index[f]];
+        g->ok[j] = ((mask[j / 64] >> (j % 64)) & 1u) && dom == 0u;
+    }
 }
 
 /* The linear enclosures of the constraints of mask over P x Q (nd design, nq pose intervals); dom(j)
@@ -214,19 +242,8 @@ static void cg_free(cg_work *g)
 static void cg_eval(const ct_tape *t, cg_work *g, const uint64_t *mask, const iv *P, const iv *Q, size_t nd,
                     size_t nq, const unsigned *F)
 {
-    const ivd_refine_spec *s = g->s;
-    for (size_t k = 0; k < nd; k++) { const double c = (P[k].lo + P[k].hi) * 0.5; g->m[k] = iv_make(c, c); }
-    for (size_t j = 0; j < t->nc; j++) { g->GF[j] = IV_MAYBE_UNDEFINED; g->VF[j] = IV_MAYBE_UNDEFINED; }
-    for (size_t k = 0; k < nd; k++) g->X[k] = P[k];
-    for (size_t k = 0; k < nq; k++) g->X[nd + k] = Q[k];
-    s->gradient_design(g->X, mask, g->GR, g->GF); /* the design derivatives are all it uses */
-    for (size_t k = 0; k < nd; k++) g->X[k] = g->m[k];
-    s->value(g->X, mask, g->V, g->VF);
-    for (size_t j = 0; j < t->nc; j++) {
-        unsigned dom = g->GF[j] | g->VF[j];
-        for (int32_t f = t->cflag_start[j]; f < t->cflag_start[j + 1]; f++) dom |= F[t->cflag_index[f]];
-        g->ok[j] = ((mask[j / 64] >> (j % 64)) & 1u) && dom == 0u;
-    }
+    cg_gradient(t, g, mask, P, Q, nd, nq);
+    cg_value(t, g, mask, P, Q, nd, nq, F);
 }
 
 /* B (nd intervals, inside the box the enclosure was made on) narrowed to where constraint j's linear
@@ -387,12 +404,15 @@ static int ct_narrow(const iv *H, const double *below, size_t nd)
  * T designs that satisfy every pending item at every pose (an item with no inner proof stops it); the
  * part of T beyond N on that side (all of T when N is empty) is feasible, and H is cut there. Over a
  * thin slab the forward enclosures are tighter than over H, so this proves what the inner contraction of
- * H cannot. */
+ * H cannot. Each item's region over the whole box, R_i (nd each, from i = a), was proved already: the
+ * designs of T outside it satisfy the item, so its region over T is found over T meet R_i only (none
+ * when they do not meet: most items, on a slab at one side). */
 #define SHAVE_SHARE 0.25
 static void ct_shave(const ct_tape *t, const ct_items *it, size_t a, size_t b, const uint8_t *no_inner,
-                     const ct_list *own, size_t nd, iv *S, iv *W, unsigned *F, cg_work *g, iv *H)
+                     const iv *regions, const ct_list *own, size_t nd, iv *S, iv *W, unsigned *F, cg_work *g,
+                     iv *H)
 {
-    iv T[IVD_MAX1(nd)], N[IVD_MAX1(nd)], R[IVD_MAX1(nd)];
+    iv T[IVD_MAX1(nd)], N[IVD_MAX1(nd)], R[IVD_MAX1(nd)], U[IVD_MAX1(nd)];
     for (size_t k = 0; k < nd; k++)
         for (int side = 0; side < 2; side++) {
             const double w = H[k].hi - H[k].lo;
@@ -402,8 +422,14 @@ static void ct_shave(const ct_tape *t, const ct_items *it, size_t a, size_t b, c
             for (size_t i = a; i < b; i++) {
                 if (no_inner[i] == 2) continue;
                 if (no_inner[i]) return;  /* an item without inner proofs: nothing is proved feasible */
+                int meets = 1;
+                for (size_t v = 0; v < nd; v++) {
+                    U[v] = ivb_inter(T[v], regions[(i - a) * nd + v]);
+                    meets &= !ivb_is_empty(U[v]);
+                }
+                if (!meets) continue;  /* the item holds on all of T */
                 const ct_list L = ct_item(t, it, i, nd, S);
-                ct_inner(t, it->item_mask, L, own, T, nd, S, W, F, g, R);
+                ct_inner(t, it->item_mask, L, own, U, nd, S, W, F, g, R);
                 for (size_t v = 0; v < nd; v++) N[v] = ivb_hull(N[v], R[v]);
                 if (N[k].lo <= T[k].lo && N[k].hi >= T[k].hi) break;  /* nothing of T left to prove */
             }
@@ -420,19 +446,30 @@ static void ct_shave(const ct_tape *t, const ct_items *it, size_t a, size_t b, c
 /* Shaving on the outer side: H (the remainder after ct_shave) cut by slabs of it that one item proves
  * infeasible. For each side of each parameter in turn, the slab T of H that is SHAVE_SHARE of its width
  * there is contracted by each item of the box inside the workspace (outer[i]) on its own (one
- * forward-backward round, and the gradient step with the derivative programs: on the wrist's check points
- * 4x the time of the contraction without shaving, the neglected share 10.9% -> 9.2%; without the gradient
- * step here 2.9x and 9.7%; with PASSES rounds 4.6x and 9.2%); the item that
+ * forward-backward round, and the gradient step with the derivative programs, each item's gradients
+ * taken once over H: on the wrist's check points the neglected share 10.9% -> 9.3%, where gradients
+ * over each slab gave 9.2% in 1.2x the time, no gradient step 9.7%, PASSES rounds 9.2% in 1.15x); the item that
  * leaves least of T on that side is its witness, and the part of T it removes beyond what it leaves
  * (all of T when it proves T empty) is cut from H. cut_item[c], cut_at[c] (c = 2 k + side, nd x 2
  * of them) receive the item (-1: no cut) and H's new bound there; the cuts are made in the order of c, so
  * the slab cut at c is H as the cuts before c left it, between its old and new bound. */
 static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_t b, const uint8_t *outer,
-                           size_t nd, iv *S, iv *W, unsigned *F, int passes, double enough, cg_work *g, iv *H,
-                           int64_t *cut_item, double *cut_at)
+                           size_t nd, iv *S, iv *W, unsigned *F, int passes, double enough, cg_work *g,
+                           iv *grads, unsigned *gflags, iv *H, int64_t *cut_item, double *cut_at)
 {
     iv T[IVD_MAX1(nd)], C[IVD_MAX1(nd)];
     for (size_t c = 0; c < 2 * nd; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
+    /* the gradient step: each item's gradients over H, once (they enclose those over every slab of it) */
+    const int step = g && g->s && grads;
+    iv *const GR = step ? g->GR : NULL;
+    unsigned *const GF = step ? g->GF : NULL;
+    for (size_t i = a; step && i < b; i++) {
+        if (!outer[i]) continue;
+        ct_item(t, it, i, nd, S);
+        g->GR = grads + (i - a) * g->gr_room;
+        g->GF = gflags + (i - a) * g->gf_room;
+        cg_gradient(t, g, it->item_mask, H, S + nd, nd, t->n_in - nd);
+    }
     for (size_t k = 0; k < nd; k++)
         for (int side = 0; side < 2; side++) {
             const double w = H[k].hi - H[k].lo;
@@ -446,8 +483,10 @@ static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_
                 const ct_list L = ct_item(t, it, i, nd, S);
                 for (size_t v = 0; v < nd; v++) C[v] = T[v];
                 int alive = ct_outer(t, it->item_mask, L, C, nd, S, W, F, passes, enough);
-                if (alive && g && g->s) {
-                    cg_eval(t, g, it->item_mask, C, S + nd, nd, t->n_in - nd, F);
+                if (alive && step) {
+                    g->GR = grads + (i - a) * g->gr_room;
+                    g->GF = gflags + (i - a) * g->gf_room;
+                    cg_value(t, g, it->item_mask, C, S + nd, nd, t->n_in - nd, F);
                     alive = cg_outer(t, g, C, nd);
                 }
                 const double at = side == 0 ? (alive ? C[k].lo : T[k].hi) : (alive ? C[k].hi : T[k].lo);
@@ -459,6 +498,7 @@ static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_
             cut_at[2 * k + (size_t)side] = best;
             if (side == 0) H[k].lo = best; else H[k].hi = best;
         }
+    if (step) { g->GR = GR; g->GF = GF; }
 }
 
 /* n items (design box, pose box) sorted by box (owner): per box, first the outer contraction with each of
@@ -485,8 +525,18 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     size_t *lens = malloc(CT_LISTS * sizeof *lens);
     int32_t *owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *owner_ops);
     ct_list *own = malloc(IVD_MAX1(owners) * sizeof *own);
+    size_t n_regions = 0;  /* the most items of a box: room for their inner regions, for shaving */
+    for (size_t i = 0, start = 0; shave_below && i < n; i++) {
+        if (i + 1 == n || owner[i + 1] != owner[i]) {
+            if (i + 1 - start > n_regions) n_regions = i + 1 - start;
+            start = i + 1;
+        }
+    }
+    iv *regions = n_regions ? malloc(n_regions * IVD_MAX1(nd) * sizeof *regions) : NULL;
     /* the gradient step, with derivative programs that match the tape (the same parameters, constraints) */
-    cg_work G = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL };
+    cg_work G = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };
+    iv *grads = NULL;        /* shaving's gradient step: each item's gradients (n_regions x gr_room), */
+    unsigned *gflags = NULL; /* and their flags (n_regions x gf_room) */
     if (gs && (size_t)gs->np == nd && (size_t)gs->nq == nq && (size_t)gs->nc == t->nc) {
         const size_t nv = (size_t)(gs->np + gs->nq + gs->nk), owners_g = IVD_MAX1(t->nc > (size_t)gs->nk ? t->nc : (size_t)gs->nk);
         G.X = malloc(IVD_MAX1(nv) * sizeof *G.X);
@@ -497,6 +547,13 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         G.VF = malloc(owners_g * sizeof *G.VF);
         G.ok = malloc(IVD_MAX1(t->nc) * sizeof *G.ok);
         if (G.X && G.GR && G.V && G.m && G.GF && G.VF && G.ok) G.s = gs;  /* else: no gradient step */
+        G.gr_room = owners_g * IVD_MAX1(nv);
+        G.gf_room = owners_g;
+        if (G.s && n_regions && cut_item) {
+            grads = malloc(n_regions * G.gr_room * sizeof *grads);
+            gflags = malloc(n_regions * G.gf_room * sizeof *gflags);
+            if (!grads || !gflags) { free(grads); free(gflags); grads = NULL; gflags = NULL; }
+        }
     }
     if (!S || !W || !F || !item_ops || !keys || !lens || !owner_ops || !own) {  /* out of memory: nothing contracted, nothing proved */
         for (size_t i = 0; i < n; i++)
@@ -508,7 +565,8 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
         if (cut_item)
             for (size_t c = 0; c < 2 * nd * m; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
-        free(S); free(W); free(F); free(item_ops); free(keys); free(lens); free(owner_ops); free(own);
+        free(S); free(W); free(F); free(item_ops); free(keys); free(lens); free(owner_ops); free(own); free(regions);
+        free(grads); free(gflags);
         cg_free(&G);
         return;
     }
@@ -544,20 +602,25 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             }
         }
         for (size_t k = 0; k < nd; k++) H[k] = ivb_empty();
+        /* each item's inner region (kept for shaving, regions room permitting; the whole box where not found) */
+        iv *R = regions && b - a <= n_regions ? regions : NULL;
+        for (size_t i = a; R && i < b; i++)
+            for (size_t k = 0; k < nd; k++) R[(i - a) * nd + k] = P[k];
         for (size_t i = a; alive && i < b; i++) {
             if (no_inner[i] == 2) continue;  /* an item for the outer contraction only */
             if (no_inner[i]) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; break; }
             ct_inner(t, item_mask, ct_item(t, &items, i, nd, S), own, P, nd, S, W, F, &G, Hi);
             int whole = 1;
             for (size_t k = 0; k < nd; k++) {
+                if (R) R[(i - a) * nd + k] = Hi[k];
                 H[k] = ivb_hull(H[k], Hi[k]);
                 whole &= H[k].lo <= P[k].lo && H[k].hi >= P[k].hi;
             }
             if (whole) break;  /* the region is the whole box already */
         }
-        const int shave = alive && shave_below && ct_narrow(H, shave_below, nd);
+        const int shave = alive && shave_below && R && ct_narrow(H, shave_below, nd);
         if (shave)
-            ct_shave(t, &items, a, b, no_inner, own, nd, S, W, F, &G, H);
+            ct_shave(t, &items, a, b, no_inner, R, own, nd, S, W, F, &G, H);
         for (size_t k = 0; k < nd; k++) {
             ilo[k * m + o] = alive ? H[k].lo : INFINITY;
             ihi[k * m + o] = alive ? H[k].hi : -INFINITY;
@@ -566,7 +629,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             int64_t *ci = cut_item + 2 * nd * o;
             double *ca = cut_at + 2 * nd * o;
             if (shave && !ivb_is_empty(H[0]))
-                ct_shave_outer(t, &items, a, b, outer, nd, S, W, F, 1, enough, &G, H, ci, ca);
+                ct_shave_outer(t, &items, a, b, outer, nd, S, W, F, 1, enough, &G, grads, gflags, H, ci, ca);
             else
                 for (size_t c = 0; c < 2 * nd; c++) { ci[c] = -1; ca[c] = NAN; }
         }
@@ -580,6 +643,9 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     free(lens);
     free(owner_ops);
     free(own);
+    free(regions);
+    free(grads);
+    free(gflags);
     cg_free(&G);
 }
 
