@@ -40,9 +40,15 @@ def test_solve_prints_the_summary_and_writes_results(tmp_path):
     assert meta["complete"] and meta["eps_scale"] == 2.0
     assert arrays["feasible_lo"].shape[1] == 6 and len(arrays["pending_lo"]) == 0
     assert result.stderr == "", "no progress bar when stderr is not a terminal"
-    again = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", "-q",
+    # contraction by default: it decides more of the allowed box than bisection alone (--contract none)
+    assert meta["contract"] == "outer+inner" and "form best, contract outer+inner" in out
+    again = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", "-q", "--contract", "none",
                      "--out", "x.npz", cwd=tmp_path)
     assert again.returncode == 0 and again.stdout == "" and (tmp_path / "x.npz").is_file()
+    plain, plain_meta = load(tmp_path / "x.npz")
+    assert plain_meta["contract"] == "none" and "feasible_node" not in plain
+    assert meta["volumes"]["neglected"] < 0.8 * plain_meta["volumes"]["neglected"]
+    assert meta["volumes"]["feasible"] > plain_meta["volumes"]["feasible"]
 
 
 def test_bad_solve_options(tmp_path):

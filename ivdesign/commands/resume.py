@@ -17,10 +17,13 @@ from generator.formnames import DEFAULT_FORM
 from ..errors import UsageError
 from .common import positive
 
+# --contract's default: the fastest combination at least as tight as the tightest form without
+# contraction (README, "Contraction"; the kernel's Features default to none)
+DEFAULT_CONTRACT = "outer+inner"
 DEFAULTS = {"poses": "box", "eps_scale": 1.0, "varpi": None, "require": None, "accuracy_test": "certified",
-            "delta_x": None, "delta_rho": None, "form": DEFAULT_FORM, "contract": "none"}
+            "delta_x": None, "delta_rho": None, "form": DEFAULT_FORM, "contract": DEFAULT_CONTRACT}
 NOT_GIVEN = {"varpi": "the pose set's default", "require": "every constraint", "delta_x": "the file's bounds",
-             "delta_rho": "the file's bound", "form": DEFAULT_FORM, "contract": "none"}
+             "delta_rho": "the file's bound", "form": DEFAULT_FORM, "contract": DEFAULT_CONTRACT}
 
 
 def _parse_delta_x(text: str | None) -> dict | None:

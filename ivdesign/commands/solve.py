@@ -71,7 +71,8 @@ def add_parser(subparsers) -> None:
                         "counterexample (also at a pose of each piece searched where the box's centre design "
                         "violates most), gradient (also with each constraint's mean-value enclosure; builds the form's "
                         "derivative programs, FORM+gradient, when it has none) and shave (cut what is about to be "
-                        "neglected by slabs proved feasible, with inner) joined by '+' (default: none)")
+                        "neglected by slabs proved feasible, with inner) joined by '+' (default: outer+inner, the fastest "
+                        "that decides more than any form alone; none: the paper's bisection only)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="stop after S seconds, saving the pending work")
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",
@@ -153,7 +154,8 @@ def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start
 
     total = m["apb_volume"]
     pose_text = PoseSet(m["poses"]["kind"], module.meta, None).describe_text()
-    print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}, form {module.meta['form']}")
+    print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}, form {module.meta['form']}, "
+          f"contract {m.get('contract', 'none')}")
     print(f"  module               {how}")
     if m["engine"] != "serial":
         print(f"  ran on               {m['engine']}")
