@@ -31,6 +31,7 @@
  * (tests/test_backward.py, tests/test_contract.py). NaN bounds mean no information (nothing is removed).
  */
 #include <stdlib.h>
+#include <string.h>
 
 #include "ivcontract.h"
 #include "ivd_api.h"
@@ -315,12 +316,24 @@ static int ct_outer(const ct_tape *t, const uint64_t *mask, ct_list L, iv *P, si
 
 /* The hull of the inner regions N_k of the constraints of mask over P x Q (see the file's comment), in
  * *H (nd intervals): H is empty (lo > hi) when every constraint of mask holds at every point of P x Q. */
+static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *own, const iv *P, size_t nd,
+                       const iv *S, iv *W, const unsigned *F, const cg_work *g, iv *H);
+
 static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct_list *own, const iv *P, size_t nd,
                      iv *S, iv *W, unsigned *F, cg_work *g, iv *H)
 {
-    for (size_t k = 0; k < nd; k++) { H[k] = ivb_empty(); S[k] = P[k]; }
+    for (size_t k = 0; k < nd; k++) S[k] = P[k];
     ct_forward(t, L, S, F);
     if (g && g->s) cg_eval(t, g, mask, P, S + nd, nd, t->n_in - nd, F);
+    ct_regions(t, mask, own, P, nd, S, W, F, g, H);
+}
+
+/* ct_inner's hull from the forward values S and flags F over a box containing P, and the linear
+ * enclosures of g (when given) over a box containing P; the regions are met with P. */
+static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *own, const iv *P, size_t nd,
+                       const iv *S, iv *W, const unsigned *F, const cg_work *g, iv *H)
+{
+    for (size_t k = 0; k < nd; k++) H[k] = ivb_empty();
     for (size_t j = 0; j < t->nc; j++) {
         if (!((mask[j / 64] >> (j % 64)) & 1u)) continue;
         unsigned dom = 0u;
@@ -526,15 +539,22 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     int32_t *owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *owner_ops);
     ct_list *own = malloc(IVD_MAX1(owners) * sizeof *own);
     size_t n_regions = 0;  /* the most items of a box: room for their inner regions, for shaving */
-    for (size_t i = 0, start = 0; shave_below && i < n; i++) {
+    for (size_t i = 0, start = 0; i < n; i++) {
         if (i + 1 == n || owner[i + 1] != owner[i]) {
             if (i + 1 - start > n_regions) n_regions = i + 1 - start;
             start = i + 1;
         }
     }
-    iv *regions = n_regions ? malloc(n_regions * IVD_MAX1(nd) * sizeof *regions) : NULL;
+    iv *regions = n_regions && shave_below ? malloc(n_regions * IVD_MAX1(nd) * sizeof *regions) : NULL;
+    /* each item's forward values and flags from its outer contraction's last round (over a box containing
+     * the box it left, so containing the final one), kept for its inner contraction (kept[i]: 1 S and F,
+     * 2 the linear enclosures as well; 0 where not kept or out of room) */
+    iv *kept_S = malloc(IVD_MAX1(n_regions) * IVD_MAX1(t->n_slots) * sizeof *kept_S);
+    unsigned *kept_F = malloc(IVD_MAX1(n_regions) * IVD_MAX1(t->n_flags) * sizeof *kept_F);
+    uint8_t *kept = calloc(IVD_MAX1(n_regions), 1);
     /* the gradient step, with derivative programs that match the tape (the same parameters, constraints) */
     cg_work G = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };
+    cg_work kept_g = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };  /* (GR, V, m, ok of each item) */
     iv *grads = NULL;        /* shaving's gradient step: each item's gradients (n_regions x gr_room), */
     unsigned *gflags = NULL; /* and their flags (n_regions x gf_room) */
     if (gs && (size_t)gs->np == nd && (size_t)gs->nq == nq && (size_t)gs->nc == t->nc) {
@@ -549,6 +569,12 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         if (G.X && G.GR && G.V && G.m && G.GF && G.VF && G.ok) G.s = gs;  /* else: no gradient step */
         G.gr_room = owners_g * IVD_MAX1(nv);
         G.gf_room = owners_g;
+        if (G.s) {  /* the linear enclosures each item's outer contraction made, kept for its inner one */
+            kept_g.GR = malloc(n_regions * G.gr_room * sizeof *kept_g.GR);
+            kept_g.V = malloc(n_regions * owners_g * sizeof *kept_g.V);
+            kept_g.m = malloc(n_regions * IVD_MAX1(nd) * sizeof *kept_g.m);
+            kept_g.ok = malloc(n_regions * IVD_MAX1(t->nc) * sizeof *kept_g.ok);
+        }
         if (G.s && n_regions && cut_item) {
             grads = malloc(n_regions * G.gr_room * sizeof *grads);
             gflags = malloc(n_regions * G.gf_room * sizeof *gflags);
@@ -566,7 +592,8 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         if (cut_item)
             for (size_t c = 0; c < 2 * nd * m; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
         free(S); free(W); free(F); free(item_ops); free(keys); free(lens); free(owner_ops); free(own); free(regions);
-        free(grads); free(gflags);
+        free(grads); free(gflags); free(kept_S); free(kept_F); free(kept);
+        free(kept_g.GR); free(kept_g.V); free(kept_g.m); free(kept_g.ok);
         cg_free(&G);
         return;
     }
@@ -588,12 +615,28 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         while (b < n && (size_t)owner[b] == o) b++;
         for (size_t k = 0; k < nd; k++) P[k] = iv_make(plo[k * m + o], phi[k * m + o]);
         int alive = 1;
+        const int keep = kept_S && kept_F && kept && b - a <= n_regions;
+        const int keep_g = keep && G.s && kept_g.GR && kept_g.V && kept_g.m && kept_g.ok;
         for (size_t i = a; i < b; i++) {
+            if (keep) kept[i - a] = 0;
             if (alive && outer[i]) {
                 alive = ct_outer(t, item_mask, ct_item(t, &items, i, nd, S), P, nd, S, W, F, passes, enough);
+                if (alive && keep) {
+                    memcpy(kept_S + (i - a) * t->n_slots, S, t->n_slots * sizeof *S);
+                    memcpy(kept_F + (i - a) * t->n_flags, F, t->n_flags * sizeof *F);
+                    kept[i - a] = 1;
+                }
                 if (alive && G.s) {  /* F: the flags over a box containing P x Q */
                     cg_eval(t, &G, item_mask, P, S + nd, nd, nq, F);
                     alive = cg_outer(t, &G, P, nd);
+                    if (alive && keep_g) {
+                        const size_t j = i - a;
+                        memcpy(kept_g.GR + j * G.gr_room, G.GR, G.gr_room * sizeof *G.GR);
+                        memcpy(kept_g.V + j * G.gf_room, G.V, G.gf_room * sizeof *G.V);
+                        memcpy(kept_g.m + j * nd, G.m, nd * sizeof *G.m);
+                        memcpy(kept_g.ok + j * t->nc, G.ok, t->nc * sizeof *G.ok);
+                        kept[j] = 2;
+                    }
                 }
             }
             for (size_t k = 0; k < nd; k++) {
@@ -609,7 +652,17 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         for (size_t i = a; alive && i < b; i++) {
             if (no_inner[i] == 2) continue;  /* an item for the outer contraction only */
             if (no_inner[i]) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; break; }
-            ct_inner(t, item_mask, ct_item(t, &items, i, nd, S), own, P, nd, S, W, F, &G, Hi);
+            const ct_list L = ct_item(t, &items, i, nd, S);
+            if (keep && kept[i - a] == (G.s ? 2 : 1)) {  /* from the values its outer contraction made */
+                const size_t j = i - a;
+                cg_work K = G;
+                K.GR = kept_g.GR + j * G.gr_room; K.V = kept_g.V + j * G.gf_room;
+                K.m = kept_g.m + j * nd; K.ok = kept_g.ok + j * t->nc;
+                ct_regions(t, item_mask, own, P, nd, kept_S + j * t->n_slots, W, kept_F + j * t->n_flags,
+                           G.s ? &K : NULL, Hi);
+            } else {
+                ct_inner(t, item_mask, L, own, P, nd, S, W, F, &G, Hi);
+            }
             int whole = 1;
             for (size_t k = 0; k < nd; k++) {
                 if (R) R[(i - a) * nd + k] = Hi[k];
@@ -646,6 +699,10 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     free(regions);
     free(grads);
     free(gflags);
+    free(kept_S);
+    free(kept_F);
+    free(kept);
+    free(kept_g.GR); free(kept_g.V); free(kept_g.m); free(kept_g.ok);
     cg_free(&G);
 }
 
