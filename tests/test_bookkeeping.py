@@ -110,12 +110,12 @@ def _pose_axes_numpy(owner, piece, tlo, thi, inside, varpi, range_, factor, desi
     lo, hi = tlo[:, piece], thi[:, piece]
     ns, k = lo.shape
     ratio = (hi - lo) / varpi[:, None]
-    score = np.where(ratio > 1, ratio, -np.inf)
-    allowed = None
+    # an axis is a candidate while its piece is wider than varpi and coarse next to the design box
+    allowed = (hi - lo) / range_[:, None] > factor * design[owner][None, :]
     if monotone is not None:
         bits = (monotone[None, :] >> np.arange(ns, dtype=np.uint64)[:, None]) & np.uint64(1)
-        allowed = (bits == 0) | ~inside[piece][None, :]
-        score = np.where(allowed, score, -np.inf)
+        allowed &= (bits == 0) | ~inside[piece][None, :]
+    score = np.where((ratio > 1) & allowed, ratio, -np.inf)
     if prefer is not None:
         pref = np.zeros((ns, k), dtype=bool)
         for q in range(ns):
@@ -123,10 +123,7 @@ def _pose_axes_numpy(owner, piece, tlo, thi, inside, varpi, range_, factor, desi
         score = score + np.where(pref & (ratio > 1), 1e300, 0.0)
     axis = np.argmax(score, axis=0)
     width = hi[axis, np.arange(k)] - lo[axis, np.arange(k)]
-    wide = width > varpi[axis]
-    if allowed is not None:
-        wide &= allowed[axis, np.arange(k)]
-    return axis, wide & (width / range_[axis] > factor * design[owner])
+    return axis, (width > varpi[axis]) & allowed[axis, np.arange(k)]
 
 
 @pytest.mark.parametrize("seed", range(8))
@@ -152,3 +149,15 @@ def test_pose_axes_equal_the_numpy_rule(wrist, seed):
                                            prefer, monotone)
     assert np.array_equal(axis, ref_axis)
     assert np.array_equal(worth, ref_worth)
+
+
+def test_a_pose_axis_too_fine_for_its_design_box_gives_way_to_a_coarse_one(wrist):
+    """A pair's preferred pose parameter (one occurring several times in its undecided constraints) whose
+    piece is already finer than the design box is not cut; another parameter still coarse is, rather than
+    none (which left the pair to bisecting the design box, and made a smaller varpi decide less)."""
+    tlo, thi = np.zeros((2, 1)), np.array([[0.02], [0.5]])  # parameter 0 fine, parameter 1 coarse
+    prefer = np.array([[1], [0]], dtype=np.uint64)           # parameter 0 preferred for constraint 0
+    axis, worth = Bookkeeping(wrist).pose_axes(np.zeros(1, np.int64), np.zeros(1, np.int64), tlo, thi,
+                                               np.ones(1, bool), np.full(2, 0.01), np.ones(2), 1.0,
+                                               np.array([0.1]), np.ones((1, 1), np.uint64), prefer, None)
+    assert axis[0] == 1 and worth[0]

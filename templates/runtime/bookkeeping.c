@@ -20,12 +20,14 @@
 
 /* Per pair: the pose parameter its piece would be cut along (axis) and whether the piece is worth
  * cutting (worth). Piece table: NS rows of `stride` entries (tlo, thi). For parameter q of pair j:
- *   ratio = width / varpi[q]; score = ratio if ratio > 1 else -inf; -inf where not allowed (allowed: no
- *   monotone bit q, or the piece is on the workspace border; every q when monotone is NULL); plus 1e300
- *   where preferred (ratio > 1 and an undecided constraint of the pair, bit of mask, is one of
- *   prefer[q * words ..] (its parameter q occurs more than once); no preference when prefer is NULL).
- *   axis = the first maximum of score; worth = width > varpi[axis], allowed, and coarse next to the
- *   design box: width / range[axis] > factor * design_rel[owner].
+ *   ratio = width / varpi[q]; score = ratio if ratio > 1 else -inf; -inf where not allowed (allowed:
+ *   coarse next to the design box, width / range[q] > factor * design_rel[owner], and no monotone bit
+ *   q or the piece on the workspace border; monotone NULL: no bits); plus 1e300 where preferred (ratio
+ *   > 1 and an undecided constraint of the pair, bit of mask, is one of prefer[q * words ..] (its
+ *   parameter q occurs more than once); no preference when prefer is NULL).
+ *   axis = the first maximum of score; worth = width > varpi[axis] and allowed. (A preferred parameter
+ *   already fine next to the design box gives way to one still coarse: when it did not, the pair was
+ *   left to the design box's bisection, and a smaller varpi decided less.)
  * The arithmetic is numpy's (one subtraction, one division, one product or sum, round-to-nearest). */
 IVD_EXPORT void ivd_pose_axes(size_t k, size_t ns, size_t stride, size_t words, const int64_t *owner,
                    const int64_t *piece, const double *tlo, const double *thi, const uint8_t *inside,
@@ -38,8 +40,9 @@ IVD_EXPORT void ivd_pose_axes(size_t k, size_t ns, size_t stride, size_t words, 
         size_t best = 0;
         double top = -INFINITY;
         for (size_t q = 0; q < ns; q++) {
-            const double ratio = (thi[q * stride + p] - tlo[q * stride + p]) / varpi[q];
-            const int allowed = !monotone || !((monotone[j] >> q) & 1u) || !inside[p];
+            const double width = thi[q * stride + p] - tlo[q * stride + p], ratio = width / varpi[q];
+            const int allowed = (!monotone || !((monotone[j] >> q) & 1u) || !inside[p])
+                                && width / range[q] > factor * design_rel[owner[j]];
             double score = ratio > 1 && allowed ? ratio : -INFINITY;
             if (prefer && ratio > 1) {
                 int preferred = 0;
