@@ -21,7 +21,9 @@ Beyond the paper:
   wholly outside is dropped, one on the border is certified only when the whole piece is satisfied (a
   violation there proves nothing, the violating poses may lie outside);
 - pose parameters occurring more than once in an undecided constraint are bisected first: bisecting one
-  that occurs once cannot tighten the natural enclosure, only isolate a violation;
+  that occurs once cannot tighten the natural enclosure, only isolate a violation; the choice is among
+  the parameters still wider than varpi and not finer than the design box (a preferred one already
+  fine gives way to another);
 - a counterexample test (the midpoint of a new design box at a few poses of its pieces) bisects the box
   before its pose pieces are refined;
 - with --contract, a box to bisect is first contracted (contraction.py): the parts proved feasible or
