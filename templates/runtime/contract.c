@@ -472,16 +472,16 @@ static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_
 {
     iv T[IVD_MAX1(nd)], C[IVD_MAX1(nd)];
     for (size_t c = 0; c < 2 * nd; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
-    /* the gradient step: each item's gradients over H, once (they enclose those over every slab of it) */
+    /* the gradient step: each item's gradients over H, once (they enclose those over every slab of it);
+     * K is g with item i's gradients */
     const int step = g && g->s && grads;
-    iv *const GR = step ? g->GR : NULL;
-    unsigned *const GF = step ? g->GF : NULL;
+    cg_work K = step ? *g : (cg_work){ 0 };
     for (size_t i = a; step && i < b; i++) {
         if (!outer[i]) continue;
         ct_item(t, it, i, nd, S);
-        g->GR = grads + (i - a) * g->gr_room;
-        g->GF = gflags + (i - a) * g->gf_room;
-        cg_gradient(t, g, it->item_mask, H, S + nd, nd, t->n_in - nd);
+        K.GR = grads + (i - a) * g->gr_room;
+        K.GF = gflags + (i - a) * g->gf_room;
+        cg_gradient(t, &K, it->item_mask, H, S + nd, nd, t->n_in - nd);
     }
     for (size_t k = 0; k < nd; k++)
         for (int side = 0; side < 2; side++) {
@@ -497,10 +497,10 @@ static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_
                 for (size_t v = 0; v < nd; v++) C[v] = T[v];
                 int alive = ct_outer(t, it->item_mask, L, C, nd, S, W, F, passes, enough);
                 if (alive && step) {
-                    g->GR = grads + (i - a) * g->gr_room;
-                    g->GF = gflags + (i - a) * g->gf_room;
-                    cg_value(t, g, it->item_mask, C, S + nd, nd, t->n_in - nd, F);
-                    alive = cg_outer(t, g, C, nd);
+                    K.GR = grads + (i - a) * g->gr_room;
+                    K.GF = gflags + (i - a) * g->gf_room;
+                    cg_value(t, &K, it->item_mask, C, S + nd, nd, t->n_in - nd, F);
+                    alive = cg_outer(t, &K, C, nd);
                 }
                 const double at = side == 0 ? (alive ? C[k].lo : T[k].hi) : (alive ? C[k].hi : T[k].lo);
                 if (side == 0 ? at > best : at < best) { best = at; who = (int64_t)i; }
@@ -511,7 +511,6 @@ static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_
             cut_at[2 * k + (size_t)side] = best;
             if (side == 0) H[k].lo = best; else H[k].hi = best;
         }
-    if (step) { g->GR = GR; g->GF = GF; }
 }
 
 /* n items (design box, pose box) sorted by box (owner): per box, first the outer contraction with each of
@@ -538,25 +537,25 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
     size_t *lens = malloc(CT_LISTS * sizeof *lens);
     int32_t *owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *owner_ops);
     ct_list *own = malloc(IVD_MAX1(owners) * sizeof *own);
-    size_t n_regions = 0;  /* the most items of a box: room for their inner regions, for shaving */
+    size_t most = 0;  /* the most items of a box: the room per box for what is kept per item */
     for (size_t i = 0, start = 0; i < n; i++) {
         if (i + 1 == n || owner[i + 1] != owner[i]) {
-            if (i + 1 - start > n_regions) n_regions = i + 1 - start;
+            if (i + 1 - start > most) most = i + 1 - start;
             start = i + 1;
         }
     }
-    iv *regions = n_regions && shave_below ? malloc(n_regions * IVD_MAX1(nd) * sizeof *regions) : NULL;
+    iv *regions = most && shave_below ? malloc(most * IVD_MAX1(nd) * sizeof *regions) : NULL;
     /* each item's forward values and flags from its outer contraction's last round (over a box containing
      * the box it left, so containing the final one), kept for its inner contraction (kept[i]: 1 S and F,
      * 2 the linear enclosures as well; 0 where not kept or out of room) */
-    iv *kept_S = malloc(IVD_MAX1(n_regions) * IVD_MAX1(t->n_slots) * sizeof *kept_S);
-    unsigned *kept_F = malloc(IVD_MAX1(n_regions) * IVD_MAX1(t->n_flags) * sizeof *kept_F);
-    uint8_t *kept = calloc(IVD_MAX1(n_regions), 1);
+    iv *kept_S = malloc(IVD_MAX1(most) * IVD_MAX1(t->n_slots) * sizeof *kept_S);
+    unsigned *kept_F = malloc(IVD_MAX1(most) * IVD_MAX1(t->n_flags) * sizeof *kept_F);
+    uint8_t *kept = calloc(IVD_MAX1(most), 1);
     /* the gradient step, with derivative programs that match the tape (the same parameters, constraints) */
     cg_work G = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };
     cg_work kept_g = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };  /* (GR, V, m, ok of each item) */
-    iv *grads = NULL;        /* shaving's gradient step: each item's gradients (n_regions x gr_room), */
-    unsigned *gflags = NULL; /* and their flags (n_regions x gf_room) */
+    iv *grads = NULL;        /* shaving's gradient step: each item's gradients (most x gr_room), */
+    unsigned *gflags = NULL; /* and their flags (most x gf_room) */
     if (gs && (size_t)gs->np == nd && (size_t)gs->nq == nq && (size_t)gs->nc == t->nc) {
         const size_t nv = (size_t)(gs->np + gs->nq + gs->nk), owners_g = IVD_MAX1(t->nc > (size_t)gs->nk ? t->nc : (size_t)gs->nk);
         G.X = malloc(IVD_MAX1(nv) * sizeof *G.X);
@@ -570,14 +569,14 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         G.gr_room = owners_g * IVD_MAX1(nv);
         G.gf_room = owners_g;
         if (G.s) {  /* the linear enclosures each item's outer contraction made, kept for its inner one */
-            kept_g.GR = malloc(n_regions * G.gr_room * sizeof *kept_g.GR);
-            kept_g.V = malloc(n_regions * owners_g * sizeof *kept_g.V);
-            kept_g.m = malloc(n_regions * IVD_MAX1(nd) * sizeof *kept_g.m);
-            kept_g.ok = malloc(n_regions * IVD_MAX1(t->nc) * sizeof *kept_g.ok);
+            kept_g.GR = malloc(most * G.gr_room * sizeof *kept_g.GR);
+            kept_g.V = malloc(most * owners_g * sizeof *kept_g.V);
+            kept_g.m = malloc(most * IVD_MAX1(nd) * sizeof *kept_g.m);
+            kept_g.ok = malloc(most * IVD_MAX1(t->nc) * sizeof *kept_g.ok);
         }
-        if (G.s && n_regions && cut_item) {
-            grads = malloc(n_regions * G.gr_room * sizeof *grads);
-            gflags = malloc(n_regions * G.gf_room * sizeof *gflags);
+        if (G.s && most && cut_item) {
+            grads = malloc(most * G.gr_room * sizeof *grads);
+            gflags = malloc(most * G.gf_room * sizeof *gflags);
             if (!grads || !gflags) { free(grads); free(gflags); grads = NULL; gflags = NULL; }
         }
     }
@@ -615,7 +614,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         while (b < n && (size_t)owner[b] == o) b++;
         for (size_t k = 0; k < nd; k++) P[k] = iv_make(plo[k * m + o], phi[k * m + o]);
         int alive = 1;
-        const int keep = kept_S && kept_F && kept && b - a <= n_regions;
+        const int keep = kept_S && kept_F && kept;
         const int keep_g = keep && G.s && kept_g.GR && kept_g.V && kept_g.m && kept_g.ok;
         for (size_t i = a; i < b; i++) {
             if (keep) kept[i - a] = 0;
@@ -645,8 +644,8 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             }
         }
         for (size_t k = 0; k < nd; k++) H[k] = ivb_empty();
-        /* each item's inner region (kept for shaving, regions room permitting; the whole box where not found) */
-        iv *R = regions && b - a <= n_regions ? regions : NULL;
+        /* each item's inner region, kept for shaving (the whole box where not found) */
+        iv *R = regions;
         for (size_t i = a; R && i < b; i++)
             for (size_t k = 0; k < nd; k++) R[(i - a) * nd + k] = P[k];
         for (size_t i = a; alive && i < b; i++) {
