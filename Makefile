@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 
 # The main job: generate and compile the paper's active wrist, evaluate its constraints on one box pair,
 # then find its feasible design boxes on the 28 check segments at the paper's epsilon, contracting the boxes
-# (the default --contract outer+inner: about 20-40 s solving; --contract none about 2-4 s).
+# (the default --contract outer+inner: about 15-30 s solving; --contract none about 2-4 s).
 demo: $(STAMP)
 	$(BIN)/ivdesign gen active_wrist
 	$(BIN)/ivdesign eval active_wrist \
