@@ -142,17 +142,17 @@ static int ct_backward(const ct_tape *t, ct_list L, iv *W, const iv *S, const un
     return 1;
 }
 
-/* W := S on the slots the operations of L read or write (the other slots are not read). */
+/* W := S on the slots the operations of L read or write (the other slots are not read): the inputs, the
+ * constants and the operations' results (an owner's operations include every operation its results
+ * are computed from, so every argument is one of those). */
 static void ct_restore(const ct_tape *t, ct_list L, const iv *S, iv *W)
 {
-    for (size_t k = 0; k < t->n_in; k++) W[k] = S[k];
+    for (size_t k = 0; k < t->n_in + t->nk; k++) W[k] = S[k];
     for (size_t i = 0; i < L.n; i++) {
         const int32_t *op = t->ops + (size_t)L.idx[i] * T_FIELDS;
         W[op[1]] = S[op[1]];
-        W[op[2]] = S[op[2]];
-        if (op[0] == T_SINCOS || (op[3] >= 0 && op[0] != T_POWI)) W[op[3]] = S[op[3]];
+        if (op[0] == T_SINCOS) W[op[3]] = S[op[3]];
     }
-    for (size_t k = 0; k < t->nk; k++) W[t->n_in + k] = S[t->n_in + k];
 }
 
 /* The owners of mask (constraint bits) and of their guards, as owner words. */
