@@ -580,6 +580,9 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             if (!grads || !gflags) { free(grads); free(gflags); grads = NULL; gflags = NULL; }
         }
     }
+    void *const scratch[] = { S, W, F, item_ops, keys, lens, owner_ops, own, regions, grads, gflags, kept_S, kept_F,
+                              kept, kept_g.GR, kept_g.V, kept_g.m, kept_g.ok };  /* (freed at the end) */
+    const size_t n_scratch = sizeof scratch / sizeof *scratch;
     if (!S || !W || !F || !item_ops || !keys || !lens || !owner_ops || !own) {  /* out of memory: nothing contracted, nothing proved */
         for (size_t i = 0; i < n; i++)
             for (size_t k = 0; k < nd; k++) {
@@ -590,9 +593,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
         if (cut_item)
             for (size_t c = 0; c < 2 * nd * m; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
-        free(S); free(W); free(F); free(item_ops); free(keys); free(lens); free(owner_ops); free(own); free(regions);
-        free(grads); free(gflags); free(kept_S); free(kept_F); free(kept);
-        free(kept_g.GR); free(kept_g.V); free(kept_g.m); free(kept_g.ok);
+        for (size_t k = 0; k < n_scratch; k++) free(scratch[k]);
         cg_free(&G);
         return;
     }
@@ -687,21 +688,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
         }
         a = b;
     }
-    free(S);
-    free(W);
-    free(F);
-    free(item_ops);
-    free(keys);
-    free(lens);
-    free(owner_ops);
-    free(own);
-    free(regions);
-    free(grads);
-    free(gflags);
-    free(kept_S);
-    free(kept_F);
-    free(kept);
-    free(kept_g.GR); free(kept_g.V); free(kept_g.m); free(kept_g.ok);
+    for (size_t k = 0; k < n_scratch; k++) free(scratch[k]);
     cg_free(&G);
 }
 
