@@ -281,3 +281,25 @@ def test_skipping_the_operators_that_cannot_narrow_changes_nothing(name, module_
             assert np.array_equal(x, y, equal_nan=x.dtype.kind == "f"), kw
     olo, ohi = ours[0], ours[1]
     assert np.any(~np.isfinite(olo[0]) | np.any(ohi - olo < width, axis=0)), "nothing contracted"
+
+
+def test_a_monotone_constraint_is_cut_at_its_root(module_cache):
+    """a^2 + a + b q <= 2, b in [0, 1/2], at the pose q = 1: g grows with a, and a occurs twice, which
+    forward-backward propagation and the mean-value form both leave loose. The monotonicity step (contract.c
+    cg_mono) cuts a at g's root on the faces: the designs with a > 1 violate whatever b (outer), those with
+    a < (sqrt(7) - 1) / 2 satisfy whatever b (inner). A build without it (-DCG_MONO_ROUNDS=0) stays loose."""
+    from conftest import STRICT_CFLAGS
+    from generator import compile_architecture
+
+    arch = Architecture(name="toy_monotone", design={a: (0, 2), b: (0, 0.5)}, epsilon={a: 0.1, b: 0.1},
+                        pose={q: (0, 1)}, constraints={"c": a**2 + a + b * q <= 2})
+    args = (np.array([[0.0], [0.0]]), np.array([[2.0], [0.5]]), np.zeros(1, np.int64), np.array([[1.0]]),
+            np.array([[1.0]]), np.ones((1, 1), np.uint64), np.ones(1, bool), np.zeros(1, np.uint8))
+    cut, loose = (compile_architecture(arch, cache_dir=module_cache, extra_cflags=STRICT_CFLAGS + flags,
+                                       form="natural+gradient").contract(*args, gradient=True)
+                  for flags in ((), ("-DCG_MONO_ROUNDS=0",)))
+    inner_root = (np.sqrt(7.0) - 1) / 2
+    olo, ohi, ilo, ihi = (x[:, 0] for x in cut)
+    assert 1.0 <= ohi[0] < 1.001 and olo[0] == 0.0      # a > 1 violates at the pose (measured 1.00042)
+    assert 0.82 < ilo[0] <= inner_root                  # a below the root holds (measured 0.82250, root 0.82288)
+    assert loose[1][0, 0] > 1.4 and loose[2][0, 0] < 0.79  # (measured 1.41421 and 0.78361)

@@ -280,11 +280,111 @@ static int cg_narrow(const ct_tape *t, const cg_work *g, size_t j, iv *B, size_t
     return 1;
 }
 
+/* The monotonicity step: where d g_j / d p_v keeps one sign over the pair, g_j's root in p_v bounds p_v.
+ * CG_MONO_ROUNDS face evaluations per parameter and side at most (0: no monotonicity step). */
+#ifndef CG_MONO_ROUNDS
+#define CG_MONO_ROUNDS 4
+#endif
+
+/* An enclosure of g_j over the face of B where p_v = at, the other design parameters whose derivative
+ * (g->GR, over a box containing B x Q) keeps one sign fixed at the end where g_j is least (side 0) or
+ * greatest (side 1): that bound of it bounds g_j over the whole face. 0 when not defined on all of it. */
+static int cg_face(const cg_work *g, size_t j, const iv *B, size_t nd, const iv *Q, size_t nq, size_t v, double at,
+                   int side, iv *out)
+{
+    const ivd_refine_spec *s = g->s;
+    const size_t nv = (size_t)(s->np + s->nq);
+    const iv *d = g->GR + j * nv;
+    iv X[IVD_MAX1(nv + (size_t)s->nk)], V[IVD_MAX1(s->nc > s->nk ? s->nc : s->nk)];
+    unsigned VF[IVD_MAX1(s->nc > s->nk ? s->nc : s->nk)];
+    uint64_t one[IVD_MAX1(s->words)];
+    for (size_t w = 0; w < nd; w++) {
+        X[w] = B[w];
+        const int up = d[w].lo >= 0.0, down = d[w].hi <= 0.0;
+        if (w == v || up == down) continue;
+        const double end = (up == (side == 1)) ? B[w].hi : B[w].lo;
+        X[w] = iv_make(end, end);
+    }
+    X[v] = iv_make(at, at);
+    for (size_t k = 0; k < nq; k++) X[nd + k] = Q[k];
+    for (size_t k = nv; k < nv + (size_t)s->nk; k++) X[k] = iv_make(0.0, 0.0);
+    for (int w = 0; w < s->words; w++) one[w] = 0;
+    one[j / 64] = (uint64_t)1 << (j % 64);
+    VF[j] = IV_MAYBE_UNDEFINED;
+    s->value(X, one, V, VF);
+    if (VF[j] != 0u || ivb_isnan(V[j])) return 0;
+    *out = V[j];
+    return 1;
+}
+
+/* The least over t in [lo, hi] of max(D.lo t, D.hi t), the upper bound of D t. */
+static inline double cg_least_upper(iv D, double lo, double hi)
+{
+    if (lo <= 0.0 && hi >= 0.0) return 0.0;
+    const double t = lo > 0.0 ? lo : hi;  /* the end nearest 0: |D t| grows with |t| */
+    return iv_fmax(D.lo * t, D.hi * t);
+}
+
+/* Whether the linear enclosure of h = sign g_j (at g->m, over a box containing B) shows a point of the face
+ * p_v = at of B where h <= 0: there no enclosure of h over the face can have a least value > 0, and the
+ * face need not be evaluated (a screen: either answer is sound). */
+static int cg_face_hopeless(const cg_work *g, size_t j, const iv *B, size_t nd, size_t v, double at, int sign)
+{
+    const size_t nv = (size_t)(g->s->np + g->s->nq);
+    const iv *d = g->GR + j * nv;
+    double u = sign > 0 ? g->V[j].hi : -g->V[j].lo;
+    for (size_t w = 0; w < nd; w++) {
+        const iv dh = sign > 0 ? d[w] : iv_neg(d[w]);
+        const double lo = (w == v ? at : B[w].lo) - g->m[w].lo, hi = (w == v ? at : B[w].hi) - g->m[w].lo;
+        u += cg_least_upper(dh, lo, hi);
+    }
+    return u <= 0.0;
+}
+
+/* B narrowed by the monotonicity of constraint j (with a linear enclosure over a box containing B x Q):
+ * sign +1, to where g_j <= 0 may hold (the outer side); sign -1, to where g_j >= 0 may (the inner side).
+ * With h = sign g_j increasing in p_v (d h / d p_v in [0, c], c > 0), h is greatest on the face p_v =
+ * B_v.hi; where h's least value L there is > 0, h >= L - c (B_v.hi - t) > 0 at every p_v = t above
+ * B_v.hi - L / c: that part is removed (decreasing: the mirror image at B_v.lo), then the same from the new
+ * face. 0 when B is left empty. */
+static int cg_mono(const cg_work *g, size_t j, iv *B, size_t nd, const iv *Q, size_t nq, int sign)
+{
+    const size_t nv = (size_t)(g->s->np + g->s->nq);
+    const iv *d = g->GR + j * nv;
+    for (size_t v = 0; v < nd; v++) {
+        const iv dh = sign > 0 ? d[v] : iv_neg(d[v]);  /* d h / d p_v */
+        const int up = dh.lo >= 0.0, down = dh.hi <= 0.0;
+        if (up == down) continue;  /* no sign kept (or NaN), or h does not depend on p_v */
+        const double c = up ? dh.hi : -dh.lo;  /* > 0 */
+        for (int round = 0; round < CG_MONO_ROUNDS && B[v].hi > B[v].lo; round++) {
+            const double at = up ? B[v].hi : B[v].lo;
+            iv V;
+            if (cg_face_hopeless(g, j, B, nd, v, at, sign)) break;
+            if (!cg_face(g, j, B, nd, Q, nq, v, at, sign > 0 ? 0 : 1, &V)) break;
+            const double L = sign > 0 ? V.lo : -V.hi;  /* h's least value on the face */
+            if (!(L > 0.0)) break;
+            const double q = -((-L) / c);  /* L / c rounded down (the rounding is upward) */
+            if (!(q > 0.0)) break;
+            if (up) {
+                const double r = at - q;  /* rounded up: what is removed lies above the exact bound */
+                if (!(r >= B[v].lo)) return 0;
+                B[v].hi = r;
+            } else {
+                const double r = -((-at) - q);  /* at + q rounded down */
+                if (!(r <= B[v].hi)) return 0;
+                B[v].lo = r;
+            }
+        }
+    }
+    return 1;
+}
+
 /* Outer gradient step: P narrowed by each constraint of the item with a linear enclosure; 0 when empty. */
-static int cg_outer(const ct_tape *t, const cg_work *g, iv *P, size_t nd)
+static int cg_outer(const ct_tape *t, const cg_work *g, iv *P, size_t nd, const iv *Q, size_t nq)
 {
     for (size_t j = 0; j < t->nc; j++)
-        if (g->ok[j] && !cg_narrow(t, g, j, P, nd, iv_make(-INFINITY, 0.0))) return 0;
+        if (g->ok[j] && (!cg_narrow(t, g, j, P, nd, iv_make(-INFINITY, 0.0)) || !cg_mono(g, j, P, nd, Q, nq, 1)))
+            return 0;
     return 1;
 }
 
@@ -344,7 +444,8 @@ static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *ow
         if (ivb_meet(&W[t->root[j]], iv_make(0.0, INFINITY)) && ct_backward(t, own[j], W, S, F)) {
             iv R[IVD_MAX1(nd)];
             for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
-            if (!(g && g->s && g->ok[j] && !cg_narrow(t, g, j, R, nd, iv_make(0.0, INFINITY))))
+            if (!(g && g->s && g->ok[j] && (!cg_narrow(t, g, j, R, nd, iv_make(0.0, INFINITY)) ||
+                                            !cg_mono(g, j, R, nd, S + nd, t->n_in - nd, -1))))
                 for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], R[k]);
         }
         if (dom == 0u) continue;
@@ -500,7 +601,7 @@ static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_
                     K.GR = grads + (i - a) * g->gr_room;
                     K.GF = gflags + (i - a) * g->gf_room;
                     cg_value(t, &K, it->item_mask, C, S + nd, nd, t->n_in - nd, F);
-                    alive = cg_outer(t, &K, C, nd);
+                    alive = cg_outer(t, &K, C, nd, S + nd, t->n_in - nd);
                 }
                 const double at = side == 0 ? (alive ? C[k].lo : T[k].hi) : (alive ? C[k].hi : T[k].lo);
                 if (side == 0 ? at > best : at < best) { best = at; who = (int64_t)i; }
@@ -628,7 +729,7 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
                 }
                 if (alive && G.s) {  /* F: the flags over a box containing P x Q */
                     cg_eval(t, &G, item_mask, P, S + nd, nd, nq, F);
-                    alive = cg_outer(t, &G, P, nd);
+                    alive = cg_outer(t, &G, P, nd, S + nd, nq);
                     if (alive && keep_g) {
                         const size_t j = i - a;
                         memcpy(kept_g.GR + j * G.gr_room, G.GR, G.gr_room * sizeof *G.GR);
