@@ -18,7 +18,9 @@ still undecided), in the compiled module:
   filtering of ALIAS.
 With `gradient` (a module with derivative programs: `--form FORM+gradient`, built for it), both are also
 done with each pair's mean-value enclosure g(m, Q) + sum_v D_v (p_v - m_v) (m the box's centre, D the
-interval gradient over the pair), which HC4 lacks where a parameter occurs several times.
+interval gradient over the pair), which HC4 lacks where a parameter occurs several times, and with
+the monotonicity those gradients show: where g keeps one sign of slope in a design parameter, its root
+there (found on the faces) bounds that parameter.
 So R is R \\ O (infeasible) + O \\ H (feasible) + H (still unknown). The two differences are written as
 disjoint boxes (at most two a parameter); H is what is bisected (or neglected once narrow).
 Boxes are then no longer cells of the bisection tree: the solver keeps each box's cell as well (its
