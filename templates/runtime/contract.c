@@ -346,8 +346,10 @@ static int cg_face_hopeless(const cg_work *g, size_t j, const iv *B, size_t nd, 
  * With h = sign g_j increasing in p_v (d h / d p_v in [0, c], c > 0), h is greatest on the face p_v =
  * B_v.hi; where h's least value L there is > 0, h >= L - c (B_v.hi - t) > 0 at every p_v = t above
  * B_v.hi - L / c: that part is removed (decreasing: the mirror image at B_v.lo), then the same from the new
- * face. 0 when B is left empty. */
-static int cg_mono(const cg_work *g, size_t j, iv *B, size_t nd, const iv *Q, size_t nq, int sign)
+ * face. 0 when B is left empty. H (not NULL, on the inner side): the hull of the regions found before, which
+ * the region B joins: an end of B that H reaches already is not cut there (the hull would not change,
+ * unless B were cut to nothing and dropped out of it: that is left to B's other ends). */
+static int cg_mono(const cg_work *g, size_t j, iv *B, size_t nd, const iv *Q, size_t nq, int sign, const iv *H)
 {
     const size_t nv = (size_t)(g->s->np + g->s->nq);
     const iv *d = g->GR + j * nv;
@@ -356,6 +358,7 @@ static int cg_mono(const cg_work *g, size_t j, iv *B, size_t nd, const iv *Q, si
         const int up = dh.lo >= 0.0, down = dh.hi <= 0.0;
         if (up == down) continue;  /* no sign kept (or NaN), or h does not depend on p_v */
         const double c = up ? dh.hi : -dh.lo;  /* > 0 */
+        if (H && (up ? H[v].hi >= B[v].hi : H[v].lo <= B[v].lo)) continue;  /* the hull reaches that end */
         for (int round = 0; round < CG_MONO_ROUNDS && B[v].hi > B[v].lo; round++) {
             const double at = up ? B[v].hi : B[v].lo;
             iv V;
@@ -383,7 +386,7 @@ static int cg_mono(const cg_work *g, size_t j, iv *B, size_t nd, const iv *Q, si
 static int cg_outer(const ct_tape *t, const cg_work *g, iv *P, size_t nd, const iv *Q, size_t nq)
 {
     for (size_t j = 0; j < t->nc; j++)
-        if (g->ok[j] && (!cg_narrow(t, g, j, P, nd, iv_make(-INFINITY, 0.0)) || !cg_mono(g, j, P, nd, Q, nq, 1)))
+        if (g->ok[j] && (!cg_narrow(t, g, j, P, nd, iv_make(-INFINITY, 0.0)) || !cg_mono(g, j, P, nd, Q, nq, 1, NULL)))
             return 0;
     return 1;
 }
@@ -428,6 +431,14 @@ static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct
     ct_regions(t, mask, own, P, nd, S, W, F, g, H);
 }
 
+/* Whether H (nd intervals) contains P. */
+static inline int ct_covers(const iv *H, const iv *P, size_t nd)
+{
+    for (size_t k = 0; k < nd; k++)
+        if (!(H[k].lo <= P[k].lo && H[k].hi >= P[k].hi)) return 0;
+    return 1;
+}
+
 /* ct_inner's hull from the forward values S and flags F over a box containing P, and the linear
  * enclosures of g (when given) over a box containing P; the regions are met with P. */
 static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *own, const iv *P, size_t nd,
@@ -445,10 +456,13 @@ static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *ow
             iv R[IVD_MAX1(nd)];
             for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
             if (!(g && g->s && g->ok[j] && (!cg_narrow(t, g, j, R, nd, iv_make(0.0, INFINITY)) ||
-                                            !cg_mono(g, j, R, nd, S + nd, t->n_in - nd, -1))))
+                                            !cg_mono(g, j, R, nd, S + nd, t->n_in - nd, -1, H))))
                 for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], R[k]);
         }
-        if (dom == 0u) continue;
+        if (dom == 0u) {
+            if (ct_covers(H, P, nd)) return;  /* the other constraints cannot narrow the hull */
+            continue;
+        }
         /* where it may be undefined: one guard's argument outside its function's domain */
         for (int32_t gi = t->cguard_start[j]; gi < t->cguard_start[j + 1]; gi++) {
             const int32_t g = t->cguard_index[gi];
@@ -458,6 +472,7 @@ static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *ow
             if (ivb_meet(&W[t->root[t->nc + g]], iv_make(t->guard_lo[g], t->guard_hi[g])) && ct_backward(t, G, W, S, F))
                 for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
         }
+        if (ct_covers(H, P, nd)) return;  /* the other constraints cannot narrow the hull */
     }
 }
 
