@@ -779,13 +779,11 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             } else {
                 ct_inner(t, item_mask, L, own, P, nd, S, W, F, &G, Hi);
             }
-            int whole = 1;
             for (size_t k = 0; k < nd; k++) {
                 if (R) R[(i - a) * nd + k] = Hi[k];
                 H[k] = ivb_hull(H[k], Hi[k]);
-                whole &= H[k].lo <= P[k].lo && H[k].hi >= P[k].hi;
             }
-            if (whole) break;  /* the region is the whole box already */
+            if (ct_covers(H, P, nd)) break;  /* the region is the whole box already */
         }
         const int shave = alive && shave_below && R && ct_narrow(H, shave_below, nd);
         if (shave)
