@@ -292,8 +292,10 @@ def module_sources(module: CompiledModule) -> dict[str, str]:
     """The generated units a module was built from (kept in its cache entry), main file first."""
     folder = module.path.parent
     try:
-        names = json.loads((folder / "build.json").read_text())["files"]
-        files = {name: (folder / name).read_text() for name in names}
+        info = module.build_info()
+        if info is None:
+            raise OSError("no readable build.json")
+        files = {name: (folder / name).read_text() for name in info["files"]}
     except (OSError, KeyError, ValueError) as exc:
         raise BuildError(f"the cache entry {folder} has no sources ({exc}): run `ivdesign gen --regenerate`") from None
     main = f"{module.meta['name']}.c"

@@ -194,6 +194,15 @@ class CompiledModule:
         view.build_seconds = seconds
         return view
 
+    def build_info(self) -> dict | None:
+        """What the build recorded beside the module (its cache entry's build.json: key, cc, cflags, the
+        generated files); None for an entry without it."""
+        try:
+            info = json.loads((self.path.parent / "build.json").read_text())
+        except (OSError, ValueError):
+            return None
+        return info if isinstance(info, dict) else None
+
     def __repr__(self) -> str:
         return f"<CompiledModule {self.meta['name']!r} {self.n_constraints} constraints at {self.path}>"
 

@@ -4,7 +4,6 @@ from the generated sources it carries. Neither needs sympy.
 """
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -37,7 +36,9 @@ def recipe_of(module: CompiledModule) -> Recipe:
     name = module.path.name.split(".")[0]
     description = module.description.to_json() if module.description is not None else ""
     try:
-        info = json.loads((folder / "build.json").read_text())
+        info = module.build_info()
+        if info is None:
+            raise KeyError("build.json")
         files = tuple((f, (folder / f).read_text()) for f in info["files"])
         return Recipe(module.key, name, str(folder), info["name"], files, tuple(info["cc"]), tuple(info["cflags"]),
                       description)

@@ -106,6 +106,15 @@ class _Signals:
             signal.signal(sig, old)
 
 
+def _compiler(module) -> dict | None:
+    """{cc, cflags} of the module's build (`--cflags` and $IVDESIGN_CFLAGS among them); None when the
+    cache entry does not say."""
+    info = module.build_info()
+    if info is None:
+        return None
+    return {"cc": info.get("cc"), "cflags": info.get("cflags")}
+
+
 def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) -> dict:
     meta = module.meta
     return {
@@ -116,6 +125,7 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
         "description": None if module.description is None else module.description.to_json(),
         "source": options.source,
         "module_key": module.key,
+        "compiler": _compiler(module),  # the C compiler and flags the module was built with
         "form": module.meta.get("form", "natural"),
         "forms": module.meta.get("forms"),  # --form best: each constraint's form (None: all in `form`)
         "contract": "+".join(options.features.contract) or "none",

@@ -49,6 +49,13 @@ def test_solve_prints_the_summary_and_writes_results(tmp_path):
     assert plain_meta["contract"] == "none" and "feasible_node" not in plain
     assert meta["volumes"]["neglected"] < 0.8 * plain_meta["volumes"]["neglected"]
     assert meta["volumes"]["feasible"] > plain_meta["volumes"]["feasible"]
+    # the results say how the module was compiled: a run with --cflags is told apart
+    assert meta["compiler"]["cc"] and "-O2" in meta["compiler"]["cflags"]
+    flagged = ivdesign("solve", "planar_3rpr", "--poses", "points", "-q", "--cflags=-DCG_MONO_ROUNDS=0",
+                       "--out", "f.npz", cwd=tmp_path)
+    assert flagged.returncode == 0, flagged.stderr
+    assert "-DCG_MONO_ROUNDS=0" in load(tmp_path / "f.npz")[1]["compiler"]["cflags"]
+    assert "-DCG_MONO_ROUNDS=0" not in meta["compiler"]["cflags"]
 
 
 def test_bad_solve_options(tmp_path):
