@@ -291,12 +291,12 @@ def build(generated, *, cache_dir: str | os.PathLike | None = None,
 def module_sources(module: CompiledModule) -> dict[str, str]:
     """The generated units a module was built from (kept in its cache entry), main file first."""
     folder = module.path.parent
+    info = module.build_info()
+    if info is None:
+        raise BuildError(f"the cache entry {folder} has no readable build.json: run `ivdesign gen --regenerate`")
     try:
-        info = module.build_info()
-        if info is None:
-            raise OSError("no readable build.json")
         files = {name: (folder / name).read_text() for name in info["files"]}
-    except (OSError, KeyError, ValueError) as exc:
+    except (OSError, KeyError) as exc:
         raise BuildError(f"the cache entry {folder} has no sources ({exc}): run `ivdesign gen --regenerate`") from None
     main = f"{module.meta['name']}.c"
     return {main: files[main]} | files if main in files else files

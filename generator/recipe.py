@@ -35,15 +35,16 @@ def recipe_of(module: CompiledModule) -> Recipe:
     folder = module.path.parent
     name = module.path.name.split(".")[0]
     description = module.description.to_json() if module.description is not None else ""
+    shared_only = Recipe(module.key, name, str(folder), description=description)  # an entry from before recipes
+    info = module.build_info()
+    if info is None:
+        return shared_only
     try:
-        info = module.build_info()
-        if info is None:
-            raise KeyError("build.json")
         files = tuple((f, (folder / f).read_text()) for f in info["files"])
         return Recipe(module.key, name, str(folder), info["name"], files, tuple(info["cc"]), tuple(info["cflags"]),
                       description)
-    except (OSError, KeyError, ValueError):  # an entry from before recipes: a shared cache only
-        return Recipe(module.key, name, str(folder), description=description)
+    except (OSError, KeyError):
+        return shared_only
 
 
 def obtain(recipe: Recipe, *, cache_dir: str | os.PathLike | None = None) -> CompiledModule:
