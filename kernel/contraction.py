@@ -162,10 +162,12 @@ class Contractor:
             step = step / 2
         return np.ascontiguousarray(best.T)
 
-    def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests) -> Contracted:
+    def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests, outer_off=None, inner_off=None) -> Contracted:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
         (n_pose, n), constraint masks (words, n), inside (n,) (the piece lies inside the workspace),
-        tests (n,) (an undecided built-in test: no inner proof for the box)."""
+        tests (n,) (an undecided built-in test: no inner proof for the box). outer_off, inner_off (n,):
+        items whose outer (inner) contraction another item of their box does already (the solver's
+        `_dominated`): skipped."""
         if len(owner) == 0:  # nothing to contract with: nothing proved
             nd, nq = lo.shape[0], qlo.shape[0]
             none = (np.empty((nd, 0)), np.empty((nd, 0)), np.empty(0, np.int64))
@@ -175,6 +177,8 @@ class Contractor:
         # witness poses, each an item of its own before its piece: inside each wide piece inside the
         # workspace, its centre (witness) or a searched counterexample (counterexample)
         wide = np.flatnonzero(outer & np.any(qhi > qlo, axis=0))
+        if outer_off is not None:
+            outer = outer & ~outer_off
         extra, poses = [], []
         if "witness" in self.names:
             extra.append(wide)
@@ -182,7 +186,7 @@ class Contractor:
         if "counterexample" in self.names:
             extra.append(wide)
             poses.append(self.counterexamples(lo, hi, owner[wide], qlo[:, wide], qhi[:, wide], mask[:, wide]))
-        skip = np.zeros(len(owner), bool)
+        skip = np.zeros(len(owner), bool) if inner_off is None else inner_off.copy()  # (no inner region)
         if extra:
             w = np.concatenate(extra)
             centre = np.hstack(poses)
@@ -196,8 +200,8 @@ class Contractor:
             outer = np.concatenate([outer, np.ones(len(w), bool)])[order]
             # a witness pose holds no inner proof of its own (its piece does)
             no_inner = np.concatenate([no_inner, np.zeros(len(w), bool)])[order]
-            skip = np.concatenate([np.zeros(n0, bool), np.ones(len(w), bool)])[order]
-        codes = np.where(skip, 2, no_inner.astype(np.uint8)).astype(np.uint8)
+            skip = np.concatenate([skip, np.ones(len(w), bool)])[order]
+        codes = np.where(no_inner, 1, np.where(skip, 2, 0)).astype(np.uint8)
         shave = self.shave_below is not None
         olo, ohi, ilo, ihi, *cuts = self.module.contract(lo, hi, owner, qlo, qhi, mask[:self.words], outer, codes,
                                                          PASSES, ENOUGH, gradient="gradient" in self.names,

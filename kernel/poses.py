@@ -161,6 +161,22 @@ class PoseSet:
         b = (self.points_lo[self.segments[pieces.ids, 1]] + self.points_hi[self.segments[pieces.ids, 1]]) / 2
         return np.ascontiguousarray(((1 - l)[:, None] * a + l[:, None] * b).T)
 
+    def check_points(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
+        """(is, has): is (n,) the check point a piece is (-1: it is not one); has (n, 2) the check points
+        that are poses of a piece that is not one (-1: none). Only segments are answered (a piece holds
+        its end points); for other pose sets every entry is -1."""
+        n = len(pieces)
+        point, holds = np.full(n, -1, np.int64), np.full((n, 2), -1, np.int64)
+        if self.kind != "segments" or n == 0:
+            return point, holds
+        ends = self.segments[pieces.ids]
+        l0, l1 = pieces.lo[0], pieces.hi[0]
+        degenerate = l0 == l1
+        point[degenerate] = np.where(l0[degenerate] == 0.0, ends[degenerate, 0], ends[degenerate, 1])
+        holds[:, 0] = np.where(~degenerate & (l0 == 0.0), ends[:, 0], -1)
+        holds[:, 1] = np.where(~degenerate & (l1 == 1.0), ends[:, 1], -1)
+        return point, holds
+
     def splittable(self, pieces: Pieces) -> np.ndarray:
         """True where a piece is still wider than varpi in some parameter."""
         if self.n_params == 0:

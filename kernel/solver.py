@@ -166,6 +166,7 @@ class Features:
     scan_on: bool = True          # a violation on any pair rejects the box, even after an undecided one
     share_halves: bool = True     # a piece's halves are made once, for every design box that cuts it
     contract: tuple = ()          # contractors (kernel/contraction.py) run on the boxes to bisect
+    dominance: bool = True        # a box's contraction skips what another of its items does already
 
 
 @dataclass
@@ -181,6 +182,7 @@ class Stats:
     test_evaluations: int = 0    # pairs evaluated by the built-in accuracy or singularity test
     contracted: int = 0          # design boxes contracted
     contraction_items: int = 0   # (box, pose piece or witness pose) items they were contracted with
+    contraction_skipped: int = 0  # sides of items skipped, another item of the box doing them (dominance)
     decided_by_contraction: float = 0.0  # volume contraction proved feasible or infeasible
     seconds: float = 0.0
 
@@ -511,7 +513,9 @@ class Solver:
         has_items = np.zeros(len(boxes), dtype=bool)
         has_items[owner] = True
         blo, bhi = np.take(w.lo, boxes, axis=1), np.take(w.hi, boxes, axis=1)
-        out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests)
+        outer_off, inner_off = self._dominated(owner, piece, mask, t.inside.take(piece), design_item[order] == 1)
+        out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests,
+                                       outer_off, inner_off)
         self.stats.contracted += int(has_items.sum())
         self.stats.contraction_items += len(owner)
         node = w.node[boxes]
@@ -527,6 +531,44 @@ class Solver:
         decided = np.zeros(w.n_boxes, dtype=bool)
         decided[boxes] = np.any(rlo > rhi, axis=0)
         return lo, hi, decided
+
+    def _dominated(self, owner: np.ndarray, piece: np.ndarray, mask: np.ndarray, inside: np.ndarray,
+                   design: np.ndarray):
+        """(outer_off, inner_off) of contraction items (owner, piece, mask; `design`: a box's item of its
+        design-only constraints, whose piece only stands for the workspace): the items whose contraction on
+        one side another item of the same box already does, at least as tightly.
+        - outer: a piece that holds a check point that is an item of its box (inside the workspace): a
+          design that violates a constraint at every pose of the piece violates it at the point, where
+          the constraint is pending (the point's item removes it, from a tighter enclosure) or proved
+          satisfied for the whole box (no such design).
+        - inner: a check point inside a piece of its box whose pending constraints include the point's:
+          the piece's inner proof covers every pose of the piece, the point among them.
+        Skipping either never removes or proves what the other would not; it depends on the box's items
+        alone, so a resumed or parallel run skips the same."""
+        n = len(owner)
+        outer_off, inner_off = np.zeros(n, bool), np.zeros(n, bool)
+        if not self.features.dominance:
+            return outer_off, inner_off
+        is_point, holds = self.poses.check_points(self.table.pieces(piece))
+        is_point[design], holds[design] = -1, -1
+        points = np.flatnonzero(is_point >= 0)
+        if len(points) == 0 or np.all(holds < 0):
+            return outer_off, inner_off
+        n_points = self.poses.points_lo.shape[0]
+        key = owner[points] * n_points + is_point[points]
+        order = np.argsort(key, kind="stable")
+        key, points = key[order], points[order]
+        for side in range(holds.shape[1]):
+            wide = np.flatnonzero(holds[:, side] >= 0)
+            k = owner[wide] * n_points + holds[wide, side]
+            at = np.minimum(np.searchsorted(key, k), len(key) - 1)
+            found = key[at] == k
+            wide, point = wide[found], points[at[found]]
+            outer_off[wide[inside[point]]] = True
+            covered = np.all((mask[:, point] & ~mask[:, wide]) == 0, axis=0)
+            inner_off[point[covered]] = True
+        self.stats.contraction_skipped += int(outer_off.sum() + inner_off.sum())
+        return outer_off, inner_off
 
     def _witness(self, w: Work, cls: np.ndarray, inside: np.ndarray, splittable: np.ndarray) -> None:
         """Record, for each box a pair proves infeasible this round, its first violating pose box."""

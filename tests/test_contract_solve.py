@@ -6,9 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import sympy as sp
 
 from conftest import exact_g
-from generator import load_architecture
+from generator import Architecture, load_architecture
 from generator.pipeline import obtain_module
 from kernel.contraction import module_form, parse
 from kernel.errors import SolveError
@@ -243,3 +244,88 @@ def test_counterexample_witnesses_on_the_whole_workspace(modules):
     sample = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
     (fa, ia), (fb, ib) = _verdicts(out, sample), _verdicts(plain, sample)
     assert not np.any(fa & ib) and not np.any(ia & fb)
+
+
+def test_pieces_know_the_check_points_they_hold():
+    """On the segments, a piece holds the end points its lambda range reaches; a check point piece is
+    its check point (what the contraction's dominance rule reads)."""
+    from kernel.poses import Pieces, PoseSet
+
+    meta = obtain_module("planar_3rpr").module.meta
+    poses = PoseSet("segments", meta)
+    base = poses.initial()
+    is_point, holds = poses.check_points(base)
+    n_seg = len(poses.segments)
+    assert np.array_equal(holds[:n_seg], poses.segments) and np.all(is_point[:n_seg] == -1)
+    assert sorted(is_point[n_seg:]) == list(range(poses.points_lo.shape[0])) and np.all(holds[n_seg:] == -1)
+    halves = poses.split(Pieces(base.lo[:, :1], base.hi[:, :1], base.ids[:1]))
+    _, held = poses.check_points(halves)
+    a, b = poses.segments[0]
+    assert held.tolist() == [[a, -1], [-1, b]]
+    box = PoseSet("box", meta)
+    assert np.all(np.concatenate([x.ravel() for x in box.check_points(box.initial())]) == -1)
+
+
+R = sp.Rational
+
+
+@pytest.fixture(scope="module")
+def hole(compile_strict):
+    """Two design parameters, one pose q in [1/2, 1] and the check points q = 1/2, 3/4, 1: `reach`
+    a q + b^2 <= 3/4 on the segments, `room` b - a <= 1/2 (design-only) and `hole` (outside a disc of
+    radius q / 8 about (1/4, 1/2), a hole in the middle of the feasible set) at the check points only."""
+    a, b, q = sp.symbols("a b q")
+    arch = Architecture(
+        name="segment_hole", design={a: (0, 1), b: (0, 1)}, epsilon={a: R(1, 64), b: R(1, 64)},
+        pose={q: (R(1, 2), 1)},
+        constraints={"reach": a * q + b**2 <= R(3, 4), "room": b - a <= R(1, 2),
+                     "hole": q**2 / 64 - (a - R(1, 4))**2 - (b - R(1, 2))**2 <= 0},
+        checkpoints=[{q: R(1, 2)}, {q: R(3, 4)}, {q: 1}])
+    return arch, compile_strict(arch)
+
+
+def test_contraction_on_segments_holds_at_40_digits(hole):
+    """Contraction on the check segments, where a check point's inner proof is left to a segment that
+    holds it only for the constraints that segment carries: what is proved feasible satisfies `reach`
+    and `room` along the segments and `hole@points` at every check point (40 digits), what is proved
+    infeasible violates at its witness, and the plain solve never disagrees."""
+    arch, module = hole
+    opts = dict(poses="segments", require="reach,room,hole@points")
+    out = solve(module, Options(**opts, features=Features(contract=("outer", "inner"))))
+    plain = solve(module, Options(**opts))
+    v = out.meta["volumes"]
+    assert abs(sum(v.values()) - 1.0) <= 1e-9
+    assert out.meta["stats"]["contraction_skipped"] > 0
+    assert v["neglected"] < plain.meta["volumes"]["neglected"] / 2
+    exact = exact_g(arch)
+    rng = np.random.default_rng(5)
+    lo, hi = out.solver.paving.boxes("feasible")
+    for k in range(len(lo)):
+        for design in (lo[k], hi[k], np.array([lo[k, 0], hi[k, 1]]), np.array([hi[k, 0], lo[k, 1]]),
+                       lo[k] + rng.uniform(size=2) * (hi[k] - lo[k])):
+            for pose in (0.5, 0.75, 1.0, rng.uniform(0.5, 1.0)):
+                g = exact(np.r_[design, pose])
+                assert g[0] <= 0 and g[1] <= 0, f"design {design} certified but fails reach/room at q = {pose}"
+                assert pose not in (0.5, 0.75, 1.0) or g[2] <= 0, f"design {design} certified inside the hole"
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    for k in np.flatnonzero(~np.isnan(wlo[:, 0])):
+        design = xlo[k] + rng.uniform(size=2) * (xhi[k] - xlo[k])
+        pose = wlo[k] + rng.uniform() * (whi[k] - wlo[k])
+        assert np.any(exact(np.r_[design, pose]) > 0), f"design {design} feasible at its witness {pose}"
+    points = rng.uniform(size=(3000, 2))
+    (fa, ia), (fb, ib) = _verdicts(out, points), _verdicts(plain, points)
+    assert not np.any(fa & ib) and not np.any(ia & fb)
+
+
+def test_skipping_what_another_item_contracts_keeps_the_paving(modules):
+    """The dominance rule on the planar 3-RPR's segments: a segment's outer contraction is left to its
+    end points, an end point's inner one to the segments that hold it. The paving is as tight as with
+    every item contracted on both sides (within 1% of the neglected volume), and the skips are many."""
+    run = (lambda dominance: solve(modules["natural"], Options(
+        poses="segments", features=Features(contract=("outer", "inner"), dominance=dominance))))
+    on, off = run(True), run(False)
+    v, w = on.meta["volumes"], off.meta["volumes"]
+    assert v["neglected"] <= 1.01 * w["neglected"] and v["feasible"] >= (1 - 1e-3) * w["feasible"]
+    assert off.meta["stats"]["contraction_skipped"] == 0
+    assert on.meta["stats"]["contraction_skipped"] > on.meta["stats"]["contraction_items"] / 4
