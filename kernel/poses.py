@@ -161,21 +161,32 @@ class PoseSet:
         b = (self.points_lo[self.segments[pieces.ids, 1]] + self.points_hi[self.segments[pieces.ids, 1]]) / 2
         return np.ascontiguousarray(((1 - l)[:, None] * a + l[:, None] * b).T)
 
-    def check_points(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
-        """(is, has): is (n,) the check point a piece is (-1: it is not one); has (n, 2) the check points
-        that are poses of a piece that is not one (-1: none). Only segments are answered (a piece holds
-        its end points); for other pose sets every entry is -1."""
+    def check_points(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(is, holder, held): is (n,) the check point each piece is (-1: it is not one); and the pairs
+        (holder[i], held[i]) of a piece that is not a check point and a check point that is one of its
+        poses: on the segments the end points its lambda range reaches, on the box the check points whose
+        enclosure lies in it, sorted by holder. None on the check points (every piece is one)."""
         n = len(pieces)
-        point, holds = np.full(n, -1, np.int64), np.full((n, 2), -1, np.int64)
-        if self.kind != "segments" or n == 0:
-            return point, holds
-        ends = self.segments[pieces.ids]
-        l0, l1 = pieces.lo[0], pieces.hi[0]
-        degenerate = l0 == l1
-        point[degenerate] = np.where(l0[degenerate] == 0.0, ends[degenerate, 0], ends[degenerate, 1])
-        holds[:, 0] = np.where(~degenerate & (l0 == 0.0), ends[:, 0], -1)
-        holds[:, 1] = np.where(~degenerate & (l1 == 1.0), ends[:, 1], -1)
-        return point, holds
+        point = np.full(n, -1, np.int64)
+        none = (point, np.empty(0, np.int64), np.empty(0, np.int64))
+        if self.kind == "points" or n == 0:
+            return none
+        if self.kind == "segments":
+            ends = self.segments[pieces.ids]
+            l0, l1 = pieces.lo[0], pieces.hi[0]
+            degenerate = l0 == l1
+            point[degenerate] = np.where(l0[degenerate] == 0.0, ends[degenerate, 0], ends[degenerate, 1])
+            holds = np.stack([~degenerate & (l0 == 0.0), ~degenerate & (l1 == 1.0)], axis=1)
+            holder, end = np.nonzero(holds)
+            return point, holder, ends[holder, end]
+        plo, phi = self.points_lo.T[:, None, :], self.points_hi.T[:, None, :]  # (n_pose, 1, n_points)
+        lo, hi = pieces.lo[:, :, None], pieces.hi[:, :, None]
+        same = np.all((lo == plo) & (hi == phi), axis=0)  # (n, n_points)
+        is_one = same.any(axis=1)
+        point[is_one] = np.argmax(same[is_one], axis=1)
+        holds = np.all((lo <= plo) & (phi <= hi), axis=0) & ~is_one[:, None]
+        holder, held = np.nonzero(holds)
+        return point, holder, held
 
     def splittable(self, pieces: Pieces) -> np.ndarray:
         """True where a piece is still wider than varpi in some parameter."""

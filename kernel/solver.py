@@ -549,24 +549,31 @@ class Solver:
         outer_off, inner_off = np.zeros(n, bool), np.zeros(n, bool)
         if not self.features.dominance:
             return outer_off, inner_off
-        is_point, holds = self.poses.check_points(self.table.pieces(piece))
-        is_point[design], holds[design] = -1, -1
+        # what each piece of the table the items use is and holds (many items share a piece)
+        pieces, inv = np.unique(piece, return_inverse=True)
+        is_piece, by, held_by = self.poses.check_points(self.table.pieces(pieces))
+        is_point = is_piece[inv]
+        is_point[design] = -1
+        first, count = np.searchsorted(by, np.arange(len(pieces))), np.bincount(by, minlength=len(pieces))
+        c = count[inv]
+        holder = np.repeat(np.arange(n), c)
+        held = held_by[np.repeat(first[inv] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))]
+        keep = ~design[holder]
+        holder, held = holder[keep], held[keep]
         points = np.flatnonzero(is_point >= 0)
-        if len(points) == 0 or np.all(holds < 0):
+        if len(points) == 0 or len(holder) == 0:
             return outer_off, inner_off
         n_points = self.poses.points_lo.shape[0]
         key = owner[points] * n_points + is_point[points]
         order = np.argsort(key, kind="stable")
         key, points = key[order], points[order]
-        for side in range(holds.shape[1]):
-            wide = np.flatnonzero(holds[:, side] >= 0)
-            k = owner[wide] * n_points + holds[wide, side]
-            at = np.minimum(np.searchsorted(key, k), len(key) - 1)
-            found = key[at] == k
-            wide, point = wide[found], points[at[found]]
-            outer_off[wide[inside[point]]] = True
-            covered = np.all((mask[:, point] & ~mask[:, wide]) == 0, axis=0)
-            inner_off[point[covered]] = True
+        k = owner[holder] * n_points + held
+        at = np.minimum(np.searchsorted(key, k), len(key) - 1)
+        found = key[at] == k
+        wide, point = holder[found], points[at[found]]
+        outer_off[wide[inside[point]]] = True
+        covered = np.all((mask[:, point] & ~mask[:, wide]) == 0, axis=0)
+        inner_off[point[covered]] = True
         self.stats.contraction_skipped += int(outer_off.sum() + inner_off.sum())
         return outer_off, inner_off
 

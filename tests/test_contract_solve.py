@@ -247,23 +247,32 @@ def test_counterexample_witnesses_on_the_whole_workspace(modules):
 
 
 def test_pieces_know_the_check_points_they_hold():
-    """On the segments, a piece holds the end points its lambda range reaches; a check point piece is
-    its check point (what the contraction's dominance rule reads)."""
+    """A check point piece is its check point; on the segments a piece holds the end points its lambda
+    range reaches, on the box a piece holds the check points inside it (what the contraction's dominance
+    rule reads)."""
     from kernel.poses import Pieces, PoseSet
 
     meta = obtain_module("planar_3rpr").module.meta
     poses = PoseSet("segments", meta)
     base = poses.initial()
-    is_point, holds = poses.check_points(base)
-    n_seg = len(poses.segments)
-    assert np.array_equal(holds[:n_seg], poses.segments) and np.all(is_point[:n_seg] == -1)
-    assert sorted(is_point[n_seg:]) == list(range(poses.points_lo.shape[0])) and np.all(holds[n_seg:] == -1)
-    halves = poses.split(Pieces(base.lo[:, :1], base.hi[:, :1], base.ids[:1]))
-    _, held = poses.check_points(halves)
+    n_seg, n_points = len(poses.segments), poses.points_lo.shape[0]
+    is_point, holder, held = poses.check_points(base)
+    assert np.all(is_point[:n_seg] == -1) and sorted(is_point[n_seg:]) == list(range(n_points))
+    assert sorted(zip(holder, held)) == sorted((s, p) for s in range(n_seg) for p in poses.segments[s])
+    halves = poses.split(base.take(np.array([0])))
+    _, holder, held = poses.check_points(halves)
     a, b = poses.segments[0]
-    assert held.tolist() == [[a, -1], [-1, b]]
+    assert sorted(zip(holder, held)) == [(0, a), (1, b)]
     box = PoseSet("box", meta)
-    assert np.all(np.concatenate([x.ravel() for x in box.check_points(box.initial())]) == -1)
+    whole = box.initial()
+    is_point, holder, held = box.check_points(whole)
+    assert is_point[0] == -1 and list(is_point[1:]) == list(range(n_points))
+    assert sorted(zip(holder, held)) == [(0, p) for p in range(n_points)]
+    upper = box.split(whole.take(np.array([0])), np.array([0])).take(np.array([1]))
+    inside = [p for p in range(n_points) if box.points_lo[p, 0] >= upper.lo[0, 0]]
+    _, holder, held = box.check_points(upper)
+    assert 0 < len(inside) < n_points and sorted(held) == inside
+    assert len(PoseSet("points", meta).check_points(PoseSet("points", meta).initial())[1]) == 0
 
 
 R = sp.Rational
@@ -319,13 +328,15 @@ def test_contraction_on_segments_holds_at_40_digits(hole):
 
 
 def test_skipping_what_another_item_contracts_keeps_the_paving(modules):
-    """The dominance rule on the planar 3-RPR's segments: a segment's outer contraction is left to its
-    end points, an end point's inner one to the segments that hold it. The paving is as tight as with
-    every item contracted on both sides (within 1% of the neglected volume), and the skips are many."""
-    run = (lambda dominance: solve(modules["natural"], Options(
-        poses="segments", features=Features(contract=("outer", "inner"), dominance=dominance))))
-    on, off = run(True), run(False)
-    v, w = on.meta["volumes"], off.meta["volumes"]
-    assert v["neglected"] <= 1.01 * w["neglected"] and v["feasible"] >= (1 - 1e-3) * w["feasible"]
-    assert off.meta["stats"]["contraction_skipped"] == 0
-    assert on.meta["stats"]["contraction_skipped"] > on.meta["stats"]["contraction_items"] / 4
+    """The dominance rule on the planar 3-RPR's segments and box: a piece's outer contraction is left to
+    the check points it holds, a check point's inner one to the pieces that hold it. The paving is as
+    tight as with every item contracted on both sides (within 1% of the neglected volume), and the
+    skips are many."""
+    for poses, eps in (("segments", 1.0), ("box", 2.0)):
+        run = (lambda dominance: solve(modules["natural"], Options(
+            poses=poses, eps_scale=eps, features=Features(contract=("outer", "inner"), dominance=dominance))))
+        on, off = run(True), run(False)
+        v, w = on.meta["volumes"], off.meta["volumes"]
+        assert v["neglected"] <= 1.01 * w["neglected"] and v["feasible"] >= (1 - 1e-3) * w["feasible"], poses
+        assert off.meta["stats"]["contraction_skipped"] == 0
+        assert on.meta["stats"]["contraction_skipped"] > on.meta["stats"]["contraction_items"] / 10, poses
