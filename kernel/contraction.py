@@ -21,6 +21,9 @@ done with each pair's mean-value enclosure g(m, Q) + sum_v D_v (p_v - m_v) (m th
 interval gradient over the pair), which HC4 lacks where a parameter occurs several times, and with
 the monotonicity those gradients show: where g keeps one sign of slope in a design parameter, its root
 there (found on the faces) bounds that parameter.
+An item whose contraction on one side another item of its box already does is skipped on that side
+(the solver's `_dominated`): a piece holding a check point that is an item leaves its outer contraction
+to the point, a check point held by a piece that carries its constraints leaves its inner one to it.
 So R is R \\ O (infeasible) + O \\ H (feasible) + H (still unknown). The two differences are written as
 disjoint boxes (at most two a parameter); H is what is bisected (or neglected once narrow).
 Boxes are then no longer cells of the bisection tree: the solver keeps each box's cell as well (its
