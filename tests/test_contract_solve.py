@@ -340,3 +340,21 @@ def test_skipping_what_another_item_contracts_keeps_the_paving(modules):
         assert v["neglected"] <= 1.01 * w["neglected"] and v["feasible"] >= (1 - 1e-3) * w["feasible"], poses
         assert off.meta["stats"]["contraction_skipped"] == 0
         assert on.meta["stats"]["contraction_skipped"] > on.meta["stats"]["contraction_items"] / 10, poses
+
+
+def test_segment_runs_resumed_and_parallel_give_the_same_boxes(hole, tmp_path):
+    """With the dominance rule on the segments (it reads a box's items alone), an interrupted and resumed
+    run and a run on 2 processes give the boxes of the whole run."""
+    arch, module = hole
+    opts = dict(poses="segments", require="reach,room,hole@points",
+                features=Features(contract=("outer", "inner")))
+    whole = solve(module, Options(**opts))
+    ck = tmp_path / "ck.npz"
+    first = solve(module, Options(**opts, max_boxes=100, checkpoint=ck))
+    assert not first.complete
+    resumed = solve(module, Options(**opts, resume=ck))
+    parallel = solve(module, Options(**opts, jobs=2))
+    assert whole.meta["stats"]["contraction_skipped"] > 0
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(resumed, c), _rows(whole, c)), c
+        assert np.array_equal(_rows(parallel, c), _rows(whole, c)), c
