@@ -46,6 +46,7 @@ import numpy as np
 from generator.formnames import split_form
 
 from .errors import SolveError
+from .allocator import raise_thresholds
 from .evaluator import Evaluator
 from .bisection import Bisector
 from .bookkeeping import Bookkeeping
@@ -258,6 +259,7 @@ class Solver:
 
     def __init__(self, module, problem: Problem, poses: PoseSet, batch_pairs: int = BATCH_PAIRS,
                  features: Features = Features(), table: PieceTable | None = None):
+        raise_thresholds()  # (every round frees and allocates megabytes: allocator.py)
         self.module = module
         self.problem = problem
         self.poses = poses
