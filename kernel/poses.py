@@ -169,7 +169,7 @@ class PoseSet:
         n = len(pieces)
         point = np.full(n, -1, np.int64)
         none = (point, np.empty(0, np.int64), np.empty(0, np.int64))
-        if self.kind == "points" or n == 0:
+        if self.kind == "points" or n == 0 or self.points_lo.shape[0] == 0:
             return none
         if self.kind == "segments":
             ends = self.segments[pieces.ids]

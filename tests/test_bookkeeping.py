@@ -36,8 +36,9 @@ def _triage_numpy(owner, piece, inside_t, cls, splittable, fresh, mask, und, sca
         violated &= np.arange(k) < first[owner]
     infeasible[owner[violated]] = True
     border = (cls == -1) & ~inside
-    undecided = ((cls == 0) | border) & ~infeasible[owner]
-    new_mask = np.where(border[None, :], mask, und)
+    unproved = (cls == -1) & ~infeasible[owner]  # (border, or after the box's first blocking pair)
+    undecided = ((cls == 0) | unproved) & ~infeasible[owner]
+    new_mask = np.where((border | unproved)[None, :], mask, und)
     must_bisect[owner[undecided & ~splittable]] = True
     to_split = undecided & splittable & ~must_bisect[owner]
     action = np.where(to_split, np.where(inside & fresh[owner], 3, 2), np.where(undecided, 1, 0)).astype(np.int8)

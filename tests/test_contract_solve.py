@@ -293,6 +293,21 @@ def hole(compile_strict):
     return arch, compile_strict(arch)
 
 
+def _hole_feasible_holds(arch, out, rng):
+    """Every corner and a random design of each feasible box of a `hole` solve satisfies reach and room
+    at the check points and a random pose, and hole at the check points (40 digits)."""
+    exact = exact_g(arch)
+    lo, hi = out.solver.paving.boxes("feasible")
+    assert len(lo) > 0
+    for k in range(len(lo)):
+        for design in (lo[k], hi[k], np.array([lo[k, 0], hi[k, 1]]), np.array([hi[k, 0], lo[k, 1]]),
+                       lo[k] + rng.uniform(size=2) * (hi[k] - lo[k])):
+            for pose in (0.5, 0.75, 1.0, rng.uniform(0.5, 1.0)):
+                g = exact(np.r_[design, pose])
+                assert g[0] <= 0 and g[1] <= 0, f"design {design} certified but fails reach/room at q = {pose}"
+                assert pose not in (0.5, 0.75, 1.0) or g[2] <= 0, f"design {design} certified inside the hole"
+
+
 def test_contraction_on_segments_holds_at_40_digits(hole):
     """Contraction on the check segments, where a check point's inner proof is left to a segment that
     holds it only for the constraints that segment carries: what is proved feasible satisfies `reach`
@@ -308,14 +323,7 @@ def test_contraction_on_segments_holds_at_40_digits(hole):
     assert v["neglected"] < plain.meta["volumes"]["neglected"] / 2
     exact = exact_g(arch)
     rng = np.random.default_rng(5)
-    lo, hi = out.solver.paving.boxes("feasible")
-    for k in range(len(lo)):
-        for design in (lo[k], hi[k], np.array([lo[k, 0], hi[k, 1]]), np.array([hi[k, 0], lo[k, 1]]),
-                       lo[k] + rng.uniform(size=2) * (hi[k] - lo[k])):
-            for pose in (0.5, 0.75, 1.0, rng.uniform(0.5, 1.0)):
-                g = exact(np.r_[design, pose])
-                assert g[0] <= 0 and g[1] <= 0, f"design {design} certified but fails reach/room at q = {pose}"
-                assert pose not in (0.5, 0.75, 1.0) or g[2] <= 0, f"design {design} certified inside the hole"
+    _hole_feasible_holds(arch, out, rng)
     xlo, xhi = out.solver.paving.boxes("infeasible")
     wlo, whi = out.solver.paving.witnesses()
     for k in np.flatnonzero(~np.isnan(wlo[:, 0])):
@@ -358,3 +366,31 @@ def test_segment_runs_resumed_and_parallel_give_the_same_boxes(hole, tmp_path):
     for c in ("feasible", "neglected", "infeasible"):
         assert np.array_equal(_rows(resumed, c), _rows(whole, c)), c
         assert np.array_equal(_rows(parallel, c), _rows(whole, c)), c
+
+
+@pytest.mark.parametrize("poses", ["segments", "box"])
+def test_the_papers_scan_order_never_certifies_a_violation(hole, poses):
+    """Features(scan_on=False), the paper's loop 2 for measurement: a box's pairs after its first one
+    that blocks it (undecided, not to be cut) are not evaluated as proofs, so a pair violated there
+    stays with its constraints; it was dropped before, and boxes inside the hole were certified."""
+    arch, module = hole
+    for contract in ((), ("outer", "inner")):
+        out = solve(module, Options(poses=poses, require="reach,room,hole@points",
+                                    features=Features(scan_on=False, contract=contract)))
+        assert abs(sum(out.meta["volumes"].values()) - 1.0) <= 1e-9
+        _hole_feasible_holds(arch, out, np.random.default_rng(7))
+
+
+def test_contraction_on_a_box_without_check_points(compile_strict):
+    """The whole workspace box of an architecture that declares no check points, contracted: nothing for
+    the dominance rule to read, the solve as without it, and within 1% of the exact feasible area."""
+    a, b, q = sp.symbols("a b q")
+    arch = Architecture(name="no_checkpoints", design={a: (0, 1), b: (0, 1)}, epsilon={a: R(1, 32), b: R(1, 32)},
+                        pose={q: (R(1, 2), 1)}, constraints={"reach": a * q + b**2 <= R(3, 4)})
+    module = compile_strict(arch)
+    runs = [solve(module, Options(poses="box", features=Features(contract=("outer", "inner"), dominance=d)))
+            for d in (True, False)]
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(runs[0], c), _rows(runs[1], c)), c
+    exact = 2 / 3 * 0.75**1.5  # the area of a <= 3/4 - b^2 (q = 1 is the worst pose)
+    assert exact - 0.01 < runs[0].meta["volumes"]["feasible"] <= exact

@@ -63,7 +63,8 @@ IVD_EXPORT void ivd_pose_axes(size_t k, size_t ns, size_t stride, size_t words, 
  *                            scan_on = 0 only before the box's first undecided pair that cannot be cut)
  *   must_bisect[o] (in/out)  set when an undecided pair of box o cannot be cut in pose
  *   new_mask                 the constraints still undecided on the pair (all of its mask when it was
- *                            violated on a piece on the workspace border: that proves nothing)
+ *                            violated without making its box infeasible: on a piece on the workspace
+ *                            border, or after the box's first blocking pair with scan_on = 0)
  *   action[j]                0 dropped (proved, or its box is infeasible), 1 kept as it is, 2 its piece is
  *                            cut, 3 cut, and a candidate for the counterexample test (inside the
  *                            workspace, box fresh)
@@ -86,8 +87,13 @@ IVD_EXPORT void ivd_triage(size_t k, size_t words, const int64_t *owner, const i
         }
         for (size_t j = a; j < b; j++) {
             const int border = cls[j] == -1 && !inside[piece[j]];
-            const int undecided = (cls[j] == 0 || border) && !infeasible[o];
-            for (size_t w = 0; w < words; w++) new_mask[w * k + j] = border ? mask[w * k + j] : und[w * k + j];
+            /* violated, yet the box is not infeasible: on the workspace border, or (scan_on = 0) after
+             * the box's first pair that blocks it; that proves nothing, and the pair stays with all of
+             * its constraints */
+            const int unproved = cls[j] == -1 && !infeasible[o];
+            const int undecided = (cls[j] == 0 || unproved) && !infeasible[o];
+            for (size_t w = 0; w < words; w++)
+                new_mask[w * k + j] = border || unproved ? mask[w * k + j] : und[w * k + j];
             action[j] = (int8_t)undecided;
             if (undecided && !splittable[j]) must_bisect[o] = 1;
         }
