@@ -350,11 +350,12 @@ def test_skipping_what_another_item_contracts_keeps_the_paving(modules):
         assert on.meta["stats"]["contraction_skipped"] > on.meta["stats"]["contraction_items"] / 10, poses
 
 
-def test_segment_runs_resumed_and_parallel_give_the_same_boxes(hole, tmp_path):
-    """With the dominance rule on the segments (it reads a box's items alone), an interrupted and resumed
-    run and a run on 2 processes give the boxes of the whole run."""
+@pytest.mark.parametrize("poses", ["segments", "box"])
+def test_dominated_runs_resumed_and_parallel_give_the_same_boxes(hole, tmp_path, poses):
+    """With the dominance rule on the segments and the box (it reads a box's items alone), an interrupted
+    and resumed run and a run on 2 processes give the boxes of the whole run."""
     arch, module = hole
-    opts = dict(poses="segments", require="reach,room,hole@points",
+    opts = dict(poses=poses, require="reach,room,hole@points",
                 features=Features(contract=("outer", "inner")))
     whole = solve(module, Options(**opts))
     ck = tmp_path / "ck.npz"
