@@ -71,9 +71,10 @@ def add_parser(subparsers) -> None:
                         "counterexample (also at a pose of each piece searched where the box's centre design "
                         "violates most), gradient (also with each constraint's mean-value enclosure and its root in "
                         "each parameter it is monotone in; builds the form's derivative programs, FORM+gradient, "
-                        "when it has none) and shave (cut what is about to be neglected by slabs proved feasible, "
-                        "with inner) joined by '+' (default: outer+inner, the fastest that decides more than any "
-                        "form alone; none: the paper's bisection only)")
+                        "when it has none) and shave (cut what is about to be neglected by slabs proved feasible or "
+                        "infeasible, with inner) joined by '+' (default: outer+inner, the fastest that decides "
+                        "more than any form alone; outer+inner+gradient: tighter, in 1.5-2x its time; +shave: "
+                        "tighter still, in 2-4x that; none: the paper's bisection only)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="stop after S seconds, saving the pending work")
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",
