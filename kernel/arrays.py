@@ -13,3 +13,9 @@ def argmax_rows(a: np.ndarray) -> np.ndarray:
     for i in range(a.shape[0] - 2, -1, -1):
         np.copyto(arg, i, where=a[i] == top)
     return arg
+
+
+def ranges(start: np.ndarray, counts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The ranges start[i], ..., start[i] + counts[i] - 1 one after the other: (which i, the element)."""
+    offset = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.repeat(np.arange(len(counts)), counts), np.repeat(start, counts) + offset

@@ -47,6 +47,7 @@ from generator.formnames import split_form
 
 from .errors import SolveError
 from .allocator import raise_thresholds
+from .arrays import ranges
 from .evaluator import Evaluator
 from .bisection import Bisector
 from .bookkeeping import Bookkeeping
@@ -557,9 +558,8 @@ class Solver:
         is_point = is_piece[inv]
         is_point[design] = -1
         first, count = np.searchsorted(by, np.arange(len(pieces))), np.bincount(by, minlength=len(pieces))
-        c = count[inv]
-        holder = np.repeat(np.arange(n), c)
-        held = held_by[np.repeat(first[inv] - (np.cumsum(c) - c), c) + np.arange(int(c.sum()))]
+        holder, at = ranges(first[inv], count[inv])  # (each item's pairs: `by` is sorted)
+        held = held_by[at]
         keep = ~design[holder]
         holder, held = holder[keep], held[keep]
         points = np.flatnonzero(is_point >= 0)

@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from .arrays import ranges
 from .bisection import Bisector
 from .errors import SolveError
 from .paving import CLASSIFIED, Paving
@@ -65,10 +66,9 @@ def _pairs(key, depth, other_key, other_depth, strict: bool):
             continue
         anc = key[cand] >> (depth[cand] - level).astype(np.uint64)
         lo, hi = np.searchsorted(keys, anc, "left"), np.searchsorted(keys, anc, "right")
-        counts = hi - lo
-        mine.append(np.repeat(cand, counts))
-        offset = np.arange(int(counts.sum())) - np.repeat(np.cumsum(counts) - counts, counts)
-        theirs.append(order[a + np.repeat(lo, counts) + offset])
+        which, at = ranges(lo, hi - lo)
+        mine.append(cand[which])
+        theirs.append(order[a + at])
     if not mine:
         return np.empty(0, np.int64), np.empty(0, np.int64)
     mine, theirs = np.concatenate(mine), np.concatenate(theirs)
