@@ -178,7 +178,8 @@ class Contractor:
         outer = inside & ("outer" in self.names)
         no_inner = tests | ("inner" not in self.names)
         # witness poses, each an item of its own before its piece: inside each wide piece inside the
-        # workspace, its centre (witness) or a searched counterexample (counterexample)
+        # workspace, its centre (witness) or a searched counterexample (counterexample); a piece that
+        # leaves its outer contraction to its check points keeps them (they are other poses)
         wide = np.flatnonzero(outer & np.any(qhi > qlo, axis=0))
         if outer_off is not None:
             outer = outer & ~outer_off
