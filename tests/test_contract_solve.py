@@ -293,6 +293,12 @@ def hole(compile_strict):
     return arch, compile_strict(arch)
 
 
+@pytest.fixture(scope="module")
+def hole_gradient(hole, compile_strict):
+    """The `hole` module with its derivative programs (for --contract ...+gradient)."""
+    return compile_strict(hole[0], form="natural+gradient")
+
+
 def _hole_feasible_holds(arch, out, rng):
     """Every corner and a random design of each feasible box of a `hole` solve satisfies reach and room
     at the check points and a random pose, and hole at the check points (40 digits)."""
@@ -308,14 +314,19 @@ def _hole_feasible_holds(arch, out, rng):
                 assert pose not in (0.5, 0.75, 1.0) or g[2] <= 0, f"design {design} certified inside the hole"
 
 
-def test_contraction_on_segments_holds_at_40_digits(hole):
-    """Contraction on the check segments, where a check point's inner proof is left to a segment that
-    holds it only for the constraints that segment carries: what is proved feasible satisfies `reach`
-    and `room` along the segments and `hole@points` at every check point (40 digits), what is proved
-    infeasible violates at its witness, and the plain solve never disagrees."""
+@pytest.mark.parametrize("poses", ["segments", "box"])
+@pytest.mark.parametrize("contract", [("outer", "inner"), ("outer", "inner", "gradient"),
+                                      ("outer", "inner", "gradient", "shave")], ids="+".join)
+def test_contraction_on_segments_holds_at_40_digits(hole, hole_gradient, poses, contract):
+    """Contraction on the check segments and the box, with each contractor combination, where a check
+    point's inner proof is left to a piece that holds it only for the constraints that piece carries:
+    what is proved feasible satisfies `reach` and `room` at the check points and random poses and
+    `hole@points` at every check point (40 digits), what is proved infeasible violates at its witness,
+    and the plain solve never disagrees."""
     arch, module = hole
-    opts = dict(poses="segments", require="reach,room,hole@points")
-    out = solve(module, Options(**opts, features=Features(contract=("outer", "inner"))))
+    opts = dict(poses=poses, require="reach,room,hole@points")
+    out = solve(hole_gradient if "gradient" in contract else module,
+                Options(**opts, features=Features(contract=contract)))
     plain = solve(module, Options(**opts))
     v = out.meta["volumes"]
     assert abs(sum(v.values()) - 1.0) <= 1e-9
