@@ -516,7 +516,7 @@ class Solver:
         has_items = np.zeros(len(boxes), dtype=bool)
         has_items[owner] = True
         blo, bhi = np.take(w.lo, boxes, axis=1), np.take(w.hi, boxes, axis=1)
-        outer_off, inner_off = self._dominated(owner, piece, mask, t.inside.take(piece), design_item[order] == 1)
+        outer_off, inner_off = self._dominated(owner, piece, mask, inside, design_item[order] == 1)
         out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests,
                                        outer_off, inner_off)
         self.stats.contracted += int(has_items.sum())
@@ -558,8 +558,8 @@ class Solver:
         is_point = is_piece[inv]
         is_point[design] = -1
         first, count = np.searchsorted(by, np.arange(len(pieces))), np.bincount(by, minlength=len(pieces))
-        holder, at = ranges(first[inv], count[inv])  # (each item's pairs: `by` is sorted)
-        held = held_by[at]
+        holder, pair = ranges(first[inv], count[inv])  # (each item's pairs: `by` is sorted)
+        held = held_by[pair]
         keep = ~design[holder]
         holder, held = holder[keep], held[keep]
         points = np.flatnonzero(is_point >= 0)
