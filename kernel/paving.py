@@ -92,8 +92,10 @@ class Paving:
         return out
 
     def add_arrays(self, arrays: dict[str, np.ndarray]) -> None:
-        """Record the boxes of `arrays()` of another paving."""
+        """Record the boxes of `arrays()` of another paving (the categories it has)."""
         for c in CLASSIFIED:
+            if f"{c}_lo" not in arrays:
+                continue
             witness = None
             if c == "infeasible" and "infeasible_witness_lo" in arrays:
                 witness = (arrays["infeasible_witness_lo"], arrays["infeasible_witness_hi"])

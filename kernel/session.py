@@ -50,7 +50,7 @@ class Options:
     delta_x: object = None        # overrides of the architecture's accuracy bounds
     delta_rho: object = None
     start: tuple | None = None    # (lo, hi) (n, n_design): start from these boxes instead of the APB
-    carried: dict | None = None   # {category: (lo, hi)} classified before `start` (they complete the APB)
+    carried: dict | None = None   # Paving.arrays() of boxes classified before `start` (they complete the APB)
 
     def check(self) -> None:
         if self.poses not in POSE_SETS:
@@ -247,8 +247,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
             solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"], arrays.get(f"{c}_node"), witness)
         solver.start(np.ascontiguousarray(arrays["neglected_lo"].T), np.ascontiguousarray(arrays["neglected_hi"].T))
     elif options.start is not None:
-        for c, (lo, hi) in (options.carried or {}).items():
-            solver.paving.add_rows(c, lo, hi)
+        solver.paving.add_arrays(options.carried or {})
         lo, hi = options.start
         if len(lo):
             solver.start(np.ascontiguousarray(np.asarray(lo).T), np.ascontiguousarray(np.asarray(hi).T))

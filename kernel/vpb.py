@@ -25,6 +25,7 @@ from .errors import SolveError
 from .paving import CLASSIFIED, Paving
 
 CATEGORIES = CLASSIFIED + ("pending",)
+WITNESS = "infeasible_witness"  # (a paving dict's key of the infeasible boxes' witness pose boxes)
 
 
 def heap_index(lo: np.ndarray, hi: np.ndarray, apb_lo: np.ndarray, apb_hi: np.ndarray,
@@ -93,9 +94,19 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon) -> dict:
                                     heap_index(x[0], x[1], apb_lo, apb_hi, epsilon)[0] for x in parts])
         return lo, hi, np.concatenate([x[2] for x in parts]).astype(np.int64), nodes
 
+    def witnesses(p, cat):
+        """Each row's witness pose box (rows of flat(p); NaN but on the infeasible rows that have one)."""
+        if WITNESS not in p:
+            return None
+        wlo, whi = (np.full((len(cat), p[WITNESS][0].shape[1]), np.nan) for _ in range(2))
+        rows = np.flatnonzero(cat == CATEGORIES.index("infeasible"))
+        wlo[rows], whi[rows] = p[WITNESS]
+        return wlo, whi
+
     apb_lo, apb_hi, epsilon = (np.asarray(x, dtype=np.float64) for x in (apb_lo, apb_hi, epsilon))
     alo, ahi, acat, anode = flat(a)
     blo, bhi, bcat, bnode = flat(b)
+    awit, bwit = witnesses(a, acat), witnesses(b, bcat)
     ak, ad = _cells_of(alo, ahi, anode, apb_lo, apb_hi, epsilon)
     bk, bd = _cells_of(blo, bhi, bnode, apb_lo, apb_hi, epsilon)
     a1, b1 = _pairs(ak, ad, bk, bd, strict=False)   # a's boxes in (or equal to) a cell of b
@@ -112,6 +123,14 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon) -> dict:
     contracted = anode is not None or bnode is not None
     out = {c: (lo[both == i], hi[both == i]) + ((node[both == i],) if contracted else ())
            for i, c in enumerate(CATEGORIES)}
+    if awit is not None or bwit is not None:  # an infeasible part keeps the pose that proves its source box
+        x = both == I
+        from_a = ca[x] == I
+        nq = (awit if awit is not None else bwit)[0].shape[1]
+        none = np.full((int(x.sum()), nq), np.nan)
+        out[WITNESS] = tuple(np.where(from_a[:, None], none if wa is None else wa[ia[x]],
+                                      none if wb is None else wb[ib[x]])
+                             for wa, wb in zip(awit or (None, None), bwit or (None, None)))
     total = float(np.prod(apb_hi - apb_lo))
     got = math.fsum(float(np.sum(np.prod(v[1] - v[0], axis=1))) for v in out.values())
     if abs(got - total) > 1e-9 * total:
@@ -121,12 +140,15 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon) -> dict:
 
 def paving_of(outcome) -> dict:
     """{category: (lo, hi[, node])} rows of a session's outcome, pending work included (with each box's
-    cell when the solve contracted)."""
+    cell when the solve contracted), and WITNESS: (lo, hi) rows of the infeasible boxes' witness poses
+    when the solve recorded them (NaN: none)."""
     p = outcome.solver.paving
     out = {}
     for c in CLASSIFIED:
         node = p.nodes(c)
         out[c] = p.boxes(c) + ((node,) if node is not None else ())
+    if p.witnesses() is not None:
+        out[WITNESS] = p.witnesses()
     stack = outcome.solver.stack
     n = outcome.solver.module.n_design
     out["pending"] = (np.concatenate([w.lo.T for w in stack]) if stack else np.empty((0, n)),
@@ -168,9 +190,8 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
                      "boxes_tested": o.meta["stats"]["boxes_tested"], "volumes": o.meta["volumes"],
                      "counts": o.meta["counts"], "reason": o.reason})
         if way == "sequential":
-            pav = paving_of(o)
-            start = pav["feasible"]
-            carried = {c: pav[c] for c in ("neglected", "infeasible")}
+            start = o.solver.paving.boxes("feasible")
+            carried = {k: v for k, v in o.solver.paving.arrays().items() if not k.startswith("feasible")}
             # (pending work of an interrupted run stays pending: it is not passed to the next run)
     last = outcomes[-1]
     solver = last.solver
@@ -181,7 +202,8 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
             pav = intersect(pav, paving_of(o), meta0["apb_lo"], meta0["apb_hi"], meta0["epsilon"])
         solver.paving = Paving(module.n_design)
         for c in CLASSIFIED:
-            solver.paving.add_rows(c, *pav[c][:2], pav[c][2] if len(pav[c]) > 2 else None)
+            solver.paving.add_rows(c, *pav[c][:2], pav[c][2] if len(pav[c]) > 2 else None,
+                                   pav.get(WITNESS) if c == "infeasible" else None)
         pend = pav["pending"]
         solver.stack = [solver._fresh_work(np.ascontiguousarray(pend[0].T), np.ascontiguousarray(pend[1].T))] \
             if len(pend[0]) else []

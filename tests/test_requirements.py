@@ -12,6 +12,7 @@ import sympy as sp
 from generator import Architecture
 from kernel.errors import SolveError
 from kernel.session import Options, solve
+from kernel.solver import Features
 from kernel.vpb import _pairs, heap_index, intersect, paving_of, solve_valid
 
 a, b, q = sp.symbols("a b q")
@@ -60,8 +61,11 @@ def test_accuracy_bounds_from_the_command_line_override_the_file(one_dof):
     assert o.meta["accuracy_bounds"][0][0] <= 1.0 <= o.meta["accuracy_bounds"][1][0]
 
 
-def test_the_three_ways_give_the_same_valid_boxes(two_groups):
-    ways = {w: solve_valid(two_groups, Options(poses="box", require="disc,wedge"), w)
+@pytest.mark.parametrize("contract", [(), ("outer", "inner")])
+def test_the_three_ways_give_the_same_valid_boxes(two_groups, contract):
+    """With and without contraction (whose boxes are parts of cells and carry witness poses)."""
+    features = Features(contract=contract)
+    ways = {w: solve_valid(two_groups, Options(poses="box", require="disc,wedge", features=features), w)
             for w in ("simultaneous", "sequential", "intersection")}
     base = ways["simultaneous"]
     for w, o in ways.items():
@@ -70,9 +74,27 @@ def test_the_three_ways_give_the_same_valid_boxes(two_groups):
         # the three differ at most by boxes neglected in one way and decided in another
         slack = max(o.meta["volumes"]["neglected"], base.meta["volumes"]["neglected"])
         assert abs(o.meta["volumes"]["feasible"] - base.meta["volumes"]["feasible"]) <= slack
-    # each valid box lies inside a feasible box of every requirement on its own
+    rng = np.random.default_rng(11)
+    for w, o in ways.items():  # every design of a valid box meets both; an infeasible one fails at its witness
+        flo, fhi = o.solver.paving.boxes("feasible")
+        design = flo + rng.uniform(size=flo.shape) * (fhi - flo)
+        for pose in (0.0, 0.2):
+            assert np.all(design[:, 0] ** 2 + design[:, 1] ** 2 + pose <= 1), w
+            assert np.all(design[:, 1] <= design[:, 0] + pose), w
+        if contract:
+            xlo, xhi = o.solver.paving.boxes("infeasible")
+            wlo, whi = o.solver.paving.witnesses()
+            have = ~np.isnan(wlo[:, 0])
+            assert have.any(), f"{w}: no witness poses kept"
+            design = xlo + rng.uniform(size=xlo.shape) * (xhi - xlo)
+            pose = (wlo + rng.uniform(size=wlo.shape) * (whi - wlo))[:, 0]
+            fails = (design[:, 0] ** 2 + design[:, 1] ** 2 + pose > 1) | (design[:, 1] > design[:, 0] + pose)
+            assert np.all(fails[have]), f"{w}: a design feasible at its box's witness pose"
+    # uncontracted, each valid box (a cell) lies inside a feasible cell of every requirement on its own
+    # (contracted boxes are parts of cells shaped by the constraints contracted with, so only the
+    # sampled check above applies to them)
     meta = base.meta
-    for name in ("disc", "wedge"):
+    for name in () if contract else ("disc", "wedge"):
         alone = solve(two_groups, Options(poses="box", require=name))
         flo, fhi = alone.solver.paving.boxes("feasible")
         for o in ways.values():
