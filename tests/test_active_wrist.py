@@ -174,3 +174,58 @@ def test_the_wrist_solves_agree_with_an_independent_geometry(wrist_arch, form, c
         design = xlo[k] + rng.uniform(size=6) * (xhi[k] - xlo[k])
         poses = points if witnesses is None or np.isnan(witnesses[0][k, 0]) else [witnesses[0][k]]
         assert not all(_geometry_holds(design, q, -1e-9) for q in poses), (design, form, contract)
+
+
+def _pose_samples(wrist_arch, poses: str, rng) -> list[np.ndarray]:
+    """Poses of the pose set: on the segments, both ends and three random points of each segment between
+    two check points; on the workspace box, its 64 corners and 200 random poses."""
+    if poses == "segments":
+        points = [np.array([float(v) for v in c.lo]) for c in wrist_arch.checkpoints]
+        out = []
+        for i in range(len(points)):
+            for j in range(i + 1, len(points)):
+                for lam in (0.0, 1.0, *rng.uniform(size=3)):
+                    out.append(points[i] + lam * (points[j] - points[i]))
+        return out
+    lo = np.array([float(p.lo) for p in wrist_arch.pose])
+    hi = np.array([float(p.hi) for p in wrist_arch.pose])
+    corners = [np.where([(k >> i) & 1 for i in range(6)], hi, lo) for k in range(64)]
+    return corners + list(lo + rng.uniform(size=(200, 6)) * (hi - lo))
+
+
+@pytest.mark.parametrize("poses, form, contract", [
+    ("segments", "best+gradient", ("outer", "inner", "gradient")),
+    ("box", "best+monotone", ("outer", "inner", "gradient", "shave")),
+])
+def test_contracted_wrist_solves_hold_on_segments_and_box(wrist_arch, poses, form, contract):
+    """The wrist contracted on the check segments and on the whole workspace box (epsilon x 2), against
+    the geometry above: designs of feasible boxes (corners and random points) hold at poses of every
+    segment, ends included, or at the box's 64 corners and random poses; designs of boxes proved
+    infeasible with a witness pose box fail at a random pose of it. The volumes add up."""
+    from conftest import STRICT_CFLAGS
+    from generator.build import build, measured_choice
+    from generator.render import generate
+    from kernel.session import Options, solve
+    from kernel.solver import Features
+
+    module = build(generate(wrist_arch, form, with_accuracy=False, choice=measured_choice(wrist_arch)),
+                   extra_cflags=STRICT_CFLAGS)
+    out = solve(module, Options(poses=poses, eps_scale=2.0, features=Features(contract=contract)))
+    assert math.isclose(sum(out.meta["volumes"].values()), out.start_volume, rel_tol=1e-9)
+    assert out.meta["stats"]["decided_by_contraction"] > 0
+    rng = np.random.default_rng(23)
+    samples = _pose_samples(wrist_arch, poses, rng)
+    lo, hi = out.solver.paving.boxes("feasible")
+    assert len(lo) > 100
+    for k in rng.choice(len(lo), size=60, replace=False):
+        corner = np.where(rng.integers(0, 2, 6) == 1, hi[k], lo[k])
+        for design in (corner, lo[k] + rng.uniform(size=6) * (hi[k] - lo[k])):
+            assert all(_geometry_holds(design, q, 1e-9) for q in samples), (design, poses)
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
+    assert len(witnessed) > 100
+    for k in rng.choice(witnessed, size=150, replace=False):
+        design = xlo[k] + rng.uniform(size=6) * (xhi[k] - xlo[k])
+        pose = wlo[k] + rng.uniform(size=6) * (whi[k] - wlo[k])
+        assert not _geometry_holds(design, pose, -1e-9), (design, pose, poses)

@@ -134,3 +134,83 @@ def test_rpr_solve_over_the_disc_workspace_is_sound(rpr):
     for d in _sample(flo, fhi, 30, rng):
         legs = np.array([rpr_legs(d, p) for p in poses])
         assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9 and d[3] <= d[2]
+
+
+def _disc_poses(rpr, rng, n=2000) -> np.ndarray:
+    """Poses of the planar workspace: random ones in the disc of centres, and its extremes (the circle's
+    points at every 15 degrees, the centre, each at the orientation limits and 0)."""
+    poses = _random(rpr.meta["pose"], 3 * n, rng)
+    poses = poses[poses[:, 0] ** 2 + poses[:, 1] ** 2 <= 1600][:n]
+    phi = [p for p in rpr.meta["pose"] if p["name"] == "phi"][0]
+    ang = np.radians(np.arange(0, 360, 15))
+    rim = [(x, y, f) for x, y in [(0.0, 0.0), *zip(40 * np.cos(ang) * (1 - 1e-12), 40 * np.sin(ang) * (1 - 1e-12))]
+           for f in (phi["lo"], 0.0, phi["hi"])]
+    return np.vstack([poses, np.array(rim)])
+
+
+@pytest.mark.parametrize("form, contract", [
+    ("natural+monotone", ()),
+    ("natural+monotone", ("outer", "inner", "gradient")),
+    ("natural+centered", ("outer", "inner", "gradient", "shave")),
+    ("natural+best", ("outer", "inner", "witness")),
+])
+def test_each_derivative_form_solves_the_rpr_workspace_soundly(compile_strict, form, contract):
+    """The forms that change the evaluation (mean-value, monotonicity and both; the monotone pose rule
+    on the box), with and without contraction, on the whole workspace: designs of feasible boxes
+    (corners and random points) keep every leg within [L, L + s] at random poses of the disc and at its
+    rim; designs of infeasible boxes with a witness pose box fail at a random pose of it."""
+    from kernel.solver import Features
+
+    rpr = compile_strict(load_architecture("planar_3rpr"), form=form)
+    out = solve(rpr, Options(poses="box", eps_scale=1.5, features=Features(contract=contract)))
+    assert math.isclose(sum(out.meta["volumes"].values()), out.start_volume, rel_tol=1e-9)
+    rng = np.random.default_rng(8)
+    poses = _disc_poses(rpr, rng)
+    flo, fhi = out.solver.paving.boxes("feasible")
+    assert len(flo) > 20
+    for k in rng.choice(len(flo), size=min(30, len(flo)), replace=False):
+        corner = np.where(rng.integers(0, 2, 4) == 1, fhi[k], flo[k])
+        for d in (corner, flo[k] + rng.uniform(size=4) * (fhi[k] - flo[k])):
+            legs = np.array([rpr_legs(d, p) for p in poses])
+            assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9 and d[3] <= d[2], (d, form)
+    witnesses = out.solver.paving.witnesses()
+    if contract:
+        xlo, xhi = out.solver.paving.boxes("infeasible")
+        wlo, whi = witnesses
+        witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
+        assert len(witnessed) > 20
+        for k in rng.choice(witnessed, size=min(100, len(witnessed)), replace=False):
+            d = xlo[k] + rng.uniform(size=4) * (xhi[k] - xlo[k])
+            p = wlo[k] + rng.uniform(size=3) * (whi[k] - wlo[k])
+            legs = rpr_legs(d, p)
+            assert legs.min() < d[2] or legs.max() > d[2] + d[3] or d[3] > d[2], (d, p, form)
+
+
+def test_contracted_stewart_segments_are_sound(stewart):
+    """The Gough-Stewart platform contracted on its check segments (epsilon x 2): designs of feasible
+    boxes keep every leg within [L, L + s] at both ends and random points of every segment; designs
+    of boxes proved infeasible fail at a random pose of their witness pose box."""
+    from kernel.solver import Features
+
+    out = solve(stewart, Options(poses="segments", eps_scale=2.0, features=Features(contract=("outer", "inner"))))
+    assert math.isclose(sum(out.meta["volumes"].values()), out.start_volume, rel_tol=1e-9)
+    points = np.array([(np.array(c["lo"]) + np.array(c["hi"])) / 2 for c in stewart.meta["checkpoints"]])
+    rng = np.random.default_rng(9)
+    poses = [points[i] + lam * (points[j] - points[i]) for i in range(len(points)) for j in range(i + 1, len(points))
+             for lam in (0.0, 1.0, *rng.uniform(size=3))]
+    flo, fhi = out.solver.paving.boxes("feasible")
+    assert len(flo) > 100
+    for k in rng.choice(len(flo), size=60, replace=False):
+        corner = np.where(rng.integers(0, 2, 6) == 1, fhi[k], flo[k])
+        for d in (corner, flo[k] + rng.uniform(size=6) * (fhi[k] - flo[k])):
+            legs = np.array([stewart_legs(d, p) for p in poses])
+            assert legs.min() >= d[4] - 1e-9 and legs.max() <= d[4] + d[5] + 1e-9 and d[5] <= d[4], d
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
+    assert len(witnessed) > 100
+    for k in rng.choice(witnessed, size=150, replace=False):
+        d = xlo[k] + rng.uniform(size=6) * (xhi[k] - xlo[k])
+        p = wlo[k] + rng.uniform(size=6) * (whi[k] - wlo[k])
+        legs = stewart_legs(d, p)
+        assert legs.min() < d[4] or legs.max() > d[4] + d[5] or d[5] > d[4], (d, p)
