@@ -24,10 +24,28 @@ import distributed  # noqa: E402,F401  (the dask extra is part of the test depen
 ROOT = Path(__file__).resolve().parents[1]
 
 
+def _rows(outcome, category):
+    """A category's boxes as sorted rows: bounds, then the cell (contracted runs) and the witness pose box
+    (infeasible boxes, NaN where none) when the paving has them."""
+    p = outcome.solver.paving
+    lo, hi = p.boxes(category)
+    parts = [lo, hi]
+    if category == "infeasible" and p.witnesses() is not None:
+        parts.extend(p.witnesses())
+    r = np.hstack(parts)
+    node = p.nodes(category)
+    node = np.zeros(len(r), np.uint64) if node is None else node
+    order = np.lexsort(list(r.T[::-1]) + [node])  # (by cell, then by bounds)
+    return r[order], node[order]
+
+
 def _same_paving(a, b):
+    """The same boxes, box for box (with their cells and witnesses), and volumes that add up."""
     assert a.meta["counts"] == b.meta["counts"]
     for c in ("feasible", "neglected", "infeasible"):
         assert math.isclose(a.meta["volumes"][c], b.meta["volumes"][c], rel_tol=1e-9)
+        (ra, na), (rb, nb) = _rows(a, c), _rows(b, c)
+        assert np.array_equal(ra, rb, equal_nan=True) and np.array_equal(na, nb), c
     assert math.isclose(sum(a.meta["volumes"].values()), a.start_volume, rel_tol=1e-9)
 
 
@@ -51,15 +69,8 @@ def test_a_contracted_dask_run_gives_the_serial_boxes(planar_module):
     serial = solve(planar_module, Options(poses="points", features=f))
     both = solve(planar_module, Options(poses="points", features=f, scheduler="local", jobs=2))
     assert both.complete
-    for c in ("feasible", "neglected", "infeasible"):
-        rows = []
-        for o in (serial, both):
-            lo, hi = o.solver.paving.boxes(c)
-            node = o.solver.paving.nodes(c)
-            r = np.hstack([lo, hi])
-            order = np.lexsort([node] + list(r.T[::-1]))
-            rows.append((r[order], node[order]))
-        assert np.array_equal(rows[0][0], rows[1][0]) and np.array_equal(rows[0][1], rows[1][1]), c
+    assert serial.solver.paving.witnesses() is not None and serial.solver.paving.nodes("feasible") is not None
+    _same_paving(both, serial)
 
 
 @pytest.fixture(scope="module")
