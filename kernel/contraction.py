@@ -8,7 +8,8 @@ still undecided), in the compiled module:
   results). With `witness`, each piece's centre (a pose of its own) is tried as well: one pose where
   every design of a part violates proves that part infeasible, and a point contracts much better than a
   box (IBEX's CtcForAll samples the pose box so). With `counterexample`, the pose is searched instead:
-  where the box's centre design violates most (dReal's counterexample-guided forall contractor);
+  where the box's centre design violates most (dReal's counterexample-guided forall contractor); with
+  `vertex` (whole workspace box only), each of its 2^n corners;
 - inner: over the outer box O, the hull H of the designs that may violate a pair's constraint (or leave
   its domain) at some pose of its piece; the designs of O outside H satisfy every pending pair at every
   pose: they are feasible (the pairs already proved satisfied hold on all of R). With `shave`, an H
@@ -37,7 +38,8 @@ import numpy as np
 
 from .errors import SolveError
 
-CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave")
+CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave", "vertex")
+MAX_VERTEX_POSES = 8  # `vertex` takes the 2^n corners of each piece: pose sets of up to 8 parameters
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width
 SEARCH_ROUNDS = 3   # rounds of the counterexample search in each pose piece
@@ -51,7 +53,7 @@ def parse(spec: str | None) -> tuple[str, ...]:
     bad = [n for n in names if n not in CONTRACTORS]
     if bad or not names:
         raise SolveError(f"--contract: {spec!r} (give none, or some of {', '.join(CONTRACTORS)} joined by '+')")
-    for name in ("witness", "counterexample"):
+    for name in ("witness", "counterexample", "vertex"):
         if name in names and "outer" not in names:
             raise SolveError(f"--contract: {name} poses are used by the outer contractor: add outer")
     if "gradient" in names and not ({"outer", "inner"} & set(names)):
@@ -190,6 +192,12 @@ class Contractor:
         if "counterexample" in self.names:
             extra.append(wide)
             poses.append(self.counterexamples(lo, hi, owner[wide], qlo[:, wide], qhi[:, wide], mask[:, wide]))
+        if "vertex" in self.names:  # (the corners of a piece inside the workspace box are poses of it)
+            nq = qlo.shape[0]
+            corner = (np.arange(2 ** nq)[None, :] >> np.arange(nq)[:, None]) & 1  # (nq, 2^nq)
+            at = np.repeat(wide, 2 ** nq)
+            extra.append(at)
+            poses.append(np.where(np.tile(corner, len(wide)) == 1, qhi[:, at], qlo[:, at]))
         skip = np.zeros(len(owner), bool) if inner_off is None else inner_off.copy()  # (no inner region)
         if extra:
             w = np.concatenate(extra)

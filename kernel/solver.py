@@ -51,7 +51,7 @@ from .arrays import ranges
 from .evaluator import Evaluator
 from .bisection import Bisector
 from .bookkeeping import Bookkeeping
-from .contraction import Contractor
+from .contraction import MAX_VERTEX_POSES, Contractor
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
 from .table import NOT_CUT, OUTSIDE, PieceTable
@@ -294,6 +294,10 @@ class Solver:
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
         self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
+        if "vertex" in features.contract and (poses.kind != "box" or poses.n_params > MAX_VERTEX_POSES):
+            raise SolveError("--contract ...+vertex: the corners of pose boxes are poses of the whole workspace "
+                             "box only (--poses box; a segment piece's box has corners off the segment), for up "
+                             f"to {MAX_VERTEX_POSES} pose parameters")
         self.contractor = Contractor(module, features.contract, problem.words,
                                      problem.epsilon) if features.contract else None
 

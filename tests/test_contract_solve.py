@@ -124,7 +124,8 @@ def test_contractor_names_are_checked():
     assert parse("gradient+inner") == ("inner", "gradient")
     assert parse("counterexample+outer") == ("outer", "counterexample")
     assert parse("shave+inner+outer") == ("outer", "inner", "shave")
-    for bad in ("hc4", "outer+", "witness", "counterexample+inner", "gradient", "", "outer+shave"):
+    assert parse("vertex+outer") == ("outer", "vertex")
+    for bad in ("hc4", "outer+", "witness", "counterexample+inner", "gradient", "", "outer+shave", "inner+vertex"):
         with pytest.raises(SolveError, match="--contract"):
             parse(bad)
 
@@ -218,14 +219,16 @@ def test_the_counterexample_search_keeps_inside_and_never_finds_worse(modules):
     assert np.all(at_found >= at_centre) and np.mean(at_found > at_centre) > 0.5
 
 
-def test_counterexample_witnesses_on_the_whole_workspace(modules):
-    """On the planar 3-RPR's whole workspace box (epsilon x 2), the searched counterexamples: the paving
-    accounts for the allowed box, every infeasible part contraction proved violates at its recorded pose
-    (40 digits; the searched poses are points), and it never disagrees with the plain solve."""
+@pytest.mark.parametrize("poses_by", ["counterexample", "vertex"])
+def test_witness_poses_on_the_whole_workspace(modules, poses_by):
+    """On the planar 3-RPR's whole workspace box (epsilon x 2), the searched counterexamples or each
+    piece's corners: the paving accounts for the allowed box, every infeasible part contraction proved
+    violates at its recorded pose (40 digits; those poses are points), and it never disagrees with the
+    plain solve."""
     arch = load_architecture("planar_3rpr")
     module = modules["natural"]
     run = (lambda contract: solve(module, Options(poses="box", eps_scale=2, features=Features(contract=contract))))
-    out, plain = run(("outer", "inner", "counterexample")), run(())
+    out, plain = run(("outer", "inner", poses_by)), run(())
     v = out.meta["volumes"]
     total = float(np.prod(np.array(out.meta["apb_hi"]) - out.meta["apb_lo"]))
     assert abs(sum(v.values()) - total) <= 1e-9 * total
@@ -234,7 +237,10 @@ def test_counterexample_witnesses_on_the_whole_workspace(modules):
     xlo, xhi = out.solver.paving.boxes("infeasible")
     wlo, whi = out.solver.paving.witnesses()
     points = np.flatnonzero(~np.isnan(wlo[:, 0]) & np.all(wlo == whi, axis=1))
-    assert len(points) > 0, "no part proved infeasible at a searched pose"
+    assert len(points) > 0, f"no part proved infeasible at a {poses_by} pose"
+    if poses_by == "vertex":  # each such pose is a corner of a piece, inside the workspace box
+        qlo0, qhi0 = (np.array([p[k] for p in module.meta["pose"]]) for k in ("lo", "hi"))
+        assert np.all((qlo0 <= wlo[points]) & (wlo[points] <= qhi0))
     rng = np.random.default_rng(6)
     for k in rng.choice(points, size=min(60, len(points)), replace=False):
         design = xlo[k] + rng.uniform(size=xlo.shape[1]) * (xhi[k] - xlo[k])
