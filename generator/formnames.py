@@ -7,6 +7,17 @@ DERIVATIVE_PROGRAMS = DERIVATIVE_FORMS + ("gradient",)
 # The default of every command: per constraint, the form measured tightest (choice.py). It is the active
 # wrist's rationalized form (tighter and faster than natural), and natural where no rewrite is tighter.
 DEFAULT_FORM = "best"
+# solve's default on the whole workspace box (--poses box): best refined by monotonicity. There a pose
+# parameter in which the pending constraints are monotone over a pair is not bisected (the extremes lie on
+# its faces): with solve's default contraction it neglects less of the allowed box than any form alone
+# does, in less time than the tightest of them (README, "Contraction"). On the check points and segments
+# the derivative forms cost more than they give there, and best is the default.
+BOX_FORM = "best+monotone"
+
+
+def default_form(poses: str) -> str:
+    """solve's form when --form is left out, for the pose set `poses`."""
+    return BOX_FORM if poses == "box" else DEFAULT_FORM
 
 
 def split_form(spec: str) -> tuple[str, str | None]:

@@ -46,6 +46,22 @@ def test_gen_writes_readable_c_then_hits_the_cache(tmp_path):
     assert custom.returncode == 0 and custom.stdout == "" and (tmp_path / "out" / "clitoy.c").is_file()
 
 
+def test_gen_builds_the_modules_solve_uses_by_default(tmp_path):
+    """Without --form, gen builds best and best+monotone (solve's default on the whole workspace box), so
+    that `gen FILE && solve FILE` compiles nothing, whatever the pose set."""
+    (tmp_path / "toy.py").write_text(GOOD.replace("constraints=", "checkpoints=[{q: -1}, {q: 1}], constraints="))
+    gen = ivdesign("gen", "toy.py", cwd=tmp_path)
+    assert gen.returncode == 0, gen.stderr
+    assert "form best\n" in gen.stdout
+    assert "box module     form best+monotone (solve's default on the whole workspace box): " in gen.stdout, gen.stdout
+    for poses, form in (("box", "best+monotone"), ("segments", "best"), ("points", "best")):
+        solved = ivdesign("solve", "toy.py", "--poses", poses, "--out", f"{poses}.npz", cwd=tmp_path)
+        assert solved.returncode == 0, solved.stderr
+        assert f"form {form}, contract outer+inner" in solved.stdout and "cache hit" in solved.stdout, solved.stdout
+    helped = " ".join(ivdesign("solve", "--help", cwd=tmp_path).stdout.split())
+    assert "Default: best on the check points and segments, best+monotone on the whole workspace box" in helped
+
+
 def test_gen_bundled_architecture_by_name(tmp_path):
     result = ivdesign("gen", "active_wrist", cwd=tmp_path)
     assert result.returncode == 0, result.stderr

@@ -5,7 +5,7 @@ import argparse
 import time
 from pathlib import Path
 
-from generator.formnames import DEFAULT_FORM
+from generator.formnames import BOX_FORM, DEFAULT_FORM
 
 from .common import FORM_HELP, add_file_arguments, compiled_module, obtained, parse_box, say, shown
 
@@ -22,7 +22,9 @@ def add_parser(subparsers) -> None:
     add_file_arguments(p)
     p.add_argument("--build-dir", metavar="DIR", default=None,
                    help="where to write the generated C (default: build/<name>/ under the current folder)")
-    p.add_argument("--form", default=DEFAULT_FORM, metavar="FORM", help=FORM_HELP + " (as solve --form)")
+    p.add_argument("--form", default=None, metavar="FORM",
+                   help=FORM_HELP + f" (as solve --form; default: {DEFAULT_FORM}, and {BOX_FORM} as well for solve's "
+                                    "default on the whole workspace box, so that solve finds both in the cache)")
     p.add_argument("--regenerate", action="store_true",
                    help="generate the C again even when the cache has the module (after changing a file the "
                         "architecture file imports: the cache knows only the file's own bytes)")
@@ -38,7 +40,8 @@ def add_parser(subparsers) -> None:
                         "a 'deg' suffix); parameters left out take their whole allowed range")
     p.add_argument("--pose", metavar="BOX", default=None,
                    help="the pose box, written the same way; left-out parameters span the workspace")
-    p.add_argument("--form", default=DEFAULT_FORM, metavar="FORM", help=FORM_HELP + " (as solve --form)")
+    p.add_argument("--form", default=DEFAULT_FORM, metavar="FORM",
+                   help=FORM_HELP + f" (as solve --form; default {DEFAULT_FORM})")
     p.set_defaults(func=run_eval)
 
 
@@ -83,6 +86,9 @@ def run_gen(args: argparse.Namespace) -> int:
     for stage, label in (("load", "loading"), ("generate", "generation"), ("compile", "compilation")):
         if stage in got.seconds:
             say(q, f"  {label:14s} {got.seconds[stage]:.2f} s")
+    if args.form is None and module.n_pose:  # solve's default module on the whole workspace box as well
+        box = obtained(args, BOX_FORM, regenerate=args.regenerate)
+        say(q, f"  box module     form {BOX_FORM} (solve's default on the whole workspace box): {box.how}")
     say(q, f"  total          {time.perf_counter() - start:.2f} s")
     return 0
 

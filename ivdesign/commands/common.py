@@ -129,7 +129,7 @@ def shown(path: Path) -> str:
     return str(path) if rel.startswith("..") else rel
 
 
-FORM_HELP = ("how the constraints are enclosed: best (the default: per constraint, the form measured tightest "
+FORM_HELP = ("how the constraints are enclosed: best (per constraint, the form measured tightest "
              "on random boxes of the ranges, among natural, the rewrites expanded, factored, collected, "
              "trig-contracted, rationalized and the file's own forms), natural (as written), a rewrite such as "
              "rationalized (see `ivdesign forms`), centered (mean-value form), monotone (monotonicity), or "

@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from generator.formnames import DEFAULT_FORM
+from generator.formnames import BOX_FORM, DEFAULT_FORM
 
 from ..errors import UsageError
 from .common import positive
@@ -21,9 +21,10 @@ from .common import positive
 # contraction (README, "Contraction"; the kernel's Features default to none)
 DEFAULT_CONTRACT = "outer+inner"
 DEFAULTS = {"poses": "box", "eps_scale": 1.0, "varpi": None, "require": None, "accuracy_test": "certified",
-            "delta_x": None, "delta_rho": None, "form": DEFAULT_FORM, "contract": DEFAULT_CONTRACT}
+            "delta_x": None, "delta_rho": None, "form": None, "contract": DEFAULT_CONTRACT}  # form: per pose set
 NOT_GIVEN = {"varpi": "the pose set's default", "require": "every constraint", "delta_x": "the file's bounds",
-             "delta_rho": "the file's bound", "form": DEFAULT_FORM, "contract": DEFAULT_CONTRACT}
+             "delta_rho": "the file's bound", "form": f"{DEFAULT_FORM}, {BOX_FORM} on the box",
+             "contract": DEFAULT_CONTRACT}
 
 
 def _parse_delta_x(text: str | None) -> dict | None:

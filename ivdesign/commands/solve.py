@@ -7,6 +7,8 @@ import sys
 import time
 from pathlib import Path
 
+from generator.formnames import BOX_FORM, DEFAULT_FORM, default_form
+
 from ..errors import UsageError
 from .common import FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown
 from .resume import DEFAULTS, given_problem, resumed_problem
@@ -35,7 +37,11 @@ def add_parser(subparsers) -> None:
                    help="the pose set (default: box)")
     p.add_argument("--eps-scale", type=float, default=None, metavar="K",
                    help="multiply every epsilon of the architecture by K (default 1)")
-    p.add_argument("--form", default=None, metavar="FORM", help=FORM_HELP)
+    p.add_argument("--form", default=None, metavar="FORM",
+                   help=FORM_HELP + f". Default: {DEFAULT_FORM} on the check points and segments, {BOX_FORM} on "
+                        "the whole workspace box (there a pose parameter in which the pending constraints are "
+                        "monotone is not bisected: with the default --contract it neglects less than any form "
+                        "alone, in less time than the tightest)")
     p.add_argument("--varpi", type=float, default=None, metavar="F",
                    help="pose threshold as a fraction of each pose range (default 1/8 for box, 1/32 for "
                         "segments)")
@@ -69,7 +75,8 @@ def add_parser(subparsers) -> None:
                    help="contract the boxes to bisect before cutting them: none, or some of outer (prove parts "
                         "infeasible), inner (prove parts feasible), witness (also at each pose piece's centre), "
                         "counterexample (also at a pose of each piece searched where the box's centre design "
-                        "violates most), gradient (also with each constraint's mean-value enclosure and its root in "
+                        "violates most), vertex (also at each of the 2^n corners of each pose piece, on the "
+                        "whole workspace box), gradient (also with each constraint's mean-value enclosure and its root in "
                         "each parameter it is monotone in; builds the form's derivative programs, FORM+gradient, "
                         "when it has none) and shave (cut what is about to be neglected by slabs proved feasible or "
                         "infeasible, with inner) joined by '+' (default: outer+inner, the fastest that decides "
@@ -118,6 +125,8 @@ def run(args: argparse.Namespace) -> int:
         problem = resumed_problem(problem, Path(args.resume), refine)
         refine = None  # the checkpoint carries the refinement it belongs to
     problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
+    if problem["form"] is None:
+        problem["form"] = default_form(problem["poses"])
     contractors = parse_contract(problem["contract"])
     path, module, how = compiled_module(args, module_form(problem["form"], contractors))
     name = module.meta["name"]
