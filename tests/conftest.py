@@ -61,7 +61,33 @@ def exact_g(arch):
     import sympy as sp
 
     symbols = arch.design_symbols + arch.pose_symbols
-    fs = [sp.lambdify(symbols, c.g, modules="mpmath") for c in arch.constraints]
+
+    # Real functions, undefined (ValueError) outside their domains as the runtime's are: no complex
+    # intermediate, which could become real again further on (sqrt(x)^2 at x < 0).
+    def rpow(x, e):
+        if x < 0 or (x == 0 and e < 0):
+            raise ValueError("outside the domain")
+        return mpmath.power(x, e)
+
+    def rlog(x):
+        if x <= 0:
+            raise ValueError("outside the domain")
+        return mpmath.log(x)
+
+    def arc(f):
+        def g(x):
+            if abs(x) > 1:
+                raise ValueError("outside the domain")
+            return f(x)
+        return g
+
+    real = {"rpow": rpow, "log": rlog, "asin": arc(mpmath.asin), "acos": arc(mpmath.acos)}
+    RealPow = sp.Function("rpow")
+
+    def realised(g):  # x**r with r not an integer (sqrt among them): defined for x >= 0 only
+        return g.replace(lambda e: e.is_Pow and not e.exp.is_integer, lambda e: RealPow(e.base, e.exp))
+
+    fs = [sp.lambdify(symbols, realised(c.g), modules=[real, "mpmath"]) for c in arch.constraints]
 
     def values(point):
         out = []
@@ -70,7 +96,7 @@ def exact_g(arch):
             for f in fs:
                 try:
                     v = f(*args)
-                except (ValueError, ZeroDivisionError):
+                except (ValueError, ZeroDivisionError, TypeError):  # (TypeError: a comparison with a complex)
                     out.append(np.nan)
                     continue
                 out.append(np.nan if isinstance(v, mpmath.mpc) and v.imag != 0 else float(mpmath.re(v)))

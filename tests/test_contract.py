@@ -43,15 +43,16 @@ def _points(lo, hi, rng, count: int) -> np.ndarray:
     return np.unique(np.vstack([corners, lo + rng.uniform(size=(count, d)) * (hi - lo)]), axis=0)
 
 
-def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False, shave=False):
+def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False, shave=False, tape=None, poses=12):
     """One box and one pose box: contract with every constraint in the mask (and with their mean-value
-    enclosures: `gradient`; shaving the inner remainder, whatever its size: `shave`), then check by
-    sampling."""
+    enclosures: `gradient`; shaving the inner remainder, whatever its size: `shave`; on `tape`, a
+    ContractTape of arch, rather than the module's own), then check by sampling."""
     nd, nc = len(arch.design), len(arch.constraints)
     mask = np.array([[sum(1 << k for k in range(nc))]], dtype=np.uint64)
     olo, ohi, ilo, ihi, *cuts = module.contract(
         lo[:, None], hi[:, None], np.zeros(1, np.int64), qlo[:, None], qhi[:, None], mask, np.ones(1, bool),
-        np.zeros(1, bool), gradient=gradient, shave_below=np.full(nd, np.inf) if shave else None, cuts=shave)
+        np.zeros(1, bool), gradient=gradient, shave_below=np.full(nd, np.inf) if shave else None, cuts=shave,
+        tape=tape)
     O = (olo[:, 0], ohi[:, 0])
     H = (ilo[:, 0], ihi[:, 0])
     slabs = []  # the slabs shaved off H as infeasible, in the order of the cuts
@@ -66,7 +67,7 @@ def _check(arch, module, lo, hi, qlo, qhi, rng, samples=40, gradient=False, shav
             rest[side][k] = at
             slabs.append(slab)
     exact = exact_g(arch)
-    poses = _points(qlo, qhi, rng, 12)
+    poses = _points(qlo, qhi, rng, poses)
     strict = np.array([c.strict for c in arch.constraints])
     removed = kept_feasible = 0
     for p in _points(lo, hi, rng, samples):
@@ -104,6 +105,67 @@ def test_contraction_removes_no_design_it_should_keep(name, mode, compile_strict
         qw = rng.choice([0.0, 0.0, 0.05, 0.5]) * (1 - ql)
         totals += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql + qw]), rng, **kw)
     assert totals.sum() > 0, "the contraction decided nothing: the test would not see an unsound operator"
+
+
+UNARY = (lambda x: -x, sp.sqrt, sp.exp, sp.log, sp.sin, sp.cos, sp.tan, sp.asin, sp.acos, sp.atan, sp.Abs,
+         lambda x: x**2, lambda x: x**3, lambda x: 1 / x, lambda x: x ** sp.Rational(1, 3), lambda x: x**-2)
+BINARY = (lambda x, y: x + y, lambda x, y: x - y, lambda x, y: x * y, lambda x, y: x / y, sp.Min, sp.Max,
+          sp.atan2)  # (x**y with y variable is refused by the lowering)
+
+
+def _random_expr(rng, depth: int):
+    """A random expression of a, b and q from every primitive of the runtime (seeded: reproducible)."""
+    if depth == 0 or rng.random() < 0.2:
+        return [a, b, q, a, b, q, sp.Rational(int(rng.integers(-3, 4)), int(rng.integers(1, 4)))][rng.integers(7)]
+    try:
+        if rng.random() < 0.45:
+            e = UNARY[rng.integers(len(UNARY))](_random_expr(rng, depth - 1))
+        else:
+            e = BINARY[rng.integers(len(BINARY))](_random_expr(rng, depth - 1), _random_expr(rng, depth - 1))
+    except (ValueError, TypeError, ZeroDivisionError):  # (sympy refuses, e.g. Min of a complex constant)
+        return q
+    return e if not e.is_number or e.is_extended_real else q  # (a complex or undefined constant: a leaf instead)
+
+
+def test_contraction_of_random_constraints_removes_no_design_it_should_keep(compile_strict):
+    """Random constraints (random expression trees of depth 3 over every primitive, one to three a
+    problem, 60 problems) whose boundaries pass through the boxes: each g_k <= g_k(p0, q0) at a random
+    design p0 and pose q0 (rounded), contracted through its tape (HC4, and shaving) on design boxes
+    around p0 and pose boxes around q0, checked at 40 digits as above. The tape runs in the fixed C of
+    any module."""
+    from generator.errors import ArchitectureError
+
+    module = compile_strict(_toy("arith"))  # (its runtime runs any tape of two design and one pose parameter)
+    rng = np.random.default_rng(2026)
+    lo0, hi0 = np.array([-2.0, -1.5]), np.array([2.0, 1.5])
+    totals, problems = np.zeros(2, dtype=int), 0
+    while problems < 60:
+        gs = [_random_expr(rng, 3) for _ in range(int(rng.integers(1, 4)))]
+        if any(not (g.free_symbols & {a, b, q}) or g.has(sp.zoo, sp.nan, sp.oo, -sp.oo, sp.I) for g in gs):
+            continue
+        p0, q0 = lo0 + rng.uniform(size=2) * (hi0 - lo0), rng.uniform(-1, 1)
+        try:
+            values = exact_g(Architecture(name="toy_at", design={a: (-2, 2), b: (-1.5, 1.5)},
+                                          epsilon={a: 0.1, b: 0.1}, pose={q: (-1, 1)},
+                                          constraints={f"c{k}": g <= 0 for k, g in enumerate(gs)}))(np.r_[p0, q0])
+            if not np.all(np.isfinite(values)) or np.any(np.abs(values) > 1e6):
+                continue  # (undefined there: no boundary through p0)
+            arch = Architecture(name="toy_random", design={a: (-2, 2), b: (-1.5, 1.5)}, epsilon={a: 0.1, b: 0.1},
+                                pose={q: (-1, 1)},
+                                constraints={f"c{k}": g <= sp.Rational(round(v * 64), 64)
+                                             for k, (g, v) in enumerate(zip(gs, values))})
+            tape = contract_tape(arch, selection(arch, "natural"))
+        except ArchitectureError:
+            continue  # (a constraint the file format refuses: not this test's subject)
+        problems += 1
+        for shave in (False, True):
+            w = (hi0 - lo0) * rng.choice([0.2, 0.05])
+            lo = np.clip(p0 - rng.uniform(size=2) * w, lo0, hi0 - w)
+            qw = rng.choice([0.0, 0.05, 0.3])
+            ql = float(np.clip(q0 - rng.uniform() * qw, -1, 1 - qw))
+            totals += _check(arch, module, lo, lo + w, np.array([ql]), np.array([ql + qw]), rng, samples=12,
+                             shave=shave, tape=tape, poses=6)
+    assert totals.min() > 100, f"removed / proved feasible: {totals}: too few to see an unsound operator"
 
 
 def test_shaving_proves_more_designs_feasible_and_infeasible(compile_strict):
