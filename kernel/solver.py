@@ -416,6 +416,7 @@ class Solver:
         t = self.table
         infeasible = np.zeros(m, dtype=bool)
         must_bisect = np.zeros(m, dtype=bool)
+        by_design = np.zeros(m, dtype=bool)  # infeasible by a design-only constraint (at every pose)
         fresh = np.flatnonzero(w.fresh)
         self.stats.boxes_tested += len(fresh)
         # All pairs of the block in one call over the piece table; each new design box also gets one
@@ -437,6 +438,7 @@ class Solver:
             cls, und = c[back[len(fresh):]], np.take(u, back[len(fresh):], axis=1)
             monotone = None if mo is None else mo[back[len(fresh):]]
             infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
+            by_design[fresh[design_cls == -1]] = True
             must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
             self.stats.extra_evaluations += len(fresh)
         else:
@@ -445,8 +447,11 @@ class Solver:
                                                          (t.qt, t.qf), monotone=self.use_monotone)
         self.stats.pair_evaluations += k
         axis, splittable = self._pose_axes(w, monotone)
+        violating = self._violating_pieces(w, cls, t.inside.take(w.piece), splittable)
         if self.witnesses is not None:  # (design lo, design hi, pose lo, pose hi) of a violation per box
-            self._witness(w, cls, t.inside.take(w.piece), splittable)
+            for o in np.flatnonzero(violating >= 0):
+                p = violating[o]
+                self.witnesses.append((w.lo[:, o].copy(), w.hi[:, o].copy(), t.qlo[:, p].copy(), t.qhi[:, p].copy()))
         # The fate of each pair (the rules of the module doc, carried out in the compiled module):
         # infeasible and must_bisect per box; per pair its undecided constraints and its action.
         new_mask, action, (n_kept, n_cut, n_candidates) = self.book.triage(
@@ -484,7 +489,9 @@ class Solver:
             if sel.any():
                 idx = np.flatnonzero(sel)
                 self.paving.add(category, np.take(lo, idx, axis=1), np.take(hi, idx, axis=1),
-                                None if w.node is None else w.node[idx])
+                                None if w.node is None else w.node[idx],
+                                self._witness_boxes(violating[idx], by_design[idx]) if category == "infeasible"
+                                else None)
         rest = Work(lo, hi, np.zeros(m, dtype=bool), owner, piece, mask, count, w.clo, w.chi, w.node)
         out = []
         if remaining.any():
@@ -583,22 +590,30 @@ class Solver:
         self.stats.contraction_skipped += int(outer_off.sum() + inner_off.sum())
         return outer_off, inner_off
 
-    def _witness(self, w: Work, cls: np.ndarray, inside: np.ndarray, splittable: np.ndarray) -> None:
-        """Record, for each box a pair proves infeasible this round, its first violating pose box."""
+    def _violating_pieces(self, w: Work, cls: np.ndarray, inside: np.ndarray, splittable: np.ndarray) -> np.ndarray:
+        """(m,) for each box a pair proves infeasible this round, the table piece of its first violating
+        pair (a constraint violated over the whole pair, the piece inside the workspace: every pose of its
+        pose box is a witness); -1 for the others."""
         violated = (cls == -1) & inside
         if not self.features.scan_on:  # (the paper's loop 2 stops at the first narrow undecided pair)
             blocking = (cls == 0) & ~splittable
             first = np.full(w.n_boxes, w.n_pairs)
             np.minimum.at(first, w.owner[blocking], np.flatnonzero(blocking))
             violated &= np.arange(w.n_pairs) < first.take(w.owner)
-        if not violated.any():
-            return
+        out = np.full(w.n_boxes, -1, dtype=np.int64)
+        at = np.flatnonzero(violated)
+        owners, first = np.unique(w.owner[at], return_index=True)
+        out[owners] = w.piece[at[first]]
+        return out
+
+    def _witness_boxes(self, pieces: np.ndarray, by_design: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The witness pose boxes (n_pose, m) of infeasible boxes: their violating pieces' pose boxes, the
+        workspace box for a box that violates a design-only constraint (at every pose), NaN otherwise."""
         t = self.table
-        first = np.flatnonzero(violated)
-        first = first[np.unique(w.owner[first], return_index=True)[1]]
-        for j in first:
-            p, o = w.piece[j], w.owner[j]
-            self.witnesses.append((w.lo[:, o].copy(), w.hi[:, o].copy(), t.qlo[:, p].copy(), t.qhi[:, p].copy()))
+        p = np.maximum(pieces, 0)
+        qlo = np.where(pieces >= 0, t.qlo[:, p], np.where(by_design, self.workspace_lo, np.nan))
+        qhi = np.where(pieces >= 0, t.qhi[:, p], np.where(by_design, self.workspace_hi, np.nan))
+        return qlo, qhi
 
     def _pose_axes(self, w: Work, monotone: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """For every pair, the pose parameter its piece would be cut along, and whether it is worth

@@ -25,7 +25,6 @@ from .errors import SolveError
 from .paving import CLASSIFIED, Paving
 
 CATEGORIES = CLASSIFIED + ("pending",)
-WITNESS = "infeasible_witness"  # (a paving dict's key of the infeasible boxes' witness pose boxes)
 
 
 def heap_index(lo: np.ndarray, hi: np.ndarray, apb_lo: np.ndarray, apb_hi: np.ndarray,
@@ -77,12 +76,14 @@ def _pairs(key, depth, other_key, other_depth, strict: bool):
     return mine[by], theirs[by]
 
 
-def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon) -> dict:
+def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon, wa=None, wb=None) -> tuple[dict, tuple | None]:
     """The intersection of two pavings {category: (lo, hi[, node])} of one allowed box (categories
     feasible, neglected, infeasible, pending): their common refinement, a box feasible where it is
     feasible in both, infeasible where it is infeasible in either, pending where it is pending in either
     (and not infeasible), neglected elsewhere. Boxes of contracted pavings are parts of cells (`node`):
-    boxes whose cells are nested are intersected."""
+    boxes whose cells are nested are intersected. wa, wb: the witness pose boxes (lo, hi) rows of a's and
+    b's infeasible boxes (NaN: none), or None. Returns the paving and its infeasible boxes' witnesses
+    (each from the box it comes from; None when neither paving has any)."""
     def flat(p):
         parts = [(p[c][0], p[c][1], np.full(len(p[c][0]), i), p[c][2] if len(p[c]) > 2 else None)
                  for i, c in enumerate(CATEGORIES) if c in p]
@@ -94,19 +95,19 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon) -> dict:
                                     heap_index(x[0], x[1], apb_lo, apb_hi, epsilon)[0] for x in parts])
         return lo, hi, np.concatenate([x[2] for x in parts]).astype(np.int64), nodes
 
-    def witnesses(p, cat):
+    def witnesses(w, cat):
         """Each row's witness pose box (rows of flat(p); NaN but on the infeasible rows that have one)."""
-        if WITNESS not in p:
+        if w is None:
             return None
-        wlo, whi = (np.full((len(cat), p[WITNESS][0].shape[1]), np.nan) for _ in range(2))
+        wlo, whi = (np.full((len(cat), w[0].shape[1]), np.nan) for _ in range(2))
         rows = np.flatnonzero(cat == CATEGORIES.index("infeasible"))
-        wlo[rows], whi[rows] = p[WITNESS]
+        wlo[rows], whi[rows] = w
         return wlo, whi
 
     apb_lo, apb_hi, epsilon = (np.asarray(x, dtype=np.float64) for x in (apb_lo, apb_hi, epsilon))
     alo, ahi, acat, anode = flat(a)
     blo, bhi, bcat, bnode = flat(b)
-    awit, bwit = witnesses(a, acat), witnesses(b, bcat)
+    awit, bwit = witnesses(wa, acat), witnesses(wb, bcat)
     ak, ad = _cells_of(alo, ahi, anode, apb_lo, apb_hi, epsilon)
     bk, bd = _cells_of(blo, bhi, bnode, apb_lo, apb_hi, epsilon)
     a1, b1 = _pairs(ak, ad, bk, bd, strict=False)   # a's boxes in (or equal to) a cell of b
@@ -123,32 +124,29 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon) -> dict:
     contracted = anode is not None or bnode is not None
     out = {c: (lo[both == i], hi[both == i]) + ((node[both == i],) if contracted else ())
            for i, c in enumerate(CATEGORIES)}
+    witness = None
     if awit is not None or bwit is not None:  # an infeasible part keeps the pose that proves its source box
         x = both == I
         from_a = ca[x] == I
         nq = (awit if awit is not None else bwit)[0].shape[1]
         none = np.full((int(x.sum()), nq), np.nan)
-        out[WITNESS] = tuple(np.where(from_a[:, None], none if wa is None else wa[ia[x]],
-                                      none if wb is None else wb[ib[x]])
-                             for wa, wb in zip(awit or (None, None), bwit or (None, None)))
+        witness = tuple(np.where(from_a[:, None], none if ax is None else ax[ia[x]], none if bx is None else bx[ib[x]])
+                        for ax, bx in zip(awit or (None, None), bwit or (None, None)))
     total = float(np.prod(apb_hi - apb_lo))
-    got = math.fsum(float(np.sum(np.prod(v[1] - v[0], axis=1))) for v in out.values())
+    got = math.fsum(float(np.sum(np.prod(out[c][1] - out[c][0], axis=1))) for c in CATEGORIES)
     if abs(got - total) > 1e-9 * total:
         raise SolveError(f"the two pavings do not cover the same allowed box (volumes {got:.6g} and {total:.6g})")
-    return out
+    return out, witness
 
 
 def paving_of(outcome) -> dict:
     """{category: (lo, hi[, node])} rows of a session's outcome, pending work included (with each box's
-    cell when the solve contracted), and WITNESS: (lo, hi) rows of the infeasible boxes' witness poses
-    when the solve recorded them (NaN: none)."""
+    cell when the solve contracted). Its infeasible boxes' witnesses: outcome.solver.paving.witnesses()."""
     p = outcome.solver.paving
     out = {}
     for c in CLASSIFIED:
         node = p.nodes(c)
         out[c] = p.boxes(c) + ((node,) if node is not None else ())
-    if p.witnesses() is not None:
-        out[WITNESS] = p.witnesses()
     stack = outcome.solver.stack
     n = outcome.solver.module.n_design
     out["pending"] = (np.concatenate([w.lo.T for w in stack]) if stack else np.empty((0, n)),
@@ -197,13 +195,14 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
     solver = last.solver
     if way == "intersection":
         meta0 = last.meta
-        pav = paving_of(outcomes[0])
+        pav, witness = paving_of(outcomes[0]), outcomes[0].solver.paving.witnesses()
         for o in outcomes[1:]:
-            pav = intersect(pav, paving_of(o), meta0["apb_lo"], meta0["apb_hi"], meta0["epsilon"])
+            pav, witness = intersect(pav, paving_of(o), meta0["apb_lo"], meta0["apb_hi"], meta0["epsilon"],
+                                     witness, o.solver.paving.witnesses())
         solver.paving = Paving(module.n_design)
         for c in CLASSIFIED:
             solver.paving.add_rows(c, *pav[c][:2], pav[c][2] if len(pav[c]) > 2 else None,
-                                   pav.get(WITNESS) if c == "infeasible" else None)
+                                   witness if c == "infeasible" else None)
         pend = pav["pending"]
         solver.stack = [solver._fresh_work(np.ascontiguousarray(pend[0].T), np.ascontiguousarray(pend[1].T))] \
             if len(pend[0]) else []

@@ -63,7 +63,8 @@ def test_accuracy_bounds_from_the_command_line_override_the_file(one_dof):
 
 @pytest.mark.parametrize("contract", [(), ("outer", "inner")])
 def test_the_three_ways_give_the_same_valid_boxes(two_groups, contract):
-    """With and without contraction (whose boxes are parts of cells and carry witness poses)."""
+    """With and without contraction (whose boxes are parts of cells); every infeasible box keeps the pose
+    box that proves it, through the three ways."""
     features = Features(contract=contract)
     ways = {w: solve_valid(two_groups, Options(poses="box", require="disc,wedge", features=features), w)
             for w in ("simultaneous", "sequential", "intersection")}
@@ -81,15 +82,14 @@ def test_the_three_ways_give_the_same_valid_boxes(two_groups, contract):
         for pose in (0.0, 0.2):
             assert np.all(design[:, 0] ** 2 + design[:, 1] ** 2 + pose <= 1), w
             assert np.all(design[:, 1] <= design[:, 0] + pose), w
-        if contract:
-            xlo, xhi = o.solver.paving.boxes("infeasible")
-            wlo, whi = o.solver.paving.witnesses()
-            have = ~np.isnan(wlo[:, 0])
-            assert have.any(), f"{w}: no witness poses kept"
-            design = xlo + rng.uniform(size=xlo.shape) * (xhi - xlo)
-            pose = (wlo + rng.uniform(size=wlo.shape) * (whi - wlo))[:, 0]
-            fails = (design[:, 0] ** 2 + design[:, 1] ** 2 + pose > 1) | (design[:, 1] > design[:, 0] + pose)
-            assert np.all(fails[have]), f"{w}: a design feasible at its box's witness pose"
+        xlo, xhi = o.solver.paving.boxes("infeasible")
+        wlo, whi = o.solver.paving.witnesses()
+        have = ~np.isnan(wlo[:, 0])
+        assert have.all(), f"{w}: an infeasible box without its witness pose"
+        design = xlo + rng.uniform(size=xlo.shape) * (xhi - xlo)
+        pose = (wlo + rng.uniform(size=wlo.shape) * (whi - wlo))[:, 0]
+        fails = (design[:, 0] ** 2 + design[:, 1] ** 2 + pose > 1) | (design[:, 1] > design[:, 0] + pose)
+        assert np.all(fails), f"{w}: a design feasible at its box's witness pose"
     # uncontracted, each valid box (a cell) lies inside a feasible cell of every requirement on its own
     # (contracted boxes are parts of cells shaped by the constraints contracted with, so only the
     # sampled check above applies to them)
@@ -111,7 +111,7 @@ def test_intersection_of_two_pavings_matches_brute_force(two_groups):
     wedge = solve(two_groups, Options(poses="box", require="wedge", eps_scale=0.5))
     pa, pb = paving_of(disc), paving_of(wedge)
     m = disc.meta
-    both = intersect(pa, pb, m["apb_lo"], m["apb_hi"], m["epsilon"])
+    both, _ = intersect(pa, pb, m["apb_lo"], m["apb_hi"], m["epsilon"])
     rng = np.random.default_rng(5)
     pts = rng.uniform(size=(3000, 2))
 
