@@ -134,7 +134,7 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon, wa=None, wb=None) -> tu
                         for ax, bx in zip(awit or (None, None), bwit or (None, None)))
     total = float(np.prod(apb_hi - apb_lo))
     got = math.fsum(float(np.sum(np.prod(out[c][1] - out[c][0], axis=1))) for c in CATEGORIES)
-    if abs(got - total) > 1e-9 * total:
+    if not abs(got - total) <= 1e-9 * total:  # (NaN fails too)
         raise SolveError(f"the two pavings do not cover the same allowed box (volumes {got:.6g} and {total:.6g})")
     return out, witness
 
