@@ -63,6 +63,15 @@ def parse(spec: str | None) -> tuple[str, ...]:
     return tuple(n for n in CONTRACTORS if n in names)
 
 
+def check_pose_set(contractors: tuple[str, ...], poses: str, n_pose: int) -> None:
+    """SolveError for contractors the pose set cannot have: `vertex` takes the corners of pose boxes,
+    poses of the whole workspace box (on the check points it has none to take), not of the segments."""
+    if "vertex" in contractors and (poses == "segments" or n_pose > MAX_VERTEX_POSES):
+        raise SolveError("--contract ...+vertex: the corners of pose boxes are poses of the whole workspace box "
+                         "(--poses box; a segment piece's box has corners off the segment), for up to "
+                         f"{MAX_VERTEX_POSES} pose parameters")
+
+
 def module_form(form: str, contractors: tuple[str, ...]) -> str:
     """The form of the module to solve with: `form`, with the derivative programs the gradient step needs
     (FORM+gradient: generated, but the evaluation is not refined by them) when it has none."""
@@ -167,12 +176,15 @@ class Contractor:
             step = step / 2
         return np.ascontiguousarray(best.T)
 
-    def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests, outer_off=None, inner_off=None) -> Contracted:
+    def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests, outer_off=None, inner_off=None,
+                 design=None) -> Contracted:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
         (n_pose, n), constraint masks (words, n), inside (n,) (the piece lies inside the workspace),
         tests (n,) (an undecided built-in test: no inner proof for the box). outer_off, inner_off (n,):
         items whose outer (inner) contraction another item of their box does already (the solver's
-        `_dominated`): skipped."""
+        `_dominated`): skipped. design (n,): items of design-only constraints, whose pose box only stands
+        for the workspace (no witness poses of their own; what they remove violates at every pose, and
+        keeps a NaN witness rather than a pose box that may reach outside the workspace's shape)."""
         if len(owner) == 0:  # nothing to contract with: nothing proved
             nd, nq = lo.shape[0], qlo.shape[0]
             none = (np.empty((nd, 0)), np.empty((nd, 0)), np.empty(0, np.int64))
@@ -182,7 +194,8 @@ class Contractor:
         # witness poses, each an item of its own before its piece: inside each wide piece inside the
         # workspace, its centre (witness) or a searched counterexample (counterexample); a piece that
         # leaves its outer contraction to its check points keeps them (they are other poses)
-        wide = np.flatnonzero(outer & np.any(qhi > qlo, axis=0))
+        design = np.zeros(len(owner), bool) if design is None else np.asarray(design, bool)
+        wide = np.flatnonzero(outer & ~design & np.any(qhi > qlo, axis=0))
         if outer_off is not None:
             outer = outer & ~outer_off
         extra, poses = [], []
@@ -210,6 +223,7 @@ class Contractor:
             qhi = np.concatenate([qhi, centre], axis=1)[:, order]
             mask = np.concatenate([mask, mask[:, w]], axis=1)[:, order]
             outer = np.concatenate([outer, np.ones(len(w), bool)])[order]
+            design = np.concatenate([design, np.zeros(len(w), bool)])[order]
             # a witness pose holds no inner proof of its own (its piece does)
             no_inner = np.concatenate([no_inner, np.zeros(len(w), bool)])[order]
             skip = np.concatenate([skip, np.ones(len(w), bool)])[order]
@@ -227,7 +241,8 @@ class Contractor:
         c = np.flatnonzero(changed)
         xlo, xhi, src = difference(plo[:, c], phi[:, c], olo[:, c], ohi[:, c])
         items = c[src]
-        infeasible = [(xlo, xhi, owner[items], qlo[:, items], qhi[:, items])]
+        wlo, whi = (np.where(design, np.nan, x) for x in (qlo, qhi))  # (each item's witness pose box)
+        infeasible = [(xlo, xhi, owner[items], wlo[:, items], whi[:, items])]
         # the last item of each box holds its outer box O
         last = np.flatnonzero(np.r_[owner[1:] != owner[:-1], True])
         Olo, Ohi = lo.copy(), hi.copy()
@@ -249,6 +264,6 @@ class Contractor:
                 (shi if side == 0 else slo)[k] = cut_at[cut, b]
                 (rlo if side == 0 else rhi)[k, b] = cut_at[cut, b]
                 item = cut_item[cut, b]
-                infeasible.append((slo, shi, b, qlo[:, item], qhi[:, item]))
+                infeasible.append((slo, shi, b, wlo[:, item], whi[:, item]))
         infeasible = tuple(np.concatenate(parts, axis=-1) for parts in zip(*infeasible))
         return Contracted(rlo, rhi, feasible, infeasible)

@@ -16,10 +16,13 @@ class Evaluator:
         self.problem = problem
         self.stats = stats  # (counts the built-in tests' evaluations)
 
-    def classify(self, plo, phi, qlo, qhi, n, design_index, pose_index, mask, pose_part=None, monotone=None):
-        """(class, undecided bits (mask words, n)[, monotone bits]) of n pairs: boxes in C layout, pairs by
-        index, mask (mask words, n) uint64; `monotone` (not None) also asks for the pose parameters in
-        which each pair is monotone (derivative-based forms)."""
+    def classify(self, plo, phi, qlo, qhi, n, design_index, pose_index, mask, pose_part=None, monotone=None,
+                 everywhere=False):
+        """(class, undecided bits (mask words, n)[, monotone bits][, everywhere]) of n pairs: boxes in C
+        layout, pairs by index, mask (mask words, n) uint64; `monotone` (not None) also asks for the pose
+        parameters in which each pair is monotone (derivative-based forms); `everywhere`, for the pairs
+        violated at every (design, pose) of the pair (n,) bool: all those of class -1 but where only the
+        singularity test failed (J^-1 singular somewhere in the pair)."""
         w = self.problem.words
         cmask = np.ascontiguousarray(mask[:w])
         ev = self.module.evaluate_soa(plo, phi, qlo, qhi, n=n, design_index=design_index,
@@ -28,6 +31,7 @@ class Evaluator:
                                       monotone=bool(monotone))
         cls, und = ev.pair, ev.undecided.T
         mono = ev.monotone
+        every = cls == -1
         if mask.shape[0] > w:  # the built-in tests
             cls, und = cls.copy(), np.concatenate([und, np.zeros((1, n), dtype=np.uint64)])
             for test, bit in (("accuracy", 0), ("singularity", 1)):
@@ -45,8 +49,9 @@ class Evaluator:
                 c = cls[sel]
                 cls[sel] = np.where((c == -1) | (st == -1), -1, np.where((c == 1) & (st == 1), 1, 0))
                 und[w, sel[st == 0]] |= b
+                if test == "accuracy":  # (its violations hold at every point of the pair; singularity's not)
+                    every[sel[st == -1]] = True
             if mono is not None:  # a pose parameter is not dropped while a test is undecided on the pair
                 mono = np.where(und[w] != 0, np.uint64(0), mono)
-        if monotone is not None:
-            return cls, und, mono
-        return cls, und
+        out = (cls, und) + ((mono,) if monotone is not None else ()) + ((every,) if everywhere else ())
+        return out

@@ -27,8 +27,9 @@ def box_volumes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
 class Paving:
     """Classified design boxes, kept as blocks of arrays (never one Python object per box). With
     contraction each box also has the heap index of the cell of the bisection tree it lies in (`node`,
-    kernel/bisection.py), and an infeasible part the pose box that proves it (`witness`: NaN when the
-    evaluation proved it, which the pair's piece did)."""
+    kernel/bisection.py). An infeasible box keeps the pose box that proves it (`witness`: every design
+    of the box violates a constraint at every pose of it; NaN for none: a design-only constraint
+    violated, at every pose; only the singularity test failed; files of older versions)."""
 
     def __init__(self, n_params: int):
         self.n_params = n_params

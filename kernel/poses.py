@@ -61,8 +61,8 @@ class PoseSet:
         self.q_hi = np.array([p["hi"] for p in meta["pose"]], dtype=np.float64)
         self.n_pose = len(self.q_lo)
         points = meta.get("checkpoints", [])
-        self.points_lo = np.array([c["lo"] for c in points], dtype=np.float64).reshape(-1, self.n_pose)
-        self.points_hi = np.array([c["hi"] for c in points], dtype=np.float64).reshape(-1, self.n_pose)
+        self.points_lo = np.array([c["lo"] for c in points], dtype=np.float64).reshape(len(points), self.n_pose)
+        self.points_hi = np.array([c["hi"] for c in points], dtype=np.float64).reshape(len(points), self.n_pose)
         if kind == "points" and not points:
             raise SolveError(f"architecture '{meta['name']}' declares no check points: "
                              "use --poses box, or add checkpoints=[...] to the architecture file")

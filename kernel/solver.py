@@ -51,7 +51,7 @@ from .arrays import ranges
 from .evaluator import Evaluator
 from .bisection import Bisector
 from .bookkeeping import Bookkeeping
-from .contraction import MAX_VERTEX_POSES, Contractor
+from .contraction import Contractor, check_pose_set
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
 from .table import NOT_CUT, OUTSIDE, PieceTable
@@ -294,10 +294,7 @@ class Solver:
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
         self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
-        if "vertex" in features.contract and (poses.kind != "box" or poses.n_params > MAX_VERTEX_POSES):
-            raise SolveError("--contract ...+vertex: the corners of pose boxes are poses of the whole workspace "
-                             "box only (--poses box; a segment piece's box has corners off the segment), for up "
-                             f"to {MAX_VERTEX_POSES} pose parameters")
+        check_pose_set(features.contract, poses.kind, module.n_pose)
         self.contractor = Contractor(module, features.contract, problem.words,
                                      problem.epsilon) if features.contract else None
 
@@ -416,7 +413,6 @@ class Solver:
         t = self.table
         infeasible = np.zeros(m, dtype=bool)
         must_bisect = np.zeros(m, dtype=bool)
-        by_design = np.zeros(m, dtype=bool)  # infeasible by a design-only constraint (at every pose)
         fresh = np.flatnonzero(w.fresh)
         self.stats.boxes_tested += len(fresh)
         # All pairs of the block in one call over the piece table; each new design box also gets one
@@ -429,25 +425,26 @@ class Solver:
             piece = np.concatenate([np.full(len(fresh), self.workspace_piece), w.piece])[order]
             mask = np.take(np.concatenate([np.repeat(self.problem.design_bits[:, None], len(fresh), axis=1),
                                            w.mask], axis=1), order, axis=1)
-            c, u, mo = self.evaluator.classify(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask,
-                                               (t.qt, t.qf), monotone=self.use_monotone)
+            c, u, mo, ev = self.evaluator.classify(w.lo, w.hi, t.qlo, t.qhi, len(owner), owner[order], piece, mask,
+                                                   (t.qt, t.qf), monotone=self.use_monotone, everywhere=True)
             back = np.empty_like(order)
             back[order] = np.arange(len(order))
             design_cls = c[back[:len(fresh)]]
             design_und = np.take(u, back[:len(fresh)], axis=1)
             cls, und = c[back[len(fresh):]], np.take(u, back[len(fresh):], axis=1)
+            everywhere = ev[back[len(fresh):]]
             monotone = None if mo is None else mo[back[len(fresh):]]
             infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
-            by_design[fresh[design_cls == -1]] = True
             must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
             self.stats.extra_evaluations += len(fresh)
         else:
             design_cls = design_und = None
-            cls, und, monotone = self.evaluator.classify(w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask,
-                                                         (t.qt, t.qf), monotone=self.use_monotone)
+            cls, und, monotone, everywhere = self.evaluator.classify(
+                w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask, (t.qt, t.qf), monotone=self.use_monotone,
+                everywhere=True)
         self.stats.pair_evaluations += k
         axis, splittable = self._pose_axes(w, monotone)
-        violating = self._violating_pieces(w, cls, t.inside.take(w.piece), splittable)
+        violating = self._violating_pieces(w, cls, everywhere & t.inside.take(w.piece), splittable)
         if self.witnesses is not None:  # (design lo, design hi, pose lo, pose hi) of a violation per box
             for o in np.flatnonzero(violating >= 0):
                 p = violating[o]
@@ -490,8 +487,7 @@ class Solver:
                 idx = np.flatnonzero(sel)
                 self.paving.add(category, np.take(lo, idx, axis=1), np.take(hi, idx, axis=1),
                                 None if w.node is None else w.node[idx],
-                                self._witness_boxes(violating[idx], by_design[idx]) if category == "infeasible"
-                                else None)
+                                self._witness_boxes(violating[idx]) if category == "infeasible" else None)
         rest = Work(lo, hi, np.zeros(m, dtype=bool), owner, piece, mask, count, w.clo, w.chi, w.node)
         out = []
         if remaining.any():
@@ -529,7 +525,7 @@ class Solver:
         blo, bhi = np.take(w.lo, boxes, axis=1), np.take(w.hi, boxes, axis=1)
         outer_off, inner_off = self._dominated(owner, piece, mask, inside, design_item[order] == 1)
         out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests,
-                                       outer_off, inner_off)
+                                       outer_off, inner_off, design_item[order] == 1)
         self.stats.contracted += int(has_items.sum())
         self.stats.contraction_items += len(owner)
         node = w.node[boxes]
@@ -590,11 +586,12 @@ class Solver:
         self.stats.contraction_skipped += int(outer_off.sum() + inner_off.sum())
         return outer_off, inner_off
 
-    def _violating_pieces(self, w: Work, cls: np.ndarray, inside: np.ndarray, splittable: np.ndarray) -> np.ndarray:
+    def _violating_pieces(self, w: Work, cls: np.ndarray, witness: np.ndarray, splittable: np.ndarray) -> np.ndarray:
         """(m,) for each box a pair proves infeasible this round, the table piece of its first violating
-        pair (a constraint violated over the whole pair, the piece inside the workspace: every pose of its
-        pose box is a witness); -1 for the others."""
-        violated = (cls == -1) & inside
+        pair that is a witness (`witness`: violated at every point of the pair, the piece inside the
+        workspace: every pose of its pose box is one; not where only the singularity test failed, J^-1
+        singular somewhere in the piece); -1 for the others (in the order the triage reads the pairs)."""
+        violated = (cls == -1) & witness
         if not self.features.scan_on:  # (the paper's loop 2 stops at the first narrow undecided pair)
             blocking = (cls == 0) & ~splittable
             first = np.full(w.n_boxes, w.n_pairs)
@@ -606,14 +603,12 @@ class Solver:
         out[owners] = w.piece[at[first]]
         return out
 
-    def _witness_boxes(self, pieces: np.ndarray, by_design: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The witness pose boxes (n_pose, m) of infeasible boxes: their violating pieces' pose boxes, the
-        workspace box for a box that violates a design-only constraint (at every pose), NaN otherwise."""
+    def _witness_boxes(self, pieces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The witness pose boxes (n_pose, m) of infeasible boxes: their violating pieces' pose boxes; NaN
+        for none (a design-only constraint violated: at every pose; only the singularity test failed)."""
         t = self.table
         p = np.maximum(pieces, 0)
-        qlo = np.where(pieces >= 0, t.qlo[:, p], np.where(by_design, self.workspace_lo, np.nan))
-        qhi = np.where(pieces >= 0, t.qhi[:, p], np.where(by_design, self.workspace_hi, np.nan))
-        return qlo, qhi
+        return (np.where(pieces >= 0, t.qlo[:, p], np.nan), np.where(pieces >= 0, t.qhi[:, p], np.nan))
 
     def _pose_axes(self, w: Work, monotone: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """For every pair, the pose parameter its piece would be cut along, and whether it is worth

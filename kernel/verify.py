@@ -50,8 +50,8 @@ def verify(module, designs: np.ndarray, *, varpi: float | None = None, require: 
         solver.start(x[:, None].copy(), x[:, None].copy())
         solver.run(stop=lambda: solver.stats.pair_evaluations >= max_pairs)
         p = solver.paving
-        if p.count("infeasible"):
-            w = solver.witnesses[0]
+        if p.count("infeasible"):  # (no pose box where only the singularity test failed: singular somewhere)
+            w = solver.witnesses[0] if solver.witnesses else (None, None, None, None)
             out.append(Verdict(x, "violated", w[2], w[3], solver.stats.pair_evaluations))
         elif p.count("feasible"):
             out.append(Verdict(x, "certified", pairs=solver.stats.pair_evaluations))

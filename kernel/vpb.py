@@ -21,6 +21,7 @@ import numpy as np
 
 from .arrays import ranges
 from .bisection import Bisector
+from .contraction import check_pose_set
 from .errors import SolveError
 from .paving import CLASSIFIED, Paving
 
@@ -175,6 +176,7 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
         raise SolveError(f"--vpb {way} runs one solve per requirement: --resume and --refine work with the "
                          "simultaneous way only")
     reqs = rq.parse(options.require, module.meta, options.poses)
+    check_pose_set(options.features.contract, options.poses, module.n_pose)  # (before the first run, not after)
     start_time = time.perf_counter()
     runs, outcomes = [], []
     start, carried = None, {}

@@ -241,6 +241,32 @@ def test_singular_configurations_are_never_certified_regular(compile_strict, wri
     assert res.regular[0] != 1 and res.certified[0] != 1 and res.paper[0] != 1
 
 
+def test_the_witness_poses_of_the_built_in_tests(compile_strict):
+    """An accuracy violation holds at every point of its pair: the boxes it proves infeasible keep their
+    piece as witness, and the pose error exceeds its bound at every design of the box and pose of the
+    piece (sampled, from J = (J^-1)^-1 in numpy). A singularity violation is a singular pose somewhere in
+    the piece: those boxes keep no witness pose box (NaN)."""
+    from kernel.session import Options, solve
+
+    crafted = compile_strict(_planar("crafted_2dof", {q_: (0, 1)}, [[1, a_], [a_, 1]]))
+    out = solve(crafted, Options(poses="box", require="accuracy"))
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    assert len(xlo) > 0 and not np.isnan(wlo).any()
+    rng = np.random.default_rng(12)
+    for k in range(len(xlo)):
+        a = xlo[k, 0] + rng.uniform(size=20) * (xhi[k, 0] - xlo[k, 0])
+        J = np.linalg.inv(np.array([[np.ones_like(a), a], [a, np.ones_like(a)]]).transpose(2, 0, 1))
+        error = np.abs(J).sum(axis=2)  # |J| Delta rho with Delta rho = 1, against Delta X = 1
+        assert np.all(error.max(axis=1) > 1), "an accuracy witness where the bound holds"
+    singular = compile_strict(_planar("singular_2dof", {q_: (0, 2)}, [[a_, q_], [q_, 1]],
+                                      design={a_: (sp.Rational(9, 10), sp.Rational(11, 10))}))
+    out = solve(singular, Options(poses="box", require="singularity"))
+    assert out.meta["volumes"]["infeasible"] > 0
+    wlo, _ = out.solver.paving.witnesses()
+    assert np.isnan(wlo).all(), "a singularity violation kept a pose box as if it held at every pose of it"
+
+
 # -- explicit J^-1 of equation (12) vs the derived one -------------------------------------------------
 def test_explicit_and_derived_inverse_jacobians_agree(wrist_arch, compile_strict):
     """d rho / d (x, y, z_r) equals the translation columns of equation (12), and d rho / d phi equals its

@@ -52,6 +52,15 @@ def _inside(points, lo, hi):
     return np.all((lo[None] <= points[:, None]) & (points[:, None] <= hi[None]), axis=2)
 
 
+def _fails_at_witness(module, strict, g) -> bool:
+    """Whether the constraint values g at (design, witness pose) prove the design infeasible: the pose lies
+    in the workspace (every pose-only constraint holds there) and another constraint fails (or is
+    undefined) at it."""
+    pose_only = np.array([c["kind"] == "pose" for c in module.meta["constraints"]])
+    fails = np.isnan(g) | np.where(strict, g >= 0, g > 0)
+    return bool(not np.any(fails & pose_only) and np.any(fails & ~pose_only))
+
+
 def _verdicts(outcome, points):
     """(in a feasible box, in an infeasible box) for each point (designs, rows)."""
     return tuple(_inside(points, *outcome.solver.paving.boxes(c)).any(axis=1) for c in ("feasible", "infeasible"))
@@ -92,7 +101,7 @@ def test_what_contraction_proves_holds_at_40_digits(planar):
         design = xlo[k] + rng.uniform(size=xlo.shape[1]) * (xhi[k] - xlo[k])
         pose = wlo[k] + rng.uniform(size=wlo.shape[1]) * (whi[k] - wlo[k])  # every pose of it is a witness
         g = at(design, pose)
-        assert np.any(np.isnan(g) | np.where(strict, g >= 0, g > 0)), f"design {design} feasible at its witness"
+        assert _fails_at_witness(module, strict, g), f"design {design}: not proved infeasible at its witness {pose}"
 
 
 def test_contracted_and_plain_solves_never_disagree(planar):
@@ -245,7 +254,7 @@ def test_witness_poses_on_the_whole_workspace(modules, poses_by):
     for k in rng.choice(points, size=min(60, len(points)), replace=False):
         design = xlo[k] + rng.uniform(size=xlo.shape[1]) * (xhi[k] - xlo[k])
         g = exact(np.concatenate([design, wlo[k]]))
-        assert np.any(np.isnan(g) | np.where(strict, g >= 0, g > 0)), f"design {design} feasible at its witness"
+        assert _fails_at_witness(module, strict, g), f"design {design}: not proved infeasible at its witness {wlo[k]}"
     lo0, hi0 = np.array(out.meta["apb_lo"]), np.array(out.meta["apb_hi"])
     sample = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
     (fa, ia), (fb, ib) = _verdicts(out, sample), _verdicts(plain, sample)

@@ -158,7 +158,8 @@ def test_each_derivative_form_solves_the_rpr_workspace_soundly(compile_strict, f
     """The forms that change the evaluation (mean-value, monotonicity and both; the monotone pose rule
     on the box), with and without contraction, on the whole workspace: designs of feasible boxes
     (corners and random points) keep every leg within [L, L + s] at random poses of the disc and at its
-    rim; designs of infeasible boxes with a witness pose box fail at a random pose of it."""
+    rim; designs of infeasible boxes with a witness pose box fail at a random pose of it, which lies in
+    the disc (the others violate the design-only actuator constraint)."""
     from kernel.solver import Features
 
     rpr = compile_strict(load_architecture("planar_3rpr"), form=form)
@@ -173,17 +174,19 @@ def test_each_derivative_form_solves_the_rpr_workspace_soundly(compile_strict, f
         for d in (corner, flo[k] + rng.uniform(size=4) * (fhi[k] - flo[k])):
             legs = np.array([rpr_legs(d, p) for p in poses])
             assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9 and d[3] <= d[2], (d, form)
-    witnesses = out.solver.paving.witnesses()
-    if contract:
-        xlo, xhi = out.solver.paving.boxes("infeasible")
-        wlo, whi = witnesses
-        witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
-        assert len(witnessed) > 20
-        for k in rng.choice(witnessed, size=min(100, len(witnessed)), replace=False):
-            d = xlo[k] + rng.uniform(size=4) * (xhi[k] - xlo[k])
-            p = wlo[k] + rng.uniform(size=3) * (whi[k] - wlo[k])
-            legs = rpr_legs(d, p)
-            assert legs.min() < d[2] or legs.max() > d[2] + d[3] or d[3] > d[2], (d, p, form)
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
+    assert len(witnessed) > 20
+    for k in rng.choice(witnessed, size=min(100, len(witnessed)), replace=False):
+        d = xlo[k] + rng.uniform(size=4) * (xhi[k] - xlo[k])
+        p = wlo[k] + rng.uniform(size=3) * (whi[k] - wlo[k])
+        assert p[0] ** 2 + p[1] ** 2 <= 1600 * (1 + 1e-12), f"witness pose {p} outside the workspace disc"
+        legs = rpr_legs(d, p)
+        assert legs.min() < d[2] or legs.max() > d[2] + d[3], (d, p, form)
+    # the others violate the design-only actuator constraint (at every pose: no witness pose needed)
+    lost = np.setdiff1d(np.arange(len(xlo)), witnessed)
+    assert np.all(xlo[lost, 3] > xhi[lost, 2] - 1e-9), "an infeasible box without a witness satisfies s <= L"
 
 
 def test_contracted_stewart_segments_are_sound(stewart):

@@ -228,3 +228,21 @@ def test_solve_contract_writes_cells_and_witnesses_and_checks_its_value(tmp_path
     volume = (lambda a, c: float(np.prod(a[f"{c}_hi"] - a[f"{c}_lo"], axis=1).sum()))
     whole = float(np.prod(np.array(gmeta["apb_hi"]) - gmeta["apb_lo"]))
     assert abs(sum(volume(garrays, c) for c in ("feasible", "neglected", "infeasible")) - whole) <= 1e-9 * whole
+
+
+def test_an_architecture_without_pose_parameters_solves(tmp_path):
+    """Design-only requirements (no pose parameter, pose={}): the quarter disc a^2 + b^2 <= 1 of the unit
+    square, its area pi / 4 between the feasible volume and the feasible plus neglected one."""
+    (tmp_path / "nopose.py").write_text(textwrap.dedent("""\
+        import sympy as sp
+        from generator import Architecture
+        a, b = sp.symbols("a b")
+        architecture = Architecture(name="nopose", design={a: (0, 1), b: (0, 1)}, epsilon={a: 0.05, b: 0.05},
+                                    pose={}, constraints={"disc": a**2 + b**2 <= 1})
+        """))
+    for contract in ("outer+inner", "none"):
+        result = ivdesign("solve", "nopose.py", "--contract", contract, "--out", "r.npz", "-q", cwd=tmp_path)
+        assert result.returncode == 0, result.stderr
+        _, meta = load(tmp_path / "r.npz")
+        v = meta["volumes"]
+        assert v["feasible"] <= np.pi / 4 <= v["feasible"] + v["neglected"], (contract, v)

@@ -20,7 +20,8 @@ pose sets:
   segments  the check segments joining every pair of check points (section 8)
 
 results: an .npz file (numpy.load, no pickle): feasible_lo, feasible_hi, neglected_lo, ...,
-infeasible_witness_lo, _hi (per infeasible box, a pose box at every pose of which it violates),
+infeasible_witness_lo, _hi (per infeasible box, a pose box at every pose of which it violates;
+NaN where none is needed or known),
 design_names, and meta (JSON: architecture, epsilon, pose set, volumes, statistics)."""
 
 
