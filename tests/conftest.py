@@ -102,3 +102,28 @@ def exact_g(arch):
                 out.append(np.nan if isinstance(v, mpmath.mpc) and v.imag != 0 else float(mpmath.re(v)))
         return np.array(out)
     return values
+
+
+def feasible_samples(outcome, rng, boxes: int) -> list[np.ndarray]:
+    """Designs to check in the feasible boxes of a solve: a random corner and a random point of each of
+    `boxes` boxes drawn at random (all of them when there are fewer)."""
+    lo, hi = outcome.solver.paving.boxes("feasible")
+    out = []
+    for k in rng.choice(len(lo), size=min(boxes, len(lo)), replace=False):
+        out.append(np.where(rng.integers(0, 2, lo.shape[1]) == 1, hi[k], lo[k]))
+        out.append(lo[k] + rng.uniform(size=lo.shape[1]) * (hi[k] - lo[k]))
+    return out
+
+
+def witnessed_samples(outcome, rng, count: int) -> tuple[list, np.ndarray]:
+    """(design, pose) pairs to check against the infeasible boxes of a solve: a random design of each of
+    `count` boxes with a witness pose box, drawn at random, and a random pose of its witness; and the
+    indices of the infeasible boxes without one."""
+    xlo, xhi = outcome.solver.paving.boxes("infeasible")
+    wlo, whi = outcome.solver.paving.witnesses()
+    have = ~np.isnan(wlo[:, 0])
+    pairs = []
+    for k in rng.choice(np.flatnonzero(have), size=min(count, int(have.sum())), replace=False):
+        pairs.append((xlo[k] + rng.uniform(size=xlo.shape[1]) * (xhi[k] - xlo[k]),
+                      wlo[k] + rng.uniform(size=wlo.shape[1]) * (whi[k] - wlo[k])))
+    return pairs, np.flatnonzero(~have)

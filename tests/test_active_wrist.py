@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from conftest import feasible_samples, witnessed_samples
 DEG = math.pi / 180
 
 
@@ -215,17 +216,10 @@ def test_contracted_wrist_solves_hold_on_segments_and_box(wrist_arch, poses, for
     assert out.meta["stats"]["decided_by_contraction"] > 0
     rng = np.random.default_rng(23)
     samples = _pose_samples(wrist_arch, poses, rng)
-    lo, hi = out.solver.paving.boxes("feasible")
-    assert len(lo) > 100
-    for k in rng.choice(len(lo), size=60, replace=False):
-        corner = np.where(rng.integers(0, 2, 6) == 1, hi[k], lo[k])
-        for design in (corner, lo[k] + rng.uniform(size=6) * (hi[k] - lo[k])):
-            assert all(_geometry_holds(design, q, 1e-9) for q in samples), (design, poses)
-    xlo, xhi = out.solver.paving.boxes("infeasible")
-    wlo, whi = out.solver.paving.witnesses()
-    witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
-    assert len(witnessed) > 100
-    for k in rng.choice(witnessed, size=150, replace=False):
-        design = xlo[k] + rng.uniform(size=6) * (xhi[k] - xlo[k])
-        pose = wlo[k] + rng.uniform(size=6) * (whi[k] - wlo[k])
+    assert out.meta["counts"]["feasible"] > 100
+    for design in feasible_samples(out, rng, 60):
+        assert all(_geometry_holds(design, q, 1e-9) for q in samples), (design, poses)
+    pairs, _ = witnessed_samples(out, rng, 150)
+    assert len(pairs) == 150
+    for design, pose in pairs:
         assert not _geometry_holds(design, pose, -1e-9), (design, pose, poses)

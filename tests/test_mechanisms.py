@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import feasible_samples, witnessed_samples
 from generator import load_architecture
 from kernel.session import Options, solve
 
@@ -167,25 +168,18 @@ def test_each_derivative_form_solves_the_rpr_workspace_soundly(compile_strict, f
     assert math.isclose(sum(out.meta["volumes"].values()), out.start_volume, rel_tol=1e-9)
     rng = np.random.default_rng(8)
     poses = _disc_poses(rpr, rng)
-    flo, fhi = out.solver.paving.boxes("feasible")
-    assert len(flo) > 20
-    for k in rng.choice(len(flo), size=min(30, len(flo)), replace=False):
-        corner = np.where(rng.integers(0, 2, 4) == 1, fhi[k], flo[k])
-        for d in (corner, flo[k] + rng.uniform(size=4) * (fhi[k] - flo[k])):
-            legs = np.array([rpr_legs(d, p) for p in poses])
-            assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9 and d[3] <= d[2], (d, form)
-    xlo, xhi = out.solver.paving.boxes("infeasible")
-    wlo, whi = out.solver.paving.witnesses()
-    witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
-    assert len(witnessed) > 20
-    for k in rng.choice(witnessed, size=min(100, len(witnessed)), replace=False):
-        d = xlo[k] + rng.uniform(size=4) * (xhi[k] - xlo[k])
-        p = wlo[k] + rng.uniform(size=3) * (whi[k] - wlo[k])
+    assert out.meta["counts"]["feasible"] > 20
+    for d in feasible_samples(out, rng, 30):
+        legs = np.array([rpr_legs(d, p) for p in poses])
+        assert legs.min() >= d[2] - 1e-9 and legs.max() <= d[2] + d[3] + 1e-9 and d[3] <= d[2], (d, form)
+    pairs, lost = witnessed_samples(out, rng, 100)
+    assert len(pairs) > 20
+    for d, p in pairs:
         assert p[0] ** 2 + p[1] ** 2 <= 1600 * (1 + 1e-12), f"witness pose {p} outside the workspace disc"
         legs = rpr_legs(d, p)
         assert legs.min() < d[2] or legs.max() > d[2] + d[3], (d, p, form)
     # the others violate the design-only actuator constraint (at every pose: no witness pose needed)
-    lost = np.setdiff1d(np.arange(len(xlo)), witnessed)
+    xlo, xhi = out.solver.paving.boxes("infeasible")
     assert np.all(xlo[lost, 3] > xhi[lost, 2] - 1e-9), "an infeasible box without a witness satisfies s <= L"
 
 
@@ -201,19 +195,12 @@ def test_contracted_stewart_segments_are_sound(stewart):
     rng = np.random.default_rng(9)
     poses = [points[i] + lam * (points[j] - points[i]) for i in range(len(points)) for j in range(i + 1, len(points))
              for lam in (0.0, 1.0, *rng.uniform(size=3))]
-    flo, fhi = out.solver.paving.boxes("feasible")
-    assert len(flo) > 100
-    for k in rng.choice(len(flo), size=60, replace=False):
-        corner = np.where(rng.integers(0, 2, 6) == 1, fhi[k], flo[k])
-        for d in (corner, flo[k] + rng.uniform(size=6) * (fhi[k] - flo[k])):
-            legs = np.array([stewart_legs(d, p) for p in poses])
-            assert legs.min() >= d[4] - 1e-9 and legs.max() <= d[4] + d[5] + 1e-9 and d[5] <= d[4], d
-    xlo, xhi = out.solver.paving.boxes("infeasible")
-    wlo, whi = out.solver.paving.witnesses()
-    witnessed = np.flatnonzero(~np.isnan(wlo[:, 0]))
-    assert len(witnessed) > 100
-    for k in rng.choice(witnessed, size=150, replace=False):
-        d = xlo[k] + rng.uniform(size=6) * (xhi[k] - xlo[k])
-        p = wlo[k] + rng.uniform(size=6) * (whi[k] - wlo[k])
+    assert out.meta["counts"]["feasible"] > 100
+    for d in feasible_samples(out, rng, 60):
+        legs = np.array([stewart_legs(d, p) for p in poses])
+        assert legs.min() >= d[4] - 1e-9 and legs.max() <= d[4] + d[5] + 1e-9 and d[5] <= d[4], d
+    pairs, _ = witnessed_samples(out, rng, 150)
+    assert len(pairs) == 150
+    for d, p in pairs:
         legs = stewart_legs(d, p)
         assert legs.min() < d[4] or legs.max() > d[4] + d[5] or d[5] > d[4], (d, p)
