@@ -294,6 +294,7 @@ class Solver:
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
         self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
+        # (design lo, design hi, pose lo, pose hi; the pose None for a design-only violation)
         check_pose_set(features.contract, poses.kind, module.n_pose)
         self.contractor = Contractor(module, features.contract, problem.words,
                                      problem.epsilon) if features.contract else None
@@ -435,6 +436,9 @@ class Solver:
             everywhere = ev[back[len(fresh):]]
             monotone = None if mo is None else mo[back[len(fresh):]]
             infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
+            if self.witnesses is not None:  # (no pose box: a design-only constraint fails at every pose)
+                self.witnesses.extend((w.lo[:, o].copy(), w.hi[:, o].copy(), None, None)
+                                      for o in fresh[design_cls == -1])
             must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
             self.stats.extra_evaluations += len(fresh)
         else:

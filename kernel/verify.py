@@ -24,6 +24,7 @@ class Verdict:
     pose_lo: np.ndarray | None = None  # violated: a pose box where the design fails everywhere
     pose_hi: np.ndarray | None = None
     pairs: int = 0
+    reason: str = ""                 # violated without a pose box: why
 
     @property
     def pose(self) -> np.ndarray | None:
@@ -50,9 +51,16 @@ def verify(module, designs: np.ndarray, *, varpi: float | None = None, require: 
         solver.start(x[:, None].copy(), x[:, None].copy())
         solver.run(stop=lambda: solver.stats.pair_evaluations >= max_pairs)
         p = solver.paving
-        if p.count("infeasible"):  # (no pose box where only the singularity test failed: singular somewhere)
-            w = solver.witnesses[0] if solver.witnesses else (None, None, None, None)
-            out.append(Verdict(x, "violated", w[2], w[3], solver.stats.pair_evaluations))
+        if p.count("infeasible"):
+            if not solver.witnesses:  # (only the singularity test failed: no pose box where it fails everywhere)
+                out.append(Verdict(x, "violated", pairs=solver.stats.pair_evaluations,
+                                   reason="J^-1 is singular at some pose of the workspace"))
+            elif solver.witnesses[0][2] is None:
+                out.append(Verdict(x, "violated", pairs=solver.stats.pair_evaluations,
+                                   reason="a constraint on the design alone fails (at every pose)"))
+            else:
+                w = solver.witnesses[0]
+                out.append(Verdict(x, "violated", w[2], w[3], solver.stats.pair_evaluations))
         elif p.count("feasible"):
             out.append(Verdict(x, "certified", pairs=solver.stats.pair_evaluations))
         else:

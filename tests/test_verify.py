@@ -35,6 +35,20 @@ def test_verdicts_on_the_quarter_disc(disc):
     assert np.all(v[1].pose_lo <= pose) and np.all(pose <= v[1].pose_hi)
 
 
+def test_a_violation_without_a_pose_box_says_why(compile_strict):
+    """A design-only constraint fails at every pose, and the singularity test where J^-1 is singular
+    somewhere: neither has a pose box at every pose of which the design fails, and the verdict says which."""
+    arch = Architecture(name="verify_reasons", design={a: (0, 2), b: (0, 2)}, epsilon={a: 0.1, b: 0.1},
+                        pose={q: (0, 2)}, constraints={"order": b <= a, "reach": a * q <= 10},
+                        inverse_jacobian=[[a, q], [q, 1]], error_coordinates=["u", "v"],
+                        accuracy={"delta_x": [1, 1], "delta_rho": 1})
+    m = compile_strict(arch)
+    by_design, singular = verify(m, np.array([[0.5, 1.5], [1.0, 0.5]]), require="order,reach,singularity")
+    assert by_design.status == "violated" and by_design.pose_lo is None and "design alone" in by_design.reason
+    # det J^-1 = a - q^2 vanishes at q = 1 for a = 1: singular inside the workspace, at no whole pose box
+    assert singular.status == "violated" and singular.pose_lo is None and "singular" in singular.reason
+
+
 def test_wrist_designs_outside_feasible_boxes_fail_at_a_real_pose(wrist):
     """Designs from infeasible boxes of the check-point run are violated; the pose returned violates a
     constraint by double-precision point evaluation; designs from feasible boxes of the whole-box run

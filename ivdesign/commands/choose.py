@@ -123,7 +123,7 @@ def run_verify(args: argparse.Namespace) -> int:
         text = ", ".join(f"{n}={x:.6g}" for n, x in zip(names, v.design))
         line = f"  {v.status:9s} {text}"
         if v.status == "violated" and v.pose_lo is None:
-            line += "\n            J^-1 is singular at some pose of the workspace"
+            line += "\n            " + v.reason
         elif v.status == "violated":
             line += "\n            at every pose of " + ", ".join(
                 f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(pose_names, v.pose_lo, v.pose_hi))
