@@ -4,12 +4,14 @@ A design box R that must be bisected is first narrowed with its pending pairs (p
 still undecided), in the compiled module:
 - outer: R is narrowed, pair after pair, to the designs that may satisfy the pair's constraints at some
   pose of its piece; what a pair removes violates a constraint at every pose of its piece, and the piece
-  lies inside the workspace: those designs are infeasible, the piece is their witness (kept in the
+  holds a pose of the pose set: those designs are infeasible, the piece is their witness (kept in the
   results). With `witness`, each piece's centre (a pose of its own) is tried as well: one pose where
   every design of a part violates proves that part infeasible, and a point contracts much better than a
   box (IBEX's CtcForAll samples the pose box so). With `counterexample`, the pose is searched instead:
   where the box's centre design violates most (dReal's counterexample-guided forall contractor); with
-  `vertex` (whole workspace box only), each of its 2^n corners;
+  `vertex`, each of the piece's 2^n corners (a segment piece's two ends). Each is a point of the pose
+  set's own parameters (a segment's lambda), its pose enclosed by the pose set, and used only where it
+  is a pose of the set (kernel/workspace.py: on a segment, or inside the workspace shape);
 - inner: over the outer box O, the hull H of the designs that may violate a pair's constraint (or leave
   its domain) at some pose of its piece; the designs of O outside H satisfy every pending pair at every
   pose: they are feasible (the pairs already proved satisfied hold on all of R). With `shave`, an H
@@ -37,9 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import SolveError
+from .poses import Pieces, PoseSet
 
 CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave", "vertex")
-MAX_VERTEX_POSES = 8  # `vertex` takes the 2^n corners of each piece: pose sets of up to 8 parameters
+MAX_VERTEX_POSES = 8  # `vertex` takes the 2^n corners of each piece: pieces of up to 8 parameters
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width
 SEARCH_ROUNDS = 3   # rounds of the counterexample search in each pose piece
@@ -64,12 +67,13 @@ def parse(spec: str | None) -> tuple[str, ...]:
 
 
 def check_pose_set(contractors: tuple[str, ...], poses: str, n_pose: int) -> None:
-    """SolveError for contractors the pose set cannot have: `vertex` takes the corners of pose boxes,
-    poses of the whole workspace box (on the check points it has none to take), not of the segments."""
-    if "vertex" in contractors and (poses == "segments" or n_pose > MAX_VERTEX_POSES):
-        raise SolveError("--contract ...+vertex: the corners of pose boxes are poses of the whole workspace box "
-                         "(--poses box; a segment piece's box has corners off the segment), for up to "
-                         f"{MAX_VERTEX_POSES} pose parameters")
+    """SolveError for contractors the pose set cannot have: `vertex` takes the 2^n corners of each piece
+    of the pose set's own n parameters (a segment piece's two ends; the corners of a piece of the
+    whole box), for up to MAX_VERTEX_POSES of them."""
+    n_params = {"box": n_pose, "segments": 1}.get(poses, 0)
+    if "vertex" in contractors and n_params > MAX_VERTEX_POSES:
+        raise SolveError(f"--contract ...+vertex: the 2^{n_params} corners of each pose piece are too many "
+                         f"(up to {MAX_VERTEX_POSES} pose parameters)")
 
 
 def module_form(form: str, contractors: tuple[str, ...]) -> str:
@@ -128,12 +132,20 @@ class Contracted:
 
 
 class Contractor:
-    def __init__(self, module, names: tuple[str, ...], words: int, epsilon: np.ndarray | None = None):
+    def __init__(self, module, names: tuple[str, ...], words: int, epsilon: np.ndarray | None = None,
+                 poses: PoseSet | None = None, members=None):
         self.module = module
         self.names = names
         self.words = words  # the constraints' mask words (a built-in test's word is not on the tape)
         # shave: the unknown remainders about to be neglected (every side narrower than epsilon)
         self.shave_below = None if "shave" not in names or epsilon is None else np.asarray(epsilon, np.float64)
+        # witness poses: points of the pieces' own parameters (poses.py), admitted by `members` (pieces,
+        # within) -> workspace.Members, the rule every proof goes through (kernel/workspace.py)
+        self.poses = poses
+        self.members = members
+        self.witness_kinds = tuple(n for n in ("witness", "counterexample", "vertex") if n in names)
+        if self.witness_kinds and (poses is None or members is None):
+            raise ValueError("witness poses need the pose set and its membership rule")
         try:
             module.lib.ivd_contract_tape
         except AttributeError:
@@ -143,84 +155,101 @@ class Contractor:
             raise SolveError("--contract ...+gradient needs the derivative programs of a derivative form: solve "
                              "with --form NAME+centered (or +best, or +monotone), e.g. --form natural+centered")
 
-    def counterexamples(self, lo, hi, owner, qlo, qhi, mask) -> np.ndarray:
-        """For each item (box owner, pose box qlo, qhi, constraint mask), a pose of its box where the box's
-        centre design violates one of the item's constraints the most, as dReal's forall contractor looks
-        for one: from the box's centre, SEARCH_ROUNDS rounds of steps along each pose axis (half the
-        box's half-width, halved each round), kept where the worst pending g grows (double precision,
-        NaN counting as a violation). Returns the poses (n_pose, n). Any pose of the box would be sound:
-        the contraction with it is interval arithmetic; the search only picks a better one."""
-        nq, n = qlo.shape
+    def counterexamples(self, lo, hi, owner, plo, phi, ids, mask) -> np.ndarray:
+        """For each item (box owner, piece of parameters plo, phi (n_params, n) of the pose set's pieces
+        ids, constraint mask), a point of its piece where the box's centre design violates one of the
+        item's constraints the most, as dReal's forall contractor looks for one: from the piece's centre,
+        SEARCH_ROUNDS rounds of steps along each parameter of the pose set (along a segment, its lambda;
+        half the piece's half-width, halved each round), kept where the worst pending g grows (double
+        precision, NaN counting as a violation). Returns the points (n_params, n): the search only picks
+        them; their poses are the pose set's own (PoseSet.pose_boxes), contracted with in intervals."""
+        ns, n = plo.shape
         if n == 0:
-            return np.empty((nq, 0))
+            return np.empty((ns, 0))
         design = np.ascontiguousarray(((lo + hi) / 2)[:, owner].T)
         nc = self.module.n_constraints
         bits = np.arange(nc)
         pending = ((mask[bits // 64] >> (bits % 64).astype(np.uint64)[:, None]) & np.uint64(1)).astype(bool).T
 
-        def worst(q):  # (n,) the largest pending g at the centre design (inf where one is undefined)
-            g = self.module.point(design, q)
+        def worst(p):  # (n,) the largest pending g at the centre design (inf where one is undefined)
+            g = self.module.point(design, self.poses.at(p, ids))
             return np.max(np.where(pending, np.where(np.isnan(g), np.inf, g), -np.inf), axis=1)
 
-        best = np.ascontiguousarray(((qlo + qhi) / 2).T)
+        best = (plo + phi) / 2
         value = worst(best)
-        step = (qhi - qlo).T / 4
+        step = (phi - plo) / 4
         for _ in range(SEARCH_ROUNDS):
-            for k in range(nq):
+            for k in range(ns):
                 for sign in (-1.0, 1.0):
-                    q = best.copy()
-                    q[:, k] = np.clip(q[:, k] + sign * step[:, k], qlo[k], qhi[k])
-                    v = worst(q)
+                    p = best.copy()
+                    p[k] = np.clip(p[k] + sign * step[k], plo[k], phi[k])
+                    v = worst(p)
                     better = v > value
-                    best[better], value[better] = q[better], v[better]
+                    best[:, better], value[better] = p[:, better], v[better]
             step = step / 2
-        return np.ascontiguousarray(best.T)
+        return best
+
+    def witnesses(self, lo, hi, owner, plo, phi, ids, mask, inside) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The witness poses of items (owner, pieces plo, phi, ids of the pose set, masks, inside: the
+        piece proved inside the workspace): its centre (witness), a searched point (counterexample), its
+        2^n_params corners (vertex; a segment piece's two ends), each a point of the piece's parameters
+        mapped to its pose box by the pose set, and kept only where `members` proves it a pose of the pose
+        set. Returns (item index, pose lo, pose hi) of the witnesses kept."""
+        items, points = [], []
+        if "witness" in self.names:
+            items.append(np.arange(len(owner)))
+            points.append((plo + phi) / 2)
+        if "counterexample" in self.names:
+            items.append(np.arange(len(owner)))
+            points.append(self.counterexamples(lo, hi, owner, plo, phi, ids, mask))
+        if "vertex" in self.names:
+            ns = plo.shape[0]
+            corner = (np.arange(2 ** ns)[None, :] >> np.arange(ns)[:, None]) & 1  # (ns, 2^ns)
+            at = np.repeat(np.arange(len(owner)), 2 ** ns)
+            items.append(at)
+            points.append(np.where(np.tile(corner, len(owner)) == 1, phi[:, at], plo[:, at]))
+        item = np.concatenate(items)
+        p = np.hstack(points)
+        m = self.members(Pieces(p, p, ids[item]), within=inside[item])
+        keep = np.flatnonzero(m.inside)
+        return item[keep], m.qlo[:, keep], m.qhi[:, keep]
 
     def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests, outer_off=None, inner_off=None,
-                 design=None) -> Contracted:
+                 design=None, params=None) -> Contracted:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
         (n_pose, n), constraint masks (words, n), inside (n,) (the piece lies inside the workspace),
         tests (n,) (an undecided built-in test: no inner proof for the box). outer_off, inner_off (n,):
         items whose outer (inner) contraction another item of their box does already (the solver's
         `_dominated`): skipped. design (n,): items of design-only constraints, whose pose box only stands
         for the workspace (no witness poses of their own; what they remove violates at every pose, and
-        keeps a NaN witness rather than a pose box that may reach outside the workspace's shape)."""
+        keeps a NaN witness rather than a pose box that may reach outside the workspace's shape).
+        params: (plo, phi, ids), each item's piece of the pose set (for its witness poses)."""
         if len(owner) == 0:  # nothing to contract with: nothing proved
             nd, nq = lo.shape[0], qlo.shape[0]
             none = (np.empty((nd, 0)), np.empty((nd, 0)), np.empty(0, np.int64))
             return Contracted(lo.copy(), hi.copy(), none, none + (np.empty((nq, 0)), np.empty((nq, 0))))
         outer = inside & ("outer" in self.names)
         no_inner = tests | ("inner" not in self.names)
-        # witness poses, each an item of its own before its piece: inside each wide piece inside the
-        # workspace, its centre (witness) or a searched counterexample (counterexample); a piece that
-        # leaves its outer contraction to its check points keeps them (they are other poses)
+        # witness poses, each an item of its own before its piece: the poses of each wide piece that the
+        # pose set admits (a piece on the workspace's border may have some); a piece that leaves its
+        # outer contraction to its check points keeps them (they are other poses)
         design = np.zeros(len(owner), bool) if design is None else np.asarray(design, bool)
-        wide = np.flatnonzero(outer & ~design & np.any(qhi > qlo, axis=0))
+        skip = np.zeros(len(owner), bool) if inner_off is None else inner_off.copy()  # (no inner region)
+        if self.witness_kinds:
+            plo, phi, ids = params
+            wide = np.flatnonzero(~design & np.any(phi > plo, axis=0))
+            at, wlo, whi = self.witnesses(lo, hi, owner[wide], plo[:, wide], phi[:, wide], ids[wide],
+                                          mask[:, wide], inside[wide])
+            w = wide[at]
         if outer_off is not None:
             outer = outer & ~outer_off
-        extra, poses = [], []
-        if "witness" in self.names:
-            extra.append(wide)
-            poses.append((qlo[:, wide] + qhi[:, wide]) / 2)
-        if "counterexample" in self.names:
-            extra.append(wide)
-            poses.append(self.counterexamples(lo, hi, owner[wide], qlo[:, wide], qhi[:, wide], mask[:, wide]))
-        if "vertex" in self.names:  # (the corners of a piece inside the workspace box are poses of it)
-            nq = qlo.shape[0]
-            corner = (np.arange(2 ** nq)[None, :] >> np.arange(nq)[:, None]) & 1  # (nq, 2^nq)
-            at = np.repeat(wide, 2 ** nq)
-            extra.append(at)
-            poses.append(np.where(np.tile(corner, len(wide)) == 1, qhi[:, at], qlo[:, at]))
-        skip = np.zeros(len(owner), bool) if inner_off is None else inner_off.copy()  # (no inner region)
-        if extra:
-            w = np.concatenate(extra)
-            centre = np.hstack(poses)
+        if self.witness_kinds and len(w):
             n0 = len(owner)
             order = np.argsort(np.concatenate([owner, owner[w]]) * 2 +
                                np.concatenate([np.ones(n0, np.int64), np.zeros(len(w), np.int64)]), kind="stable")
             owner = np.concatenate([owner, owner[w]])[order]
-            qlo = np.concatenate([qlo, centre], axis=1)[:, order]
-            qhi = np.concatenate([qhi, centre], axis=1)[:, order]
+            qlo = np.concatenate([qlo, wlo], axis=1)[:, order]
+            qhi = np.concatenate([qhi, whi], axis=1)[:, order]
             mask = np.concatenate([mask, mask[:, w]], axis=1)[:, order]
             outer = np.concatenate([outer, np.ones(len(w), bool)])[order]
             design = np.concatenate([design, np.zeros(len(w), bool)])[order]

@@ -8,7 +8,12 @@ with an integer id:
   segments  the check segments of section 8: pose = M1 + lambda (M2 - M1) for every pair of check
             points, lambda in [0, 1] (one parameter; id = the segment's index)
 
-`pose_boxes` maps pieces to pose boxes that contain every pose of the piece, rounding outward.
+`pose_boxes` maps pieces to pose boxes that contain every pose of the piece, rounding outward (a check
+point's own enclosure at a segment's end). The check points and the points of the segments between them
+are poses the user gives: poses of the pose set by definition, inside the workspace shape or not (the
+shape, the pose-only constraints, bounds the whole box); `given` says which pieces are such poses. A
+witness pose of a contractor is a point of a piece's own parameters (a lambda of a segment, a pose of
+the box), mapped to poses by the same `pose_boxes`: on a segment it is a pose of the segment.
 """
 from __future__ import annotations
 
@@ -24,8 +29,6 @@ from .errors import SolveError
 POSE_SETS = ("box", "points", "segments")
 # Default pose thresholds varpi, as fractions of each parameter's range.
 DEFAULT_VARPI = {"box": 1 / 8, "segments": 1 / 32}
-_ROUND = 2.0**-50  # relative widening that covers the rounding of a + l (b - a) (a few ulps)
-_TINY = 2.0**-1000
 
 
 @dataclass
@@ -137,18 +140,33 @@ class PoseSet:
         # enclosures of M1 and M2 is reached at l0 or l1, at the lower (upper) ends of M1 and M2.
         a = self.segments[pieces.ids, 0]
         b = self.segments[pieces.ids, 1]
-        l0, l1 = pieces.lo[0], pieces.hi[0]
         lo = np.empty((self.n_pose, len(pieces)))
         hi = np.empty_like(lo)
         for k in range(self.n_pose):  # a loop over pose coordinates, not pieces
-            alo, ahi = self.points_lo[a, k], self.points_hi[a, k]
-            blo, bhi = self.points_lo[b, k], self.points_hi[b, k]
-            v_lo = [(1 - l) * alo + l * blo for l in (l0, l1)]
-            v_hi = [(1 - l) * ahi + l * bhi for l in (l0, l1)]
-            err = (np.abs(alo) + np.abs(blo) + np.abs(ahi) + np.abs(bhi)) * _ROUND + _TINY
-            lo[k] = np.minimum(*v_lo) - err
-            hi[k] = np.maximum(*v_hi) + err
+            ends = [_on_segment(l, self.points_lo[a, k], self.points_hi[a, k], self.points_lo[b, k],
+                                self.points_hi[b, k]) for l in (pieces.lo[0], pieces.hi[0])]
+            lo[k] = np.minimum(ends[0][0], ends[1][0])
+            hi[k] = np.maximum(ends[0][1], ends[1][1])
         return lo, hi
+
+    def given(self, pieces: Pieces) -> np.ndarray:
+        """(n,) which pieces are poses the user gives, poses of the pose set whatever the workspace shape:
+        every piece of the check points and segments; on the box, the check points (a piece that is a
+        check point's enclosure)."""
+        if self.kind != "box":
+            return np.ones(len(pieces), dtype=bool)
+        return self.check_points(pieces)[0] >= 0
+
+    def at(self, params: np.ndarray, ids: np.ndarray) -> np.ndarray:
+        """Poses (n, n_pose), in double precision, at points of the pose set's own parameters (n_params,
+        n) of the pieces `ids`: for a search that only picks a point (its pose box is `pose_boxes`')."""
+        if self.kind == "box":
+            return np.ascontiguousarray(params.T)
+        mid = (self.points_lo + self.points_hi) / 2
+        if self.kind == "points":
+            return np.ascontiguousarray(mid[ids])
+        l = params[0][:, None]
+        return np.ascontiguousarray((1 - l) * mid[self.segments[ids, 0]] + l * mid[self.segments[ids, 1]])
 
     def centres(self, pieces: Pieces) -> np.ndarray:
         """One pose per piece (n_pose, n), inside it up to round-off: for counterexample tests."""
@@ -224,3 +242,19 @@ class PoseSet:
         upper_lo[axis, cols] = mid
         return Pieces(np.concatenate([pieces.lo, upper_lo], axis=1), np.concatenate([lower_hi, pieces.hi], axis=1),
                       np.concatenate([pieces.ids, pieces.ids]))
+
+
+def _on_segment(l: np.ndarray, alo, ahi, blo, bhi) -> tuple[np.ndarray, np.ndarray]:
+    """An enclosure of (1 - l) a + l b over a in [alo, ahi], b in [blo, bhi], for doubles l in [0, 1]: the
+    ends' own enclosures at l = 0 and l = 1 (exact), else every operation rounded to nearest and then
+    stepped one ulp outward (the exact result lies between the neighbours of the nearest double)."""
+    dn = (lambda v: np.nextafter(v, -np.inf))
+    up = (lambda v: np.nextafter(v, np.inf))
+    u = 1 - l
+    exact = l >= 0.5  # (Sterbenz: 1 - l is exact there)
+    u_lo, u_hi = np.where(exact, u, np.maximum(dn(u), 0.0)), np.where(exact, u, np.minimum(up(u), 1.0))
+    lo = dn(dn(np.where(alo >= 0, u_lo, u_hi) * alo) + dn(l * blo))
+    hi = up(up(np.where(ahi >= 0, u_hi, u_lo) * ahi) + up(l * bhi))
+    lo = np.where(l == 0, alo, np.where(l == 1, blo, lo))
+    hi = np.where(l == 0, ahi, np.where(l == 1, bhi, hi))
+    return lo, hi

@@ -4,7 +4,7 @@ Loop 1 runs over design boxes and loop 2 over pose pieces, with the paper's -1 /
 round evaluates every pending pair of a block of design boxes in one call of the compiled module:
 
 - a pair proved satisfied is dropped (what is proved for a box holds for its halves);
-- a pair proved violated, on a piece inside the workspace, makes its design box infeasible, even when
+- a pair proved violated, on a piece inside the pose set, makes its design box infeasible, even when
   other pairs of the box are undecided (the paper stops at the first undecided pose box; scanning on
   proves several times more volume infeasible);
 - an undecided pair is bisected in pose while its piece is wider than varpi (and not finer than its
@@ -17,9 +17,11 @@ round evaluates every pending pair of a block of design boxes in one call of the
 Beyond the paper:
 - constraints on design parameters alone are evaluated once per design box: one extra pair, next to
   the box's other pairs, so that the module computes the box's design part once for all of them;
-- constraints on pose parameters alone (a workspace shape) are evaluated once per pose piece; a piece
-  wholly outside is dropped, one on the border is certified only when the whole piece is satisfied (a
-  violation there proves nothing, the violating poses may lie outside);
+- constraints on pose parameters alone (a workspace shape) bound the whole workspace box: they are
+  evaluated once per piece of the box; a piece wholly outside is dropped, one on the border is certified
+  only when the whole piece is satisfied (a violation there proves nothing, the violating poses may lie
+  outside). The check points and the segments between them are poses the user gives, poses of every
+  pose set whatever the shape (kernel/workspace.py, the one rule for what a violation proves);
 - pose parameters occurring more than once in an undecided constraint are bisected first: bisecting one
   that occurs once cannot tighten the natural enclosure, only isolate a violation; the choice is among
   the parameters still wider than varpi and not finer than the design box (a preferred one already
@@ -55,6 +57,7 @@ from .contraction import Contractor, check_pose_set
 from .paving import Paving, box_volumes
 from .poses import Pieces, PoseSet
 from .table import NOT_CUT, OUTSIDE, PieceTable
+from .workspace import Workspace
 
 BATCH_PAIRS = 32768       # pairs evaluated per round (one C call); a round never splits a design box
 COUNTEREXAMPLE_POSES = 8  # poses tried at the midpoint of each new design box
@@ -270,6 +273,7 @@ class Solver:
         self.book = Bookkeeping(module)
         self.stats = Stats()
         self.evaluator = Evaluator(module, problem, self.stats)
+        self.workspace = Workspace(poses, self.evaluator, problem, self.stats)
         # per pose parameter, the constraints in which it occurs more than once (box pose sets: these
         # parameters are cut first), as mask words
         self.prefer_bits = None
@@ -290,14 +294,13 @@ class Solver:
         # the pose piece the design-only constraints are evaluated with (any pose would do)
         self.workspace_piece = int(self.table.add(Pieces(*self._workspace_params(), np.zeros(1, np.int64)),
                                                   np.ones(1, dtype=bool))[0]) if self.has_design else -1
-        self.has_shape = bool(problem.pose_bits.any())
         self.apb_width = problem.design_hi - problem.design_lo
         self._compacted_size = 4096
         self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
         # (design lo, design hi, pose lo, pose hi; the pose None for a design-only violation)
         check_pose_set(features.contract, poses.kind, module.n_pose)
-        self.contractor = Contractor(module, features.contract, problem.words,
-                                     problem.epsilon) if features.contract else None
+        self.contractor = Contractor(module, features.contract, problem.words, problem.epsilon, poses,
+                                     self.workspace.members) if features.contract else None
 
     # -- the pending work -----------------------------------------------------------------------
     def start(self, lo: np.ndarray, hi: np.ndarray) -> None:
@@ -308,7 +311,7 @@ class Solver:
     def _fresh_work(self, lo: np.ndarray, hi: np.ndarray) -> Work:
         """Design boxes with every piece of the pose set and every constraint undecided."""
         if not hasattr(self, "_base"):
-            self._base, self._base_kept = self._add_pieces(self.poses.initial())
+            self._base, self._base_kept = self._add_pieces(self.poses.initial(), self.poses.initial_points())
         m, k = lo.shape[1], len(self._base)
         if not hasattr(self, "_base_mask"):  # requirements restricted to the check points (@points)
             points = self.poses.initial_points()[np.asarray(self._base_kept)]
@@ -332,20 +335,15 @@ class Solver:
         return not self.stack
 
     # -- pose pieces ------------------------------------------------------------------------------
-    def _add_pieces(self, pieces: Pieces) -> tuple[np.ndarray, np.ndarray]:
-        """Classify new pieces against the workspace shape (pose-only constraints) and store those not
-        wholly outside it: (their table indices, which of `pieces` were kept)."""
+    def _add_pieces(self, pieces: Pieces, given: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Store new pieces not wholly outside the workspace shape, each with whether it is inside (its
+        violations are proofs: kernel/workspace.py); `given`: which are poses the user gives (default: none,
+        as for the halves of a cut). Returns (their table indices, which of `pieces` were kept)."""
         n = len(pieces)
-        if not self.has_shape or n == 0:
-            return self.table.add(pieces, np.ones(n, dtype=bool)), np.ones(n, dtype=bool)
-        qlo, qhi = self.poses.pose_boxes(pieces)
-        plo = np.ascontiguousarray(self.problem.design_lo[:, None])
-        phi = np.ascontiguousarray(self.problem.design_hi[:, None])
-        mask = np.repeat(self.problem.pose_bits[:, None], n, axis=1)
-        cls, _ = self.evaluator.classify(plo, phi, qlo, qhi, n, np.zeros(n, dtype=np.int64), None, mask)
-        self.stats.extra_evaluations += n
-        keep = cls != -1
-        return self.table.add(pieces.take(keep), (cls == 1)[keep]), keep
+        given = np.zeros(n, dtype=bool) if given is None else given
+        members = self.workspace.members(pieces, given=given | (self.poses.kind != "box"))
+        keep = members.kept
+        return self.table.add(pieces.take(keep), members.inside[keep], members.qlo[:, keep], members.qhi[:, keep]), keep
 
     def _cut_pieces(self, piece: np.ndarray, axis: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Both halves of each piece cut along its axis, as _add_pieces returns them for
@@ -529,7 +527,8 @@ class Solver:
         blo, bhi = np.take(w.lo, boxes, axis=1), np.take(w.hi, boxes, axis=1)
         outer_off, inner_off = self._dominated(owner, piece, mask, inside, design_item[order] == 1)
         out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests,
-                                       outer_off, inner_off, design_item[order] == 1)
+                                       outer_off, inner_off, design_item[order] == 1,
+                                       params=(t.lo[:, piece], t.hi[:, piece], t.ids[piece]))
         self.stats.contracted += int(has_items.sum())
         self.stats.contraction_items += len(owner)
         node = w.node[boxes]

@@ -60,15 +60,19 @@ class PieceTable:
     def pieces(self, index: np.ndarray) -> Pieces:
         return Pieces(np.take(self.lo, index, axis=1), np.take(self.hi, index, axis=1), self.ids.take(index))
 
-    def add(self, pieces: Pieces, inside: np.ndarray) -> np.ndarray:
-        """Store pieces (with their workspace state) and return their indices."""
+    def add(self, pieces: Pieces, inside: np.ndarray, qlo: np.ndarray | None = None,
+            qhi: np.ndarray | None = None) -> np.ndarray:
+        """Store pieces (with their workspace state, and their pose boxes when known) and return their
+        indices."""
         n = len(pieces)
         if self.size + n > self.capacity:
             self._alloc(max(2 * self.capacity, self.size + n))
         sl = slice(self.size, self.size + n)
         self.lo[:, sl], self.hi[:, sl], self.ids[sl] = pieces.lo, pieces.hi, pieces.ids
         if n:
-            qlo, qhi = self.poses.pose_boxes(pieces)
+            if qlo is None:
+                qlo, qhi = self.poses.pose_boxes(pieces)
+            qlo, qhi = np.ascontiguousarray(qlo), np.ascontiguousarray(qhi)  # (pose_part reads C layout)
             self.qlo[:, sl], self.qhi[:, sl] = qlo, qhi
             self.centre[:, sl] = self.poses.centres(pieces)
             self.module.pose_part(qlo, qhi, n, out=(self.qt[sl], self.qf[sl]))

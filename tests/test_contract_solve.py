@@ -203,58 +203,131 @@ def test_refining_a_contracted_paving_keeps_its_account(planar, tmp_path):
 
 
 def test_the_counterexample_search_keeps_inside_and_never_finds_worse(modules):
-    """The searched pose of each piece lies in it, and the box's centre design violates there at least as
-    much as at the piece's centre (where `witness` tries it)."""
+    """The searched point of each piece lies in it (in the pose set's own parameters: poses on the box, a
+    lambda on the segments), and the box's centre design violates there at least as much as at the
+    piece's centre (where `witness` tries it)."""
     from kernel.contraction import Contractor
+    from kernel.poses import PoseSet
 
     module = modules["natural"]
     rng = np.random.default_rng(4)
     meta = module.meta
     dlo0, dhi0 = (np.array([p[k] for p in meta["design"]]) for k in ("lo", "hi"))
-    qlo0, qhi0 = (np.array([p[k] for p in meta["pose"]]) for k in ("lo", "hi"))
     n = 400
     dw = (dhi0 - dlo0) / 16
     lo = (dlo0 + rng.uniform(size=(n, len(dlo0))) * (dhi0 - dlo0 - dw)).T
     hi = lo + dw[:, None]
-    qw = (qhi0 - qlo0) * rng.uniform(0.05, 0.5, size=(n, len(qlo0)))
-    qlo = (qlo0 + rng.uniform(size=(n, len(qlo0))) * (qhi0 - qlo0 - qw)).T
-    qhi = qlo + qw.T
     mask = np.full((1, n), np.uint64((1 << module.n_constraints) - 1))
-    found = Contractor(module, ("outer", "counterexample"), 1).counterexamples(lo, hi, np.arange(n), qlo, qhi, mask)
-    assert np.all((qlo <= found) & (found <= qhi))
-    centre_design = ((lo + hi) / 2).T
-    worst = (lambda q: np.nanmax(module.point(centre_design, q.T), axis=1))
-    at_found, at_centre = worst(found), worst((qlo + qhi) / 2)
-    assert np.all(at_found >= at_centre) and np.mean(at_found > at_centre) > 0.5
+    for kind in ("box", "segments"):
+        poses = PoseSet(kind, meta)
+        lo0, width = (poses.q_lo, poses.q_hi - poses.q_lo) if kind == "box" else (np.zeros(1), np.ones(1))
+        w = width * rng.uniform(0.05, 0.5, size=(n, len(width)))
+        plo = (lo0 + rng.uniform(size=(n, len(width))) * (width - w)).T
+        phi = plo + w.T
+        ids = rng.integers(0, max(1, len(poses.segments)), n) if kind == "segments" else np.zeros(n, np.int64)
+        contractor = Contractor(module, ("outer", "counterexample"), 1, poses=poses, members=lambda *a, **k: None)
+        found = contractor.counterexamples(lo, hi, np.arange(n), plo, phi, ids, mask)
+        assert np.all((plo <= found) & (found <= phi)), kind
+        centre_design = ((lo + hi) / 2).T
+        worst = (lambda p: np.nanmax(module.point(centre_design, poses.at(p, ids)), axis=1))
+        at_found, at_centre = worst(found), worst((plo + phi) / 2)
+        assert np.all(at_found >= at_centre) and np.mean(at_found > at_centre) > 0.5, kind
 
 
-@pytest.mark.parametrize("poses_by", ["counterexample", "vertex"])
-def test_witness_poses_on_the_whole_workspace(modules, poses_by):
-    """On the planar 3-RPR's whole workspace box (epsilon x 2), the searched counterexamples or each
-    piece's corners: the paving accounts for the allowed box, every infeasible part contraction proved
-    violates at its recorded pose (40 digits; those poses are points), and it never disagrees with the
-    plain solve."""
+def _a_pose_of_the_set(kind, arch, wlo, whi):
+    """A pose of the pose set `kind` of the planar 3-RPR inside the witness pose box [wlo, whi] (to
+    rounding), or None: on the segments a point of a segment (the part of it inside the box, widened by
+    rounding), at the check points a check point, on the box the box's centre if the workspace disc
+    holds at its corners (40 digits; a witness that is a point is its own corner)."""
+    points = np.array([[float(v) for v in c.exact] for c in arch.checkpoints])
+    tol = 1e-12 * (1 + np.abs(points).max())
+    if kind == "points":
+        at = [p for p in points if np.all((wlo - tol <= p) & (p <= whi + tol))]
+        return at[0] if at else None
+    if kind == "box":
+        exact = exact_g(arch)
+        pose_only = np.array([c.kind == "pose" for c in arch.constraints])
+        corners = np.unique([np.where(np.array(bits) == 1, whi, wlo) for bits in np.ndindex(*(2,) * len(wlo))], axis=0)
+        for q in [*corners, (wlo + whi) / 2][-9:]:  # (a point witness is its own corner and centre)
+            if np.any(exact(np.r_[np.zeros(len(arch.design)) + 100, q])[pose_only] > 0):
+                return None
+        return (wlo + whi) / 2
+    from itertools import combinations
+    for a, b in combinations(range(len(points)), 2):
+        m1, d = points[a], points[b] - points[a]
+        # lambda in [0, 1] with wlo <= m1 + lambda d <= whi (to rounding), coordinate by coordinate
+        lam_lo, lam_hi = 0.0, 1.0
+        for k in range(len(d)):
+            if abs(d[k]) <= tol:
+                if not wlo[k] - tol <= m1[k] <= whi[k] + tol:
+                    lam_lo, lam_hi = 1.0, 0.0
+                continue
+            t = sorted(((wlo[k] - tol - m1[k]) / d[k], (whi[k] + tol - m1[k]) / d[k]))
+            lam_lo, lam_hi = max(lam_lo, t[0]), min(lam_hi, t[1])
+        if lam_lo <= lam_hi:
+            lam = (lam_lo + lam_hi) / 2
+            return m1 + lam * d
+    return None
+
+
+WITNESS_RUNS = [("points", ("outer", "inner")), ("points", ("outer", "inner", "witness")),
+                ("segments", ("outer", "inner")), ("segments", ("outer", "inner", "witness")),
+                ("segments", ("outer", "inner", "counterexample")), ("segments", ("outer", "inner", "vertex")),
+                ("segments", ("outer", "inner", "gradient", "shave")),
+                ("box", ("outer", "inner", "witness")), ("box", ("outer", "inner", "counterexample")),
+                ("box", ("outer", "inner", "vertex"))]
+
+
+@pytest.fixture(scope="module")
+def plain_solves(modules):
+    """The uncontracted solves of the planar 3-RPR on each pose set, at the epsilon of the witness test."""
+    cache = {}
+
+    def plain(kind, eps):
+        if kind not in cache:
+            cache[kind] = solve(modules["natural"], Options(poses=kind, eps_scale=eps))
+        return cache[kind]
+    return plain
+
+
+@pytest.mark.parametrize("kind,contract", WITNESS_RUNS, ids=[f"{k}-{'+'.join(c)}" for k, c in WITNESS_RUNS])
+def test_every_witness_is_a_pose_of_the_pose_set(modules, plain_solves, kind, contract):
+    """On each pose set, with each witness pose of the contractors (a piece's centre, a searched
+    counterexample, its corners), the evaluator's violating pieces and the check points: every infeasible
+    box's witness pose box holds a pose of the pose set (on a segment to rounding; on the box inside the
+    workspace disc; a check point), a design drawn in the box violates a constraint there (40 digits), and
+    no uncontracted solve certifies it. (The counterexample search once stepped off the segments: 12,738
+    of 33,984 witnesses lay on no segment, and 171 of 300 designs drawn in those boxes were feasible.)"""
     arch = load_architecture("planar_3rpr")
-    module = modules["natural"]
-    run = (lambda contract: solve(module, Options(poses="box", eps_scale=2, features=Features(contract=contract))))
-    out, plain = run(("outer", "inner", poses_by)), run(())
-    v = out.meta["volumes"]
-    total = float(np.prod(np.array(out.meta["apb_hi"]) - out.meta["apb_lo"]))
-    assert abs(sum(v.values()) - total) <= 1e-9 * total
-    exact = exact_g(arch)
-    strict = np.array([c.strict for c in arch.constraints])
+    module = modules["natural+gradient" if "gradient" in contract else "natural"]
+    eps = 2.0 if kind == "box" else 1.0
+    out = solve(module, Options(poses=kind, eps_scale=eps, features=Features(contract=contract)))
+    plain = plain_solves(kind, eps)
     xlo, xhi = out.solver.paving.boxes("infeasible")
     wlo, whi = out.solver.paving.witnesses()
-    points = np.flatnonzero(~np.isnan(wlo[:, 0]) & np.all(wlo == whi, axis=1))
-    assert len(points) > 0, f"no part proved infeasible at a {poses_by} pose"
-    if poses_by == "vertex":  # each such pose is a corner of a piece, inside the workspace box
-        qlo0, qhi0 = (np.array([p[k] for p in module.meta["pose"]]) for k in ("lo", "hi"))
-        assert np.all((qlo0 <= wlo[points]) & (wlo[points] <= qhi0))
-    rng = np.random.default_rng(6)
-    for k in rng.choice(points, size=min(60, len(points)), replace=False):
+    have = np.flatnonzero(~np.isnan(wlo[:, 0]))
+    assert len(have) > 0.9 * len(xlo)  # (the others: the design-only `actuator` violated, at every pose)
+    exact = exact_g(arch)
+    strict = np.array([c.strict for c in arch.constraints])
+    mixed = np.array([c.kind == "mixed" for c in arch.constraints])
+    rng = np.random.default_rng(11)
+    pick = rng.choice(have, size=min(150, len(have)), replace=False)
+    # the tiny witness boxes of the contractors' poses first: the ones that went wrong
+    points = have[np.all(whi[have] - wlo[have] <= 1e-9, axis=1)]
+    pick = np.unique(np.r_[pick, rng.choice(points, size=min(150, len(points)), replace=False)])
+    designs = []
+    for k in pick:
+        pose = _a_pose_of_the_set(kind, arch, wlo[k], whi[k])
+        assert pose is not None, f"box {k}: its witness {wlo[k]}..{whi[k]} holds no pose of the {kind}"
         design = xlo[k] + rng.uniform(size=xlo.shape[1]) * (xhi[k] - xlo[k])
-        g = exact(np.concatenate([design, wlo[k]]))
-        assert _fails_at_witness(module, strict, g), f"design {design}: not proved infeasible at its witness {wlo[k]}"
+        g = exact(np.r_[design, pose])
+        fails = np.isnan(g) | np.where(strict, g >= 0, g > 0)
+        assert np.any(fails & mixed), f"design {design} satisfies every constraint at its witness {pose}"
+        designs.append(design)
+    feasible = _inside(np.array(designs), *plain.solver.paving.boxes("feasible")).any(axis=1)
+    assert not feasible.any(), "the uncontracted solve certifies a design the contracted one calls infeasible"
+    v = out.meta["volumes"]
+    assert abs(sum(v.values()) - out.meta["apb_volume"]) <= 1e-9 * out.meta["apb_volume"]
     lo0, hi0 = np.array(out.meta["apb_lo"]), np.array(out.meta["apb_hi"])
     sample = lo0 + rng.uniform(size=(1000, len(lo0))) * (hi0 - lo0)
     (fa, ia), (fb, ib) = _verdicts(out, sample), _verdicts(plain, sample)
