@@ -297,7 +297,7 @@ def test_every_witness_is_a_pose_of_the_pose_set(modules, plain_solves, kind, co
     box's witness pose box holds a pose of the pose set (on a segment to rounding; on the box inside the
     workspace disc; a check point), a design drawn in the box violates a constraint there (40 digits), and
     no uncontracted solve certifies it. (The counterexample search once stepped off the segments: 12,738
-    of 33,984 witnesses lay on no segment, and 171 of 300 designs drawn in those boxes were feasible.)"""
+    of 33,984 point witnesses lay on no segment.)"""
     arch = load_architecture("planar_3rpr")
     module = modules["natural+gradient" if "gradient" in contract else "natural"]
     eps = 2.0 if kind == "box" else 1.0
