@@ -61,7 +61,6 @@ from .workspace import Workspace
 
 BATCH_PAIRS = 32768       # pairs evaluated per round (one C call); a round never splits a design box
 COUNTEREXAMPLE_POSES = 8  # poses tried at the midpoint of each new design box
-CONTRACT_BELOW = None     # contract only the boxes narrower than this many epsilons (None: every box to bisect)
 POSE_TO_DESIGN = 1.0      # pose pieces are refined down to this fraction of their design box (relative)
 
 
@@ -473,13 +472,9 @@ class Solver:
         feasible = ~infeasible & ~must_bisect & (count == 0)
         bisect = ~infeasible & must_bisect
         lo, hi = w.lo, w.hi
-        if self.contractor is not None and bisect.any():
-            sel = bisect
-            if CONTRACT_BELOW is not None:
-                sel = bisect & np.all(w.hi - w.lo < CONTRACT_BELOW * self.problem.epsilon[:, None], axis=0)
-            if sel.any():
-                lo, hi, decided = self._contract(w, np.flatnonzero(sel), new_mask, fresh, design_cls, design_und)
-                bisect &= ~decided
+        if self.contractor is not None and bisect.any():  # (every box to bisect is contracted first)
+            lo, hi, decided = self._contract(w, np.flatnonzero(bisect), new_mask, fresh, design_cls, design_und)
+            bisect &= ~decided
         narrow = self.problem.bisector.narrow(lo, hi)
         neglected = bisect & narrow
         bisect &= ~narrow
