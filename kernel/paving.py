@@ -140,3 +140,20 @@ def read_npz(path: str | os.PathLike, what: str) -> tuple[dict[str, np.ndarray],
     if "meta" not in arrays:
         raise SolveError(f"{path}: not an ivdesign {what} (no meta)")
     return arrays, json.loads(str(arrays.pop("meta")))
+
+
+def read_meta(path: str | os.PathLike) -> dict | None:
+    """The meta of a file written by write_npz, reading nothing else (an .npz loads lazily); None when
+    `path` is not such a file (missing, not an .npz, no meta, meta not JSON)."""
+    try:
+        data = np.load(path, allow_pickle=False)
+    except (OSError, ValueError, EOFError):
+        return None
+    if not isinstance(data, np.lib.npyio.NpzFile):  # a plain .npy array
+        return None
+    try:
+        with data:
+            meta = json.loads(str(data["meta"])) if "meta" in data.files else None
+    except (OSError, ValueError, EOFError):
+        return None
+    return meta if isinstance(meta, dict) else None

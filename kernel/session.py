@@ -6,13 +6,20 @@ equals the volume of the boxes the session started from (the allowed box, to 1e-
 (time limit, box limit, Ctrl-C or SIGTERM) writes a checkpoint of the pending work; `resume` continues
 it to the same paving as an uninterrupted run, because every decision about a design box depends only
 on that box. Checkpoints and results are written atomically.
+
+Every session belongs to a run chain: a fresh run and the resumes of its checkpoints share one `run_id`
+(in every checkpoint and results file they write), so that a resume can tell its own partial results
+from someone else's file. A checkpoint also records the results file it belongs to (`results_file`,
+relative to the checkpoint's folder) and its own path (`checkpoint_file`): a resume writes there.
 """
 from __future__ import annotations
 
 import math
+import os
 import signal
 import sys
 import time
+import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -37,6 +44,7 @@ class Options:
     time_limit: float | None = None
     max_boxes: int | None = None
     checkpoint: Path | None = None
+    out: Path | None = None       # the results file the checkpoints belong to (recorded in them)
     checkpoint_every: float = 60.0
     resume: Path | None = None
     refine: Path | None = None
@@ -79,8 +87,9 @@ class Outcome:
     complete: bool
     reason: str              # "complete", "time limit", "box limit", "interrupted"
     start_volume: float      # volume the session accounts for
-    seconds: float
+    seconds: float           # solving, in every session of the run chain (this one and those it resumes)
     meta: dict
+    seconds_before: float = 0.0  # solving in the sessions this one resumes (0 for a fresh run)
 
 
 class _Signals:
@@ -194,6 +203,17 @@ def _check_same_problem(found: dict, expected: dict, path: Path, what: str) -> N
                              f"(architecture {found.get('architecture')!r}); it cannot be used here")
 
 
+def check_refinement(previous: dict, eps_scale: float, path: Path) -> None:
+    """SolveError when refining the results `previous` (its meta, from `path`) with epsilon x `eps_scale`
+    of its own cannot gain: its neglected boxes are already narrower than that epsilon."""
+    if not eps_scale < 1:
+        was = previous.get("eps_scale")
+        at = f" (it was solved at epsilon x {was:g} of the file's)" if isinstance(was, (int, float)) else ""
+        raise SolveError(f"{path}: --refine with --eps-scale {eps_scale:g} cannot gain anything: --eps-scale "
+                         f"scales the previous run's epsilon{at}, whose neglected boxes are narrower than it "
+                         "already; give --eps-scale K below 1 (0.5 halves it)")
+
+
 def solve(module, options: Options, *, progress=None) -> Outcome:
     """Run a session (see the module doc). `progress(solver)` is called after every round."""
     options.check()
@@ -217,6 +237,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
     apb_volume = float(np.prod(problem.design_hi - problem.design_lo))
     start_volume = apb_volume
     elapsed_before = 0.0
+    meta["run_id"] = uuid.uuid4().hex
     if options.resume is not None:
         _check_same_problem(saved, meta, options.resume, "checkpoint")
         if saved.get("form", "natural") != meta["form"]:
@@ -226,6 +247,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         solver.stats.__dict__.update(Stats(**saved["stats"]).__dict__)  # (the evaluator counts into it too)
         elapsed_before = saved["seconds"]
         meta["refined_from"] = saved.get("refined_from")
+        meta["run_id"] = saved.get("run_id") or meta["run_id"]  # (checkpoints of older versions have none)
     elif options.refine is not None:
         arrays, previous = read_npz(options.refine, "results file")
         if previous.get("kind") != RESULTS_KIND:
@@ -234,12 +256,14 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         if previous["poses"]["kind"] != options.poses:
             raise SolveError(f"{options.refine}: was solved with --poses {previous['poses']['kind']}; "
                              f"refine it with the same pose set")
+        check_refinement(previous, options.eps_scale, options.refine)
         # The neglected boxes again, with epsilon scaled from the previous run's.
         eps = np.array(previous["epsilon"]) * options.eps_scale
         problem.epsilon = eps
         meta["epsilon"] = eps.tolist()
         meta["eps_scale"] = previous["eps_scale"] * options.eps_scale
         meta["refined_from"] = {"file": str(options.refine), "epsilon": previous["epsilon"],
+                                "eps_scale": previous["eps_scale"],
                                 "neglected_volume": previous["volumes"]["neglected"]}
         for c in ("feasible", "infeasible"):
             witness = (arrays["infeasible_witness_lo"], arrays["infeasible_witness_hi"]) \
@@ -262,7 +286,9 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         if checkpoint_path is None:
             return
         m = dict(meta, kind=CHECKPOINT_KIND, stats=solver.stats.as_dict(), reason=outcome_reason,
-                 seconds=elapsed_before + time.perf_counter() - start)
+                 seconds=elapsed_before + time.perf_counter() - start, checkpoint_file=str(checkpoint_path.resolve()),
+                 results_file=None if options.out is None else os.path.relpath(
+                     Path(options.out).resolve(), checkpoint_path.resolve().parent))
         account(solver, start_volume, m)
         write_npz(checkpoint_path, checkpoint_arrays(solver), m)
 
@@ -299,7 +325,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
     meta.update(kind=RESULTS_KIND, complete=complete, reason=reason, stats=solver.stats.as_dict(),
                 seconds=seconds)
     account(solver, start_volume, meta)
-    return Outcome(solver, complete, reason, start_volume, seconds, meta)
+    return Outcome(solver, complete, reason, start_volume, seconds, meta, elapsed_before)
 
 
 def account(solver: Solver, start_volume: float, meta: dict) -> None:
