@@ -118,14 +118,27 @@ def test_sigterm_writes_a_checkpoint_and_exits_cleanly(tmp_path):
 
 
 def same_paving(a: Path, b: Path) -> bool:
-    """The same boxes in every category (the order of the rows may differ)."""
+    """The same boxes in every category (the order of the rows may differ), each with the same cell of
+    the bisection tree and, if infeasible, the same witness pose box, where the files record them."""
     x, _ = load(a)
     y, _ = load(b)
     for c in ("feasible", "neglected", "infeasible", "pending"):
-        p, q = (np.hstack([d[f"{c}_lo"], d[f"{c}_hi"]]) for d in (x, y))
-        if p.shape != q.shape or not np.array_equal(p[np.lexsort(p.T)], q[np.lexsort(q.T)]):
+        extra = [f"{c}_node"] + (["infeasible_witness_lo", "infeasible_witness_hi"] if c == "infeasible" else [])
+        if any((k in x) != (k in y) for k in extra):
+            return False
+        (p, p_extra), (q, q_extra) = (_sorted_rows(d, c, extra) for d in (x, y))
+        if p.shape != q.shape or not np.array_equal(p, q):
+            return False
+        if not all(np.array_equal(u, v, equal_nan=u.dtype.kind == "f") for u, v in zip(p_extra, q_extra)):
             return False
     return True
+
+
+def _sorted_rows(d: dict, c: str, extra: list[str]) -> tuple[np.ndarray, list[np.ndarray]]:
+    """A category's boxes as [lo, hi] rows sorted by their bounds, and its per-box arrays in that order."""
+    bounds = np.hstack([d[f"{c}_lo"], d[f"{c}_hi"]])
+    order = np.lexsort(bounds.T)
+    return bounds[order], [d[k][order] for k in extra if k in d]
 
 
 def test_repeating_an_interrupted_command_with_resume_added(tmp_path):
@@ -215,9 +228,8 @@ def test_solve_contract_writes_cells_and_witnesses_and_checks_its_value(tmp_path
     assert_clean_error(other, "--contract none differs from the checkpoint's --contract outer+inner")
     same = ivdesign("solve", "planar_3rpr", "--resume", "d.checkpoint.npz", "-q", "--out", "d.npz", cwd=tmp_path)
     assert same.returncode == 0, same.stderr
-    resumed, _ = load(tmp_path / "d.npz")
-    for c in ("feasible", "neglected", "infeasible"):
-        assert len(resumed[f"{c}_lo"]) == len(arrays[f"{c}_lo"])
+    # the resumed contracted run is the uninterrupted one, box for box (its cells and witnesses too)
+    assert same_paving(tmp_path / "c.npz", tmp_path / "d.npz")
     grad = ivdesign("solve", "planar_3rpr", "--poses", "points", "--contract", "outer+inner+gradient", "-q", "--out",
                     "g.npz", cwd=tmp_path)
     assert grad.returncode == 0, grad.stderr
