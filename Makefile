@@ -14,13 +14,15 @@ $(STAMP): pyproject.toml
 
 # The main job: generate and compile the paper's active wrist, evaluate its constraints on one box pair,
 # then find its feasible design boxes on the 28 check segments at the paper's epsilon, contracting the boxes
-# (the default --contract outer+inner: about 15-30 s solving; --contract none about 2-4 s).
+# (the default --contract outer+inner: about 15-30 s solving; --contract none about 2-4 s). --force: the demo
+# may run again on the same clone, replacing its results/active_wrist-segments.npz (solve refuses to
+# replace an existing results file without it).
 demo: $(STAMP)
 	$(BIN)/ivdesign gen active_wrist
 	$(BIN)/ivdesign eval active_wrist \
 	    --design 'R=540:550,r=130:135,alpha=10deg:11deg,beta=10deg:11deg,l=600:620,s=1400:1420' \
 	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
-	$(BIN)/ivdesign solve active_wrist --poses segments
+	$(BIN)/ivdesign solve active_wrist --poses segments --force
 
 # The test suite (about 10 minutes on 2 cores).
 test: $(STAMP)

@@ -34,9 +34,9 @@ def test_solve_prints_the_summary_and_writes_results(tmp_path):
     assert result.returncode == 0, result.stderr
     out = result.stdout
     for words in ("design boxes tested", "feasible", "neglected", "infeasible", "seconds",
-                  "results/active_wrist-points.npz"):
+                  "results/active_wrist-points-eps2.npz"):  # (the default name carries --eps-scale)
         assert words in out
-    arrays, meta = load(tmp_path / "results" / "active_wrist-points.npz")
+    arrays, meta = load(tmp_path / "results" / "active_wrist-points-eps2.npz")
     assert meta["complete"] and meta["eps_scale"] == 2.0
     assert arrays["feasible_lo"].shape[1] == 6 and len(arrays["pending_lo"]) == 0
     assert result.stderr == "", "no progress bar when stderr is not a terminal"
@@ -253,8 +253,8 @@ def test_an_architecture_without_pose_parameters_solves(tmp_path):
                                     pose={}, constraints={"disc": a**2 + b**2 <= 1})
         """))
     for contract in ("outer+inner", "none"):
-        result = ivdesign("solve", "nopose.py", "--contract", contract, "--out", "r.npz", "-q", cwd=tmp_path)
+        result = ivdesign("solve", "nopose.py", "--contract", contract, "--out", f"r-{contract}.npz", "-q", cwd=tmp_path)
         assert result.returncode == 0, result.stderr
-        _, meta = load(tmp_path / "r.npz")
+        _, meta = load(tmp_path / f"r-{contract}.npz")
         v = meta["volumes"]
         assert v["feasible"] <= np.pi / 4 <= v["feasible"] + v["neglected"], (contract, v)

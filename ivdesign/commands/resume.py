@@ -6,6 +6,9 @@ and bounds, form; kernel/session.py records them in its meta). Repeating an inte
 numbers: --eps-scale 1 is 1.0), is accepted; one given with another value is an error naming the option
 and both values. The options' argparse defaults are None so that "given" can be told from "default";
 DEFAULTS apply after the reconciliation.
+
+A checkpoint also says where its results go (`recorded_results`): a resume without --out writes there,
+where the interrupted run would have written.
 """
 from __future__ import annotations
 
@@ -109,15 +112,35 @@ def _differs(option: str, given: str, recorded: str) -> UsageError:
                       "to continue the checkpoint's problem, or solve again without --resume")
 
 
-def resumed_problem(given: dict, checkpoint: Path, refine: Path | None) -> dict:
-    """The problem to solve when resuming `checkpoint`: its own options (a refinement included), after
-    checking that every option given, and --refine, agree with them (UsageError otherwise)."""
-    from kernel.paving import read_npz
+def read_checkpoint(checkpoint: Path) -> dict:
+    """The meta of a checkpoint (UsageError when the file is not one), its arrays left on disk."""
+    from kernel.paving import read_meta, read_npz
     from kernel.files import CHECKPOINT_KIND
 
-    _, meta = read_npz(checkpoint, "checkpoint")
+    meta = read_meta(checkpoint)
+    if meta is None:
+        read_npz(checkpoint, "checkpoint")  # (says why: not found, not readable, no meta)
+        raise UsageError(f"{checkpoint}: not an ivdesign checkpoint")
     if meta.get("kind") != CHECKPOINT_KIND:
         raise UsageError(f"{checkpoint}: not an ivdesign checkpoint")
+    return meta
+
+
+def recorded_results(meta: dict, checkpoint: Path) -> Path | None:
+    """The results file the run that wrote `checkpoint` was writing (recorded relative to the checkpoint's
+    folder, so that a folder moved with both still pairs them); None for checkpoints of older versions."""
+    import os
+
+    recorded = meta.get("results_file")
+    if not recorded:
+        return None
+    return Path(os.path.normpath(checkpoint.parent / recorded))
+
+
+def resumed_problem(given: dict, meta: dict, checkpoint: Path, refine: Path | None) -> dict:
+    """The problem to solve when resuming `checkpoint` (its `meta`): its own options (a refinement
+    included), after checking that every option given, and --refine, agree with them (UsageError
+    otherwise)."""
     try:
         recorded = _recorded(meta)
     except (KeyError, TypeError):

@@ -8,10 +8,12 @@ import time
 from pathlib import Path
 
 from generator.formnames import BOX_FORM, DEFAULT_FORM, default_form
+from generator.locate import resolve
 
 from ..errors import UsageError
 from .common import FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown
-from .resume import DEFAULTS, given_problem, resumed_problem
+from .outputs import architecture_name, check_solve_paths, checkpoint_beside, default_results_path
+from .resume import DEFAULTS, given_problem, read_checkpoint, recorded_results, resumed_problem
 
 EPILOG = """\
 pose sets:
@@ -38,7 +40,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--poses", choices=["box", "points", "segments"], default=None,
                    help="the pose set (default: box)")
     p.add_argument("--eps-scale", type=float, default=None, metavar="K",
-                   help="multiply every epsilon of the architecture by K (default 1)")
+                   help="multiply every epsilon of the architecture by K (default 1); with --refine, the "
+                        "previous run's epsilon")
     p.add_argument("--form", default=None, metavar="FORM",
                    help=FORM_HELP + f". Default: {DEFAULT_FORM} on the check points and segments, {BOX_FORM} on "
                         "the whole workspace box (there a pose parameter in which the pending constraints are "
@@ -48,7 +51,12 @@ def add_parser(subparsers) -> None:
                    help="pose threshold as a fraction of each pose range (default 1/8 for box, 1/32 for "
                         "segments)")
     p.add_argument("--out", metavar="FILE", default=None,
-                   help="results file (default results/<name>-<poses>.npz)")
+                   help="results file (default results/<name>-<poses>.npz, with a tag for each option that "
+                        "changes the paving and is not at its default, e.g. results/<name>-box-eps2-contract-none.npz; "
+                        "with --resume, where the interrupted run was writing)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results file and checkpoint if they exist (without it, an existing one stops "
+                        "the run before any work)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
                    help=f"processes to use (default 1; this machine has {os.cpu_count()} cores); the paving "
                         "is the same whatever N; with --dask local, the number of workers (default: "
@@ -95,10 +103,14 @@ def add_parser(subparsers) -> None:
     p.add_argument("--resume", metavar="FILE", default=None,
                    help="continue from a checkpoint: repeat the interrupted command with --resume FILE added "
                         "(--poses, --eps-scale, --varpi, --require, --accuracy-test, --delta-x, --delta-rho, "
-                        "--form, --contract and --refine may be left out, or given as they were)")
+                        "--form, --contract and --refine may be left out, or given as they were); the results "
+                        "go where the interrupted run was writing them (unless --out), and FILE is replaced by "
+                        "the next checkpoint")
     p.add_argument("--refine", metavar="PREVIOUS", default=None,
-                   help="solve again only the neglected boxes of a previous results file, with epsilon "
-                        "multiplied by --eps-scale")
+                   help="solve again only the neglected boxes of a previous results file, with the previous "
+                        "run's epsilon multiplied by --eps-scale K < 1 (K scales the previous run's epsilon, not "
+                        "the file's: 0.5 after a run at epsilon x 2 solves at x 1); default results file: "
+                        "PREVIOUS-refine-eps<the file's scale>.npz beside it")
     p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
     p.set_defaults(func=run)
 
@@ -116,28 +128,31 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
     problem = given_problem(args)
     refine = Path(args.refine) if args.refine else None
+    resume = Path(args.resume) if args.resume else None
     # the results and checkpoint can be written: checked before the work, not after it
     if args.out:
         check_writable(Path(args.out), "results file")
-    else:
+    elif not resume and not refine:
         check_folder(Path("results"), "results file")
     if args.checkpoint and args.vpb == "simultaneous":
         check_writable(Path(args.checkpoint), "checkpoint")
-    if args.resume:
-        problem = resumed_problem(problem, Path(args.resume), refine)
+    saved = previous = None
+    if resume:
+        saved = read_checkpoint(resume)
+        problem = resumed_problem(problem, saved, resume, refine)
         refine = None  # the checkpoint carries the refinement it belongs to
     problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
     if problem["form"] is None:
         problem["form"] = default_form(problem["poses"])
     contractors = parse_contract(problem["contract"])
+    if refine:
+        previous = _previous(refine, args.eps_scale)
+    source = resolve(args.file)
+    # before compiling when the name is known (a resume, --out, or the file's name= literal), and again after
+    _paths(args, problem, saved, previous, source, saved["architecture"] if saved else architecture_name(args.file))
     path, module, how = compiled_module(args, module_form(problem["form"], contractors))
     name = module.meta["name"]
-    out = Path(args.out) if args.out else Path("results") / f"{name}-{problem['poses']}.npz"
-    checkpoint = Path(args.checkpoint) if args.checkpoint else out.with_name(
-        out.name[:-4] + ".checkpoint.npz" if out.name.endswith(".npz") else out.name + ".checkpoint.npz")
-    check_writable(out, "results file")
-    if args.vpb == "simultaneous":
-        check_writable(checkpoint, "checkpoint")
+    out, checkpoint = _paths(args, problem, saved, previous, source, name)
     options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
                       time_limit=args.time_limit,
                       jobs=args.jobs if args.jobs is not None else (
@@ -146,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
                       require=problem["require"], accuracy_test=problem["accuracy_test"],
                       delta_x=problem["delta_x"], delta_rho=problem["delta_rho"],
                       max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
-                      resume=Path(args.resume) if args.resume else None, refine=refine,
+                      resume=resume, refine=refine, out=out,
                       source={"file": str(Path(path).resolve()), "name": name},
                       features=Features(contract=contractors))
     with Progress(enabled=not args.quiet) as bar:
@@ -155,6 +170,9 @@ def run(args: argparse.Namespace) -> int:
     m = outcome.meta
     if not args.quiet:
         _summary(m, module, name, how, outcome, written, start)
+        recorded = recorded_results(saved, resume) if saved else None
+        if recorded is not None and recorded.resolve() != written.resolve():
+            print(f"                       (the interrupted run was writing {shown(recorded)}: left as it was)")
     if not outcome.complete:
         print(f"ivdesign solve: stopped ({outcome.reason}); the pending work is in {shown(checkpoint)}: "
               f"continue with --resume {shown(checkpoint)}", file=sys.stderr)
@@ -162,13 +180,63 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _paths(args: argparse.Namespace, problem: dict, saved: dict | None, previous: dict | None, source: Path,
+           name: str | None) -> tuple[Path, Path] | None:
+    """The results file and checkpoint of the run, checked (outputs.check_solve_paths); None when they
+    depend on an architecture name not known yet. A resume writes where its checkpoint says (unless
+    --out) and replaces that checkpoint."""
+    resume = Path(args.resume) if args.resume else None
+    refine = None if resume or not args.refine else Path(args.refine)
+    recorded = recorded_results(saved, resume) if saved else None
+    if args.out or recorded:
+        out = Path(args.out) if args.out else recorded
+    elif name is None:
+        return None
+    else:
+        out = default_results_path(name, problem, args.vpb, refine=refine, previous=previous)
+    checkpoint = Path(args.checkpoint) if args.checkpoint else resume or checkpoint_beside(out)
+    check_solve_paths(out, checkpoint if args.vpb == "simultaneous" else None, force=args.force, source=source,
+                      resumed=resume, chain=(saved or {}).get("run_id"), refine=refine)
+    return out, checkpoint
+
+
+def _previous(refine: Path, eps_scale: float | None) -> dict:
+    """The meta of the results file to refine, checked: an ivdesign results file, and a refinement that
+    can gain (kernel.session.check_refinement; `eps_scale` None: --eps-scale not given)."""
+    from kernel.paving import read_meta, read_npz
+    from kernel.session import check_refinement
+
+    meta = read_meta(refine)
+    if meta is None:
+        read_npz(refine, "results file")  # (says why: not found, not readable, no meta)
+    if meta is None or meta.get("kind") != "ivdesign results":
+        raise UsageError(f"{refine}: not an ivdesign results file")
+    if eps_scale is None:
+        was = meta.get("eps_scale")
+        raise UsageError(f"{refine}: --refine needs --eps-scale K below 1, which scales the previous run's epsilon"
+                         + (f" (x {was:g} of the file's)" if isinstance(was, (int, float)) else "")
+                         + ": 0.5 halves it")
+    check_refinement(meta, eps_scale, refine)
+    return meta
+
+
+def _refined(m: dict) -> str:
+    """' (refining P: x K of its epsilon x S)' for a refinement: the header's epsilon is the file's."""
+    r = m.get("refined_from")
+    if not r:
+        return ""
+    was = r.get("eps_scale")
+    of = f": x {m['eps_scale'] / was:g} of its epsilon x {was:g}" if was else ""
+    return f" of the file's (refining the neglected boxes of {shown(Path(r['file']))}{of})"
+
+
 def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start: float) -> None:
     from kernel.poses import PoseSet
 
     total = m["apb_volume"]
     pose_text = PoseSet(m["poses"]["kind"], module.meta, None).describe_text()
-    print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}, form {module.meta['form']}, "
-          f"contract {m.get('contract', 'none')}")
+    print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}{_refined(m)}, "
+          f"form {module.meta['form']}, contract {m.get('contract', 'none')}")
     print(f"  module               {how}")
     if m["engine"] != "serial":
         print(f"  ran on               {m['engine']}")
@@ -185,5 +253,10 @@ def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start
     for c in ("feasible", "neglected", "infeasible", "pending"):
         v = m["volumes"][c]
         print(f"  {c:20s} {m['counts'][c]:,} boxes, volume {v:.6g} ({v / total:.1%} of the allowed box)")
-    print(f"  seconds              {outcome.seconds:.2f} solving, {time.perf_counter() - start:.2f} in all")
+    here = time.perf_counter() - start
+    if outcome.seconds_before:
+        print(f"  seconds              {outcome.seconds:.2f} solving since the interrupted run began; this resumed "
+              f"run {outcome.seconds - outcome.seconds_before:.2f} solving, {here:.2f} in all")
+    else:
+        print(f"  seconds              {outcome.seconds:.2f} solving, {here:.2f} in all")
     print(f"  results              {shown(written)}")
