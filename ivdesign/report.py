@@ -243,7 +243,10 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
     return out
 
 
-def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str, str]], notes: list[str]) -> Path:
+def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str, str]], notes: list[str],
+                 source: dict | None = None) -> Path:
+    """The HTML file; `source`: the results file's path and sha256 (commands/outputs.results_record),
+    shown among the facts and kept in a <meta> line of the head that `ivdesign` reads back."""
     v, total = meta["volumes"], meta["apb_volume"]
     rows = "".join(f"<tr><td>{c}</td><td>{meta['counts'][c]:,}</td><td>{v[c]:.6g}</td><td>{v[c] / total:.1%}</td></tr>"
                    for c in ("feasible", "neglected", "infeasible", "pending"))
@@ -255,6 +258,11 @@ def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str
         "design boxes tested": f"{meta['stats']['boxes_tested']:,}",
         "versions": f"ivdesign {meta.get('ivdesign')}, Python {meta.get('python')}, numpy {meta.get('numpy')}",
     }
+    mark = ""
+    if source is not None:
+        facts["results file"] = f"{source['results']} (sha256 {source['results_sha256']})"
+        mark = (f"<meta name=\"ivdesign-results\" content=\"{html.escape(source['results'])}\" "
+                f"data-sha256=\"{source['results_sha256']}\">")
     body = ["<h1>ivdesign report: " + html.escape(str(meta.get("architecture"))) + "</h1>",
             "<table>" + "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(str(x))}</td></tr>"
                                 for k, x in facts.items()) + "</table>",
@@ -265,7 +273,7 @@ def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str
         body.append(f"<h2>{html.escape(title)}</h2><figure><img alt=\"{html.escape(title)}\" "
                     f"src=\"data:image/png;base64,{png}\"><figcaption>{html.escape(caption)}</figcaption></figure>")
     body.append("<h2>Run metadata</h2><pre>" + html.escape(json.dumps(meta, indent=1)[:20000]) + "</pre>")
-    text = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>ivdesign report</title><style>"
+    text = ("<!DOCTYPE html><html><head><meta charset=\"utf-8\">" + mark + "<title>ivdesign report</title><style>"
             "body{font-family:sans-serif;max-width:1100px;margin:auto}td,th{padding:2px 8px;text-align:left}"
             "img{max-width:100%}figure{margin:0}figcaption{max-width:900px;font-size:90%;color:#333}</style></head><body>" + "\n".join(body) + "</body></html>\n")
     return write_atomically(path, [text])

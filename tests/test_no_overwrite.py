@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 from test_cli import assert_clean_error, ivdesign
+from test_select import solved_toy
 from test_solve_cli import NO_POINTS, load, same_paving
 
 PLANAR = ("solve", "planar_3rpr", "--poses", "points", "--eps-scale", "4")  # 983 boxes, a few hundredths of a second
@@ -233,3 +234,54 @@ def test_refine_scales_the_previous_runs_epsilon_and_never_writes_over_it(tmp_pa
     helped = " ".join(ivdesign("solve", "--help", cwd=tmp_path).stdout.split())
     assert "K scales the previous run's epsilon, not the file's: 0.5 after a run at epsilon x 2 solves at x 1" in helped
 
+
+def test_derived_files_record_the_results_hash_and_readers_check_it(tmp_path):
+    run = solved_toy(tmp_path)
+    results, samples = tmp_path / "r.npz", tmp_path / "r-samples.csv"
+    digest = sha256(results)
+    assert run("sample", "r.npz", "-q").returncode == 0
+    info = first_line_info(samples, "sample")
+    assert info["results_sha256"] == digest and info["results_path"] == str(results.resolve())
+    # a second sample stops before any work; --force replaces the file
+    before = samples.read_bytes()
+    assert_clean_error(run("sample", "r.npz", "--how", "random"),
+                       "r-samples.csv: exists and holds the ivdesign sample of r.npz; give --force to replace it, or "
+                       "--out NEW for the samples")
+    assert samples.read_bytes() == before
+    assert run("sample", "r.npz", "--how", "random", "-q", "--force").returncode == 0
+    assert samples.read_bytes() != before
+    # select's table and report's HTML record it too, and are not replaced either
+    assert run("select", "r.npz", "--samples", "r-samples.csv").returncode == 0
+    table = first_line_info(tmp_path / "r-select.csv", "select")
+    assert table["results_sha256"] == digest and table["samples_sha256"] == sha256(samples)
+    assert run("report", "r.npz", "--grid", "4").returncode == 0
+    page = (tmp_path / "r.html").read_text()
+    assert f'<meta name="ivdesign-results" content="r.npz" data-sha256="{digest}">' in page
+    assert f"r.npz (sha256 {digest})" in page
+    assert_clean_error(run("report", "r.npz", "--grid", "4"),
+                       "r.html: exists and holds the ivdesign report of r.npz; give --force to replace it")
+    # the results file solved again: the samples no longer come from it as it is
+    assert run("solve", "toy.py", "-q", "--out", "r.npz", "--force").returncode == 0
+    assert sha256(results) != digest
+    refused = run("select", "r.npz", "--samples", "r-samples.csv", "--out", "again.csv")
+    assert_clean_error(refused, "r-samples.csv was sampled from r.npz before it changed (its sha256 is not the one "
+                                "recorded): sample r.npz again, or give --force to rank these designs anyway")
+    assert not (tmp_path / "again.csv").exists()
+    forced = run("select", "r.npz", "--samples", "r-samples.csv", "--out", "again.csv", "--force")
+    assert forced.returncode == 0 and "warning: r-samples.csv was sampled from r.npz before it changed" in forced.stderr
+    # verify needs the designs only: a warning naming both files, and the designs verified
+    verified = run("verify", "toy.py", "--designs", "r-samples.csv", "--limit", "2")
+    assert verified.returncode == 0 and "certified 2" in verified.stdout, verified.stdout + verified.stderr
+    assert verified.stderr == ("ivdesign verify: warning: r-samples.csv was sampled from r.npz, which has changed "
+                               "since (its sha256 is not the one r-samples.csv records); verifying its designs as "
+                               "they are\n")
+    # samples of another results file
+    assert run("sample", "r.npz", "-q", "--out", "fresh.csv").returncode == 0
+    shutil.copyfile(results, tmp_path / "copy.npz")
+    assert run("select", "copy.npz", "--samples", "fresh.csv").returncode == 0, "the same bytes: the same results"
+    assert run("solve", "toy.py", "-q", "--out", "other.npz", "--eps-scale", "0.5").returncode == 0
+    assert_clean_error(run("select", "other.npz", "--samples", "fresh.csv"),
+                       "fresh.csv was sampled from r.npz, not from other.npz (their sha256 differ)")
+    results.unlink()
+    gone = run("verify", "toy.py", "--designs", "fresh.csv", "--limit", "1")
+    assert "warning: fresh.csv was sampled from r.npz, which is no longer there" in gone.stderr

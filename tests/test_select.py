@@ -129,14 +129,19 @@ def test_select_finds_the_architecture_of_a_results_file(tmp_path):
     on_front = table[table[:, -1] == 1]
     cost = np.column_stack([-table[:, 2], table[:, 3]])  # big (max), lean (min)
     assert sorted(np.flatnonzero(table[:, -1] == 1).tolist()) == _brute_pareto(cost) and len(on_front)
+    # the table is there: a second select stops before any work, unless --force
+    before = (tmp_path / "r-select.csv").read_bytes()
+    again = run("select", "r.npz", "--fraction", "0.2")
+    assert again.returncode == 2 and "r-select.csv: exists and holds the ivdesign select of r.npz" in again.stderr
+    assert "--force" in again.stderr and (tmp_path / "r-select.csv").read_bytes() == before
     # the file moved: a clear error, then --arch
     shutil.move(tmp_path / "toy.py", tmp_path / "elsewhere.py")
-    moved = run("select", "r.npz")
+    moved = run("select", "r.npz", "--force")
     assert moved.returncode == 2 and "--arch FILE" in moved.stderr and "Traceback" not in moved.stderr
-    assert run("select", "r.npz", "--arch", "elsewhere.py").returncode == 0
+    assert run("select", "r.npz", "--arch", "elsewhere.py", "--force").returncode == 0
     # the file changed: a clear error
     (tmp_path / "elsewhere.py").write_text(TOY.replace("0.125", "0.25"))
-    changed = run("select", "r.npz", "--arch", "elsewhere.py")
+    changed = run("select", "r.npz", "--arch", "elsewhere.py", "--force")
     assert changed.returncode == 2 and "changed since the run" in changed.stderr
 
 

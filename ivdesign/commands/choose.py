@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from pathlib import Path
 
 from generator import __version__
@@ -9,8 +10,8 @@ from generator.formnames import DEFAULT_FORM
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
-from .common import (add_file_arguments, add_results_arguments, check_writable, compiled_module, parse_box,
-                     results_architecture, shown)
+from .common import add_file_arguments, add_results_arguments, compiled_module, parse_box, results_architecture, shown
+from .outputs import check_new, file_sha256, results_record, samples_mismatch, stale_samples
 
 HOW = ["centres", "random", "grid"]
 
@@ -33,7 +34,9 @@ def add_parser(subparsers) -> None:
                         "parameter, NAME=V,... sets some (the others epsilon/2)")
     p.add_argument("--category", choices=["feasible", "neglected", "infeasible"], default="feasible",
                    help="which boxes to sample (default: feasible)")
-    p.add_argument("--out", metavar="FILE", default=None, help="CSV file (default RESULTS-samples.csv)")
+    p.add_argument("--out", metavar="FILE", default=None, help="CSV file (default RESULTS-samples.csv); it records "
+                   "the sha256 of RESULTS, which verify and select check")
+    p.add_argument("--force", action="store_true", help="replace the CSV file if it exists")
     p.add_argument("-q", "--quiet", action="store_true", help="no summary")
     p.set_defaults(func=run_sample)
 
@@ -46,7 +49,9 @@ def add_parser(subparsers) -> None:
     add_file_arguments(p)
     p.add_argument("--design", metavar="NAME=V,...", default=None,
                    help="one design: a value for every design parameter (angles in rad or with deg)")
-    p.add_argument("--designs", metavar="CSV", default=None, help="designs in a CSV, e.g. from ivdesign sample")
+    p.add_argument("--designs", metavar="CSV", default=None,
+                   help="designs in a CSV, e.g. from ivdesign sample (a warning says when the results file it was "
+                        "sampled from has changed or gone since)")
     p.add_argument("--limit", type=int, default=None, metavar="N", help="only the first N designs of --designs")
     p.add_argument("--varpi", type=float, default=None, metavar="F",
                    help="pose threshold as a fraction of each pose range (default 1/8)")
@@ -62,7 +67,9 @@ def add_parser(subparsers) -> None:
                     "which such a design exists, and the Pareto-optimal set (section 7 of the paper). Finds the "
                     "architecture from the results file (checked by its hash), or --arch FILE.")
     add_results_arguments(p, arch=True)
-    p.add_argument("--samples", metavar="CSV", default=None, help="designs from ivdesign sample (default: sample now)")
+    p.add_argument("--samples", metavar="CSV", default=None,
+                   help="designs from ivdesign sample (default: sample now); refused when sampled from another "
+                        "results file than RESULTS as it is now (by sha256), unless --force")
     p.add_argument("--how", choices=HOW, default="centres", help="sampling (see sample)")
     p.add_argument("--per-box", type=int, default=1, metavar="N", help="random designs per box (default 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
@@ -71,6 +78,8 @@ def add_parser(subparsers) -> None:
                    help="the top fraction of each sorted list (default 0.1)")
     p.add_argument("--show", type=int, default=5, metavar="N", help="rows shown per table (default 5)")
     p.add_argument("--out", metavar="FILE", default=None, help="CSV of every design (default RESULTS-select.csv)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the CSV file if it exists; rank --samples made from another results file")
     p.set_defaults(func=run_select)
 
 
@@ -80,10 +89,10 @@ def run_sample(args: argparse.Namespace) -> int:
     results = Path(args.results)
     out = Path(args.out) if args.out else results.with_name(results.stem + "-samples.csv")
     if results.is_file():  # (else sample() says so; the default folder of `out` is then missing too)
-        check_writable(out, "samples")
+        check_new(out, "samples", args.force)
     designs, box, info = sample(results, how=args.how, per_box=args.per_box, grid=args.grid, seed=args.seed,
                                 tolerance=args.tolerance, category=args.category)
-    info["ivdesign"] = __version__
+    info.update(results_record(results), ivdesign=__version__)
     write_csv(out, info, info["design_names"] + ["box"], ([*row, int(b)] for row, b in zip(designs, box)),
               command="sample")
     if not args.quiet:
@@ -112,6 +121,9 @@ def run_verify(args: argparse.Namespace) -> int:
         designs = np.array([lo])
     else:
         designs = read_designs(args.designs, names)
+        stale = stale_samples(Path(args.designs))
+        if stale:  # (the designs are what verify needs: they are verified as they are)
+            print(f"ivdesign verify: warning: {stale}; verifying its designs as they are", file=sys.stderr)
         if len(designs) == 0:
             raise UsageError(f"{args.designs}: no designs under its header")
         if args.limit is not None:
@@ -144,11 +156,16 @@ def run_select(args: argparse.Namespace) -> int:
     results = Path(args.results)
     _, meta = read_npz(results, "results file")
     out = Path(args.out) if args.out else results.with_name(results.stem + "-select.csv")
-    check_writable(out, "table")
+    check_new(out, "table", args.force)
     arch = results_architecture(results, meta, args.arch)
     names = arch.design_names
     if args.samples:
         designs = read_designs(args.samples, names)
+        mismatch = samples_mismatch(Path(args.samples), results)
+        if mismatch and not args.force:
+            raise UsageError(f"{mismatch}: sample {shown(results)} again, or give --force to rank these designs anyway")
+        if mismatch:
+            print(f"ivdesign select: warning: {mismatch}; ranking its designs anyway (--force)", file=sys.stderr)
     else:
         designs, _, _ = sample(results, how=args.how, per_box=args.per_box, seed=args.seed, tolerance=args.tolerance)
     if len(designs) == 0:
@@ -187,9 +204,10 @@ def run_select(args: argparse.Namespace) -> int:
     print(f"  Pareto-optimal: {len(front):,} designs")
     for i in front[:args.show]:
         print(f"    {row(i)}")
-    info = {"results": str(results), "architecture": arch.name, "criteria": dict(zip(cnames, dirs)),
+    info = {**results_record(results), "architecture": arch.name, "criteria": dict(zip(cnames, dirs)),
             "fraction": args.fraction, "smallest_fraction": f_min, "ivdesign": __version__,
-            "samples": args.samples, "seed": None if args.samples else args.seed}
+            "samples": args.samples, "samples_sha256": file_sha256(Path(args.samples)) if args.samples else None,
+            "seed": None if args.samples else args.seed}
     in_top = np.zeros(len(designs), dtype=bool)
     in_top[top] = True
     on_front = np.zeros(len(designs), dtype=bool)

@@ -114,6 +114,15 @@ def derived_info(path: Path) -> tuple[str, dict] | None:
 
 
 # -- the rule ----------------------------------------------------------------------------------------
+def check_new(path: Path, what: str, force: bool, option: str = "--out") -> None:
+    """Before any work: `path` can be written (common.check_writable) and holds nothing yet, unless
+    `force` (UsageError naming the file, what it holds and the ways out)."""
+    check_writable(path, what)
+    if path.exists() and not force:
+        raise UsageError(f"{shown(path)}: exists and {holds(path)}; give --force to replace it, or {option} NEW "
+                         f"for the {what}")
+
+
 def check_solve_paths(out: Path, checkpoint: Path | None, *, force: bool, source: Path | None,
                       resumed: Path | None = None, chain: str | None = None, refine: Path | None = None) -> None:
     """Before any work, the results file and checkpoint of a solve: writable, and holding nothing of
@@ -228,3 +237,45 @@ def architecture_name(file: str) -> str | None:
              and isinstance(kw.value.value, str)}
     return names.pop() if len(names) == 1 else None
 
+
+# -- derived files and the results file they come from -----------------------------------------------
+def results_record(results: Path) -> dict:
+    """What a derived file records of its results file: the path as given, the absolute path and sha256."""
+    return {"results": str(results), "results_path": str(results.resolve()), "results_sha256": file_sha256(results)}
+
+
+def sampled_from(csv: Path) -> tuple[Path, str] | None:
+    """(results file, its sha256 at the time) that a CSV of `ivdesign sample` records; None for a CSV
+    that records none (written by hand, or by an older version)."""
+    info = derived_info(csv)
+    if info is None or info[0] != "sample" or not info[1].get("results_sha256"):
+        return None
+    data = info[1]
+    return Path(data.get("results_path") or data["results"]), data["results_sha256"]
+
+
+def stale_samples(csv: Path) -> str | None:
+    """Why the results file a CSV of `ivdesign sample` names no longer matches it (gone, or changed); None
+    when it matches, or the CSV names none."""
+    got = sampled_from(csv)
+    if got is None:
+        return None
+    results, sha = got
+    if not results.is_file():
+        return f"{shown(csv)} was sampled from {shown(results)}, which is no longer there"
+    if file_sha256(results) != sha:
+        return (f"{shown(csv)} was sampled from {shown(results)}, which has changed since (its sha256 is not "
+                f"the one {csv.name} records)")
+    return None
+
+
+def samples_mismatch(csv: Path, results: Path) -> str | None:
+    """Why designs sampled into `csv` are not from `results` as it is now; None when its sha256 is the
+    one the CSV records (or the CSV records none)."""
+    got = sampled_from(csv)
+    if got is None or got[1] == file_sha256(results):
+        return None
+    recorded = got[0]
+    if recorded.resolve() == results.resolve():
+        return f"{shown(csv)} was sampled from {shown(results)} before it changed (its sha256 is not the one recorded)"
+    return f"{shown(csv)} was sampled from {shown(recorded)}, not from {shown(results)} (their sha256 differ)"

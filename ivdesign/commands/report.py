@@ -5,7 +5,8 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import add_results_arguments, check_writable, parse_box, results_architecture, shown
+from .common import add_results_arguments, parse_box, results_architecture, shown
+from .outputs import check_new, results_record
 
 
 def add_parser(subparsers) -> None:
@@ -24,7 +25,9 @@ def add_parser(subparsers) -> None:
                    help="cells per parameter of the share figures (default 40: 40 x 40 cells a pair)")
     p.add_argument("--design", metavar="NAME=V,...", default=None,
                    help="the design to draw (default: a Pareto-optimal one, else the largest feasible box's centre)")
-    p.add_argument("--out", metavar="FILE", default=None, help="HTML file (default RESULTS.html)")
+    p.add_argument("--out", metavar="FILE", default=None,
+                   help="HTML file (default RESULTS.html); it records the sha256 of RESULTS")
+    p.add_argument("--force", action="store_true", help="replace the HTML file if it exists")
     p.set_defaults(func=run)
 
 
@@ -38,7 +41,7 @@ def run(args: argparse.Namespace) -> int:
     if meta.get("kind") != "ivdesign results":
         raise UsageError(f"{results}: not an ivdesign results file")
     out = Path(args.out) if args.out else results.with_suffix(".html")
-    check_writable(out, "report")
+    check_new(out, "report", args.force)
     try:
         pairs = parse_pairs(args.pair, list(meta["design_names"]))
     except ValueError as exc:
@@ -62,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
     if arch is not None and arch.drawing is None:
         notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
     figs = figures(arrays, meta, pairs=pairs, grid=args.grid, arch=arch, design=design)
-    write_report(out, arrays, meta, figs, notes)
+    write_report(out, arrays, meta, figs, notes, source=results_record(results))
     print(f"ivdesign report: {len(figs)} figures in {shown(out)}")
     for n in notes:
         print(f"  {n}")
