@@ -99,6 +99,27 @@ def test_resume_stops_at_a_results_file_another_run_wrote_there(tmp_path, whole)
     assert same_paving(tmp_path / "int2.npz", whole) and load(tmp_path / "int2.npz")[1]["run_id"] == saved["run_id"]
 
 
+def test_a_checkpoint_of_an_older_version_resumes_to_the_default_path(tmp_path, whole):
+    """A checkpoint without a run chain or results path (before this version): --resume writes the default
+    path, and a results file already where it would write stops it (whose it is cannot be told)."""
+    import numpy as np
+
+    stop(tmp_path, "int.npz")
+    checkpoint = tmp_path / "int.checkpoint.npz"
+    arrays, meta = load(checkpoint)
+    for key in ("run_id", "results_file", "checkpoint_file"):
+        del meta[key]
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(checkpoint, **arrays)
+    refused = ivdesign("solve", "planar_3rpr", "--resume", "int.checkpoint.npz", "--out", "int.npz", cwd=tmp_path)
+    assert_clean_error(refused, "int.npz: exists and holds the results of planar_3rpr (", "(stopped, ",
+                       "and int.checkpoint.npz (of an older ivdesign) does not say whether its run wrote it; give "
+                       "--out NEW for this run's results, or --force to replace it")
+    resumed = ivdesign("solve", "planar_3rpr", "--resume", "int.checkpoint.npz", "-q", cwd=tmp_path)
+    assert resumed.returncode == 0, resumed.stderr
+    assert same_paving(tmp_path / "results" / "planar_3rpr-points-eps4.npz", whole)
+
+
 def test_an_existing_results_file_stops_solve_before_compiling(tmp_path):
     (tmp_path / "toy.py").write_text(NO_POINTS)
     first = ivdesign("solve", "toy.py", "-q", "--cache-dir", "cache", cwd=tmp_path)

@@ -154,6 +154,9 @@ def check_solve_paths(out: Path, checkpoint: Path | None, *, force: bool, source
     if refine is not None and out.resolve() == refine.resolve():
         raise UsageError(f"{shown(out)}: is the file --refine reads ({contents(out, source)}); give --out NEW for "
                          "the refinement (or --force to replace it)")
+    if resumed is not None and chain is None:  # (a checkpoint of a version before run chains)
+        raise UsageError(f"{shown(out)}: exists and {holds(out, source)}, and {shown(resumed)} (of an older ivdesign) "
+                         f"does not say whether its run wrote it; {ways}")
     if resumed is not None:
         raise UsageError(f"{shown(out)}: exists and was not written by the run {shown(resumed)} continues (it "
                          f"{holds(out, source)}); {ways}")
