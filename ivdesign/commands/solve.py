@@ -97,7 +97,8 @@ def add_parser(subparsers) -> None:
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",
                    help="stop after testing N design boxes, saving the pending work")
     p.add_argument("--checkpoint", metavar="FILE", default=None,
-                   help="checkpoint file (default: the results path with .checkpoint.npz)")
+                   help="checkpoint file (default: the results path with .checkpoint.npz; with --resume, the "
+                        "checkpoint resumed)")
     p.add_argument("--checkpoint-every", type=float, default=60.0, metavar="S",
                    help="write a checkpoint every S seconds (default 60)")
     p.add_argument("--resume", metavar="FILE", default=None,
