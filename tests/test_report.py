@@ -30,7 +30,7 @@ def test_report_renders_every_figure_type(tmp_path):
     drawn = run("report", "r.npz", "--design", "a=0.1,b=0.2", "--out", "d.html")
     assert drawn.returncode == 0, drawn.stderr
     assert re.findall(r'<img alt="([^"]+)"', (tmp_path / "d.html").read_text())[-1] == "Drawing of a design"
-    bad = run("report", "r.npz", "--pair", "a:z", "--out", "bad.html")
+    bad = run("report", "r.npz", "--pair", "a:z")
     assert bad.returncode == 2 and "--pair" in bad.stderr and "Traceback" not in bad.stderr
 
 

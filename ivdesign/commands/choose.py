@@ -10,8 +10,9 @@ from generator.formnames import DEFAULT_FORM
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
-from .common import add_file_arguments, add_results_arguments, compiled_module, parse_box, results_architecture, shown
-from .outputs import check_new, file_sha256, results_record, samples_mismatch, stale_samples
+from .common import (add_file_arguments, add_results_arguments, check_writable, compiled_module, parse_box,
+                     results_architecture, shown)
+from .outputs import check_new, file_sha256, refuse_existing, results_record, samples_mismatch, stale_samples
 
 HOW = ["centres", "random", "grid"]
 
@@ -156,8 +157,9 @@ def run_select(args: argparse.Namespace) -> int:
     results = Path(args.results)
     _, meta = read_npz(results, "results file")
     out = Path(args.out) if args.out else results.with_name(results.stem + "-select.csv")
-    check_new(out, "table", args.force)
+    check_writable(out, "table")
     arch = results_architecture(results, meta, args.arch)
+    refuse_existing(out, "table", args.force)  # (after the inputs: a results file that cannot be used says so first)
     names = arch.design_names
     if args.samples:
         designs = read_designs(args.samples, names)

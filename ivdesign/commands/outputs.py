@@ -116,8 +116,13 @@ def derived_info(path: Path) -> tuple[str, dict] | None:
 # -- the rule ----------------------------------------------------------------------------------------
 def check_new(path: Path, what: str, force: bool, option: str = "--out") -> None:
     """Before any work: `path` can be written (common.check_writable) and holds nothing yet, unless
-    `force` (UsageError naming the file, what it holds and the ways out)."""
+    `force` (refuse_existing)."""
     check_writable(path, what)
+    refuse_existing(path, what, force, option)
+
+
+def refuse_existing(path: Path, what: str, force: bool, option: str = "--out") -> None:
+    """UsageError naming `path`, what it holds and the ways out, when it exists and not `force`."""
     if path.exists() and not force:
         raise UsageError(f"{shown(path)}: exists and {holds(path)}; give --force to replace it, or {option} NEW "
                          f"for the {what}")

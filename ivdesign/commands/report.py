@@ -5,8 +5,8 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import add_results_arguments, parse_box, results_architecture, shown
-from .outputs import check_new, results_record
+from .common import add_results_arguments, check_writable, parse_box, results_architecture, shown
+from .outputs import refuse_existing, results_record
 
 
 def add_parser(subparsers) -> None:
@@ -41,13 +41,14 @@ def run(args: argparse.Namespace) -> int:
     if meta.get("kind") != "ivdesign results":
         raise UsageError(f"{results}: not an ivdesign results file")
     out = Path(args.out) if args.out else results.with_suffix(".html")
-    check_new(out, "report", args.force)
+    check_writable(out, "report")
     try:
         pairs = parse_pairs(args.pair, list(meta["design_names"]))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     if not 2 <= args.grid <= 500:
         raise UsageError(f"--grid must be a whole number from 2 to 500, not {args.grid}")
+    refuse_existing(out, "report", args.force)  # (after the options: a bad one says so first)
     notes = []
     arch = None
     try:
