@@ -35,7 +35,7 @@ def whole_command(poses: str) -> float:
     """Seconds for `ivdesign solve active_wrist --poses ...` as a user runs it (module cached)."""
     start = time.perf_counter()
     subprocess.run([sys.executable, "-m", "ivdesign", "solve", "active_wrist", "--poses", poses, "-q",
-                    "--out", "/tmp/ivdesign-bench.npz"], check=True)
+                    "--out", "/tmp/ivdesign-bench.npz", "--force"], check=True)
     return time.perf_counter() - start
 
 
