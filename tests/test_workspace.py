@@ -98,3 +98,23 @@ def test_a_segment_end_is_its_check_point_and_its_points_are_enclosed():
                 assert lo[i, k] <= v <= hi[i, k], (k, i)
                 scale = max(abs(float(m1[i])), abs(float(m2[i])))  # (the terms' ulps: a sum may cancel)
                 assert hi[i, k] - lo[i, k] <= 16 * np.spacing(scale), (k, i)
+
+
+def test_gen_and_solve_say_when_the_shape_excludes_a_check_point(tmp_path):
+    """A check point outside the workspace shape (a typing slip, often) is still required: gen and solve
+    say so in one line each, naming it and the constraint; a point on the rim is not reported."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "slip.py").write_text(
+        "import sympy as sp\nfrom generator import Architecture\nx, y, a = sp.symbols('x y a')\n"
+        "architecture = Architecture(name='slip', design={a: (0, 1)}, epsilon={a: sp.Rational(1, 4)},\n"
+        "    pose={x: (-2, 2), y: (-2, 2)}, constraints={'reach': x + a <= 3, 'disc': x**2 + y**2 <= 1},\n"
+        "    checkpoints={'A': {x: 1, y: 0}, 'far': {x: 2, y: 2}, 'rim': {x: sp.cos(1), y: sp.sin(1)}})\n")
+    run = (lambda *args: subprocess.run([sys.executable, "-m", "ivdesign", *args], cwd=tmp_path, capture_output=True,
+                                        text=True, env=dict(os.environ), timeout=300))
+    for result in (run("gen", "slip.py", "-q"), run("solve", "slip.py", "--poses", "points", "-q")):
+        assert result.returncode == 0, result.stderr
+        lines = result.stderr.splitlines()
+        assert len(lines) == 1 and "warning: check point 'far' lies outside the workspace shape (disc" in lines[0], lines

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from generator.formnames import BOX_FORM, DEFAULT_FORM
 
-from .common import FORM_HELP, add_file_arguments, compiled_module, obtained, parse_box, say, shown
+from .common import FORM_HELP, add_file_arguments, compiled_module, obtained, parse_box, say, shown, warn_check_points
 
 
 def add_parser(subparsers) -> None:
@@ -90,6 +90,7 @@ def run_gen(args: argparse.Namespace) -> int:
         box = obtained(args, BOX_FORM, regenerate=args.regenerate)
         say(q, f"  box module     form {BOX_FORM} (solve's default on the whole workspace box): {box.how}")
     say(q, f"  total          {time.perf_counter() - start:.2f} s")
+    warn_check_points(module, "gen")
     return 0
 
 

@@ -120,6 +120,16 @@ def say(quiet: bool, text: str = "") -> None:
         print(text)
 
 
+def warn_check_points(module, command: str) -> None:
+    """One warning line (stderr, even with -q) for each check point the workspace shape excludes."""
+    import sys
+
+    from kernel.workspace import check_points_outside
+
+    for line in check_points_outside(module):
+        print(f"ivdesign {command}: warning: {line}", file=sys.stderr)
+
+
 def shown(path: Path) -> str:
     """A path relative to the current folder when it lies below it, else absolute."""
     try:

@@ -11,7 +11,8 @@ from generator.formnames import BOX_FORM, DEFAULT_FORM, default_form
 from generator.locate import resolve
 
 from ..errors import UsageError
-from .common import FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown
+from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown,
+                     warn_check_points)
 from .outputs import architecture_name, check_solve_paths, checkpoint_beside, default_results_path
 from .resume import DEFAULTS, given_problem, read_checkpoint, recorded_results, resumed_problem
 
@@ -154,6 +155,7 @@ def run(args: argparse.Namespace) -> int:
     path, module, how = compiled_module(args, module_form(problem["form"], contractors))
     name = module.meta["name"]
     out, checkpoint = _paths(args, problem, saved, previous, source, name)
+    warn_check_points(module, "solve")
     options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
                       time_limit=args.time_limit,
                       jobs=args.jobs if args.jobs is not None else (
