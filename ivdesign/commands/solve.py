@@ -21,6 +21,8 @@ pose sets:
   box       the whole workspace box (the requirement itself; the slowest)
   points    the architecture's check points
   segments  the check segments joining every pair of check points (section 8)
+The check points, and the points of the segments between them, are poses you give: every pose set
+requires them, inside the workspace shape (the constraints on pose parameters alone) or not.
 
 results: an .npz file (numpy.load, no pickle): feasible_lo, feasible_hi, neglected_lo, ...,
 infeasible_witness_lo, _hi (per infeasible box, a pose box at every pose of which it violates;
@@ -86,8 +88,8 @@ def add_parser(subparsers) -> None:
                    help="contract the boxes to bisect before cutting them: none, or some of outer (prove parts "
                         "infeasible), inner (prove parts feasible), witness (also at each pose piece's centre), "
                         "counterexample (also at a pose of each piece searched where the box's centre design "
-                        "violates most), vertex (also at each of the 2^n corners of each pose piece, on the "
-                        "whole workspace box), gradient (also with each constraint's mean-value enclosure and its root in "
+                        "violates most; along a segment on the segments), vertex (also at each of the 2^n corners of "
+                        "each pose piece; a segment piece's two ends), gradient (also with each constraint's mean-value enclosure and its root in "
                         "each parameter it is monotone in; builds the form's derivative programs, FORM+gradient, "
                         "when it has none) and shave (cut what is about to be neglected by slabs proved feasible or "
                         "infeasible, with inner) joined by '+' (default: outer+inner, the fastest that decides "
