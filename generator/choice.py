@@ -4,7 +4,8 @@ The candidates are the constraint as written, the file's own forms of it and the
 CANDIDATES, each where it is proved equivalent (symbolically: not at sampled points only). Horner's
 schemes (one per parameter) and the trigonometric expansions are left to `ivdesign forms`: together
 they take most of its half minute of sympy on the active wrist, and none of them is the tightest form
-of any constraint of the bundled mechanisms (see its table).
+of any constraint of the bundled mechanisms (see its table). A candidate over its budget (budget.py:
+decided from the expression, the same on every machine) is not measured; the choice records it.
 
 The measurement is `ivdesign forms`' (tapes: the primitives of the compiled code, in its order) without
 the inner estimate of the true range, which is the same for every form of a constraint: on BOXES seeded
@@ -34,11 +35,13 @@ MARGIN = 0.02
 
 @dataclass(frozen=True)
 class Choice:
-    """The form chosen per constraint (by name, in the architecture's order) and every candidate's score
-    (geometric mean of its width over natural's; inf where it is unbounded and natural is not)."""
+    """The form chosen per constraint (by name, in the architecture's order), every candidate's score
+    (geometric mean of its width over natural's; inf where it is unbounded and natural is not) and the
+    candidates not measured because they were over their budget ((constraint, rewrite): budget.py)."""
 
     forms: dict[str, str]
     scores: dict[str, dict[str, float]]
+    cut: tuple[tuple[str, str], ...] = ()
 
 
 def candidates(arch) -> list[str]:
@@ -114,6 +117,7 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
     """The choice for `arch`, its enclosures computed by `runner` (a module, or build.tape_runner()). With
     `cache` (a cache folder), the candidates' tapes are kept there (`forms/`), so that after an edit of
     the numbers only the measurement runs. build.measured_choice gives both from a cache folder."""
+    from .forms import over_budget_rewrites
     from .signature import candidates_key
 
     path = None if cache is None else Path(cache) / "forms" / f"{candidates_key(arch, candidates(arch))[:32]}.npz"
@@ -145,4 +149,4 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
         row = scores[c.name]
         best = min((n for n in row if n != "natural"), key=lambda n: (row[n], order.index(n)), default=None)
         forms[c.name] = best if best is not None and row[best] < 1 - MARGIN else "natural"
-    return Choice(forms, scores)
+    return Choice(forms, scores, over_budget_rewrites(arch, arch.constraints, candidates(arch)[1:]))

@@ -6,51 +6,50 @@ when sympy cannot decide, agrees to 30 digits at random points (then only numeri
 warning). A form keeps the constraint's domain: the generator evaluates the original's
 domain-restricted sub-expressions (square roots, logarithms, divisions, ...) beside the form, so a
 form never reports as defined what the constraint leaves undefined.
+
+A generated rewrite is tried only within its budget (budget.py: from the size of the expression, the
+same on every machine), and offered only if it grows the expression at most MAX_GROWTH times. sympy's
+random generator is seeded for each rewrite and equivalence check (and put back after): sympy.factor
+draws evaluation points from it, and on the wrist's assembly constraints 1 seed in 20 or so makes it
+run for many minutes where it otherwise takes 0.05 s; seeded, its path is the same on every run.
 """
 from __future__ import annotations
 
 import random
-import signal
-import threading
 import weakref
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import mpmath
 import sympy
+from sympy.core import random as sympy_random
 from sympy.simplify.fu import TR8, TR10i
 
 from .analysis import domain_guards
+from .budget import over_budget
 from .errors import ArchitectureError
 from .formnames import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS, split_form
 from .processes import fork_map
 from .schedule import Selection
 from .verdicts import Store
 
-# A rewrite that grows the expression beyond this many times its operation count is not offered, nor
-# one that takes longer than REWRITE_SECONDS (some sympy simplifications take minutes on a robot).
+# A rewrite that grows the expression beyond this many times its operation count is not offered.
 MAX_GROWTH = 8
-REWRITE_SECONDS = 3.0
+# The seed of sympy's random generator in a rewrite: one under which every rewrite of the bundled
+# mechanisms takes well under a second (seeds 4, 9, 14, 15, 20, 25 and 36 make sympy.factor run for
+# minutes on one of the wrist's assembly constraints).
+SYMPY_SEED = 0
 
 
-class _TooSlow(Exception):
-    pass
-
-
-def _timed(fn, seconds: float = REWRITE_SECONDS):
-    """fn(), or _TooSlow after `seconds` (in the main thread; elsewhere without a limit)."""
-    if threading.current_thread() is not threading.main_thread():
-        return fn()
-
-    def alarm(signum, frame):
-        raise _TooSlow()
-
-    old = signal.signal(signal.SIGALRM, alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
+@contextmanager
+def _seeded():
+    """sympy's random generator seeded with SYMPY_SEED inside, as it was outside (also a decorator)."""
+    state = sympy_random.rng.getstate()
+    sympy_random.rng.seed(SYMPY_SEED)
     try:
-        return fn()
+        yield
     finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, old)
+        sympy_random.rng.setstate(state)
 
 
 @dataclass(frozen=True)
@@ -102,33 +101,62 @@ REWRITES = {
 }
 
 
+def _maker(name: str, symbols: list[sympy.Symbol]):
+    """The function that writes the generated rewrite `name` of an expression in `symbols`, or None when
+    there is no such rewrite (horner-p with p not among the symbols)."""
+    if name.startswith("horner-"):
+        v = next((s for s in symbols if s.name == name[len("horner-"):]), None)
+        return None if v is None else (lambda g: sympy.horner(g, wrt=v))
+    return {
+        "expanded": sympy.expand,
+        "factored": sympy.factor,
+        "collected": lambda g: sympy.collect(sympy.expand(g), symbols),
+        "trig-expanded": sympy.expand_trig,
+        "trig-contracted": TR10i,
+        "trig-product-to-sum": TR8,
+        "rationalized": _rationalize,
+    }.get(name)
+
+
+_FAILED = (sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError)  # a rewrite that fails
+
+
+@_seeded()
+def _rewrite(g: sympy.Expr, name: str, symbols: list[sympy.Symbol]) -> sympy.Expr | None:
+    """The generated rewrite `name` of g, or None when there is none, it fails, changes nothing or grows g
+    more than MAX_GROWTH times (g within the budget: callers check over_budget first)."""
+    make = _maker(name, symbols)
+    if make is None:
+        return None
+    try:
+        form = make(g)
+    except _FAILED:
+        return None
+    if form is None or form == g or sympy.count_ops(form) > MAX_GROWTH * max(1, sympy.count_ops(g)):
+        return None
+    return form
+
+
 def _rewrites(g: sympy.Expr, symbols: list[sympy.Symbol]) -> dict[str, sympy.Expr]:
     """Generated rewrites of g by name ('natural' is g as written; its common subexpressions are shared
     in the generated code anyway, which does not change a natural enclosure)."""
     out = {"natural": g}
-    tries = {
-        "expanded": lambda: sympy.expand(g),
-        "factored": lambda: sympy.factor(g),
-        "collected": lambda: sympy.collect(sympy.expand(g), symbols),
-        "trig-expanded": lambda: sympy.expand_trig(g),
-        "trig-contracted": lambda: TR10i(g),
-        "trig-product-to-sum": lambda: TR8(g),
-        "rationalized": lambda: _rationalize(g),
-    }
-    for v in symbols:
-        if g.has(v):
-            tries[f"horner-{v.name}"] = (lambda v=v: sympy.horner(g, wrt=v))
-    size = max(1, sympy.count_ops(g))
-    for name, make in tries.items():
-        try:
-            form = _timed(make)
-        except (_TooSlow, sympy.PolynomialError, sympy.polys.polyerrors.PolificationFailed,
-                NotImplementedError, TypeError, ValueError, RecursionError):
-            continue
-        if form is None or form == g or sympy.count_ops(form) > MAX_GROWTH * size:
-            continue
-        out[name] = form
+    names = [n for n in REWRITES if not n.startswith("horner-")] + [f"horner-{v.name}" for v in symbols if g.has(v)]
+    for name in names:
+        form = None if over_budget(g, name) else _rewrite(g, name, symbols)
+        if form is not None:
+            out[name] = form
     return out
+
+
+def over_budget_rewrites(arch, constraints, names) -> tuple[tuple[str, str], ...]:
+    """(constraint, rewrite) for each generated rewrite among `names` of each of `constraints` that is not
+    tried because it is over its budget (budget.py); the file's own forms are never cut."""
+    def applies(c, name):  # (horner-p only to the constraints in p)
+        return not name.startswith("horner-") or name[len("horner-"):] in {s.name for s in c.g.free_symbols}
+
+    return tuple((c.name, name) for c in constraints for name in names
+                 if name not in arch.forms.get(c.name, {}) and applies(c, name) and over_budget(c.g, name))
 
 
 class NotEquivalent(ValueError):
@@ -140,6 +168,7 @@ class NotEquivalent(ValueError):
         self.sampled = sampled
 
 
+@_seeded()
 def equivalence(g: sympy.Expr, form: sympy.Expr, symbols: list[sympy.Symbol], ranges: dict,
                 samples: int = 60) -> str:
     """'identical', 'symbolic' or 'numerical' (only at sampled points of the ranges: then the verdict
@@ -250,6 +279,10 @@ def find_forms(arch, constraints, names: list[str], cache_dir=None) -> None:
     order = sorted(names, key=lambda n: slow.index(n) if n in slow else len(slow))
     tasks = [(c.name, n) for n in order for c in constraints if (c.name, n) not in known
              and n not in ("natural",) + DERIVATIVE_FORMS]
+    for cname, name in tasks:  # over the budget: not tried (nor taken from the cache), the same everywhere
+        if name not in arch.forms.get(cname, {}) and over_budget(arch.constraint(cname).g, name):
+            known[cname, name] = (None, False)
+    tasks = [t for t in tasks if t not in known]
     store = None if cache_dir is None else Store(cache_dir)
     if store is not None:
         tasks = [t for t in tasks if not _recalled(arch, store, *t)]
@@ -294,27 +327,10 @@ def _rewrite_verdict(arch, constraint, name: str) -> tuple[Form | None, bool, bo
         form = user_form(arch, constraint, name)
         return form, form.equivalence == "numerical", False
     symbols = [s for s in arch.design_symbols + arch.pose_symbols if constraint.g.has(s)]
-    maker = {
-        "expanded": lambda g: sympy.expand(g),
-        "factored": lambda g: sympy.factor(g),
-        "collected": lambda g: sympy.collect(sympy.expand(g), symbols),
-        "trig-expanded": lambda g: sympy.expand_trig(g),
-        "trig-contracted": lambda g: TR10i(g),
-        "trig-product-to-sum": lambda g: TR8(g),
-        "rationalized": _rationalize,
-    }.get(name)
-    if maker is None and name.startswith("horner-"):
-        sym = next((s for s in symbols if s.name == name[len("horner-"):]), None)
-        maker = None if sym is None else (lambda g: sympy.horner(g, wrt=sym))
-    if maker is None:
+    if _maker(name, symbols) is None or over_budget(constraint.g, name):  # (over the budget: decided again, cheaply)
         return None, False, False
-    try:
-        g = _timed(lambda: maker(constraint.g))
-    except _TooSlow:
-        return None, False, False
-    except (sympy.PolynomialError, NotImplementedError, TypeError, ValueError, RecursionError):
-        return None, False, True
-    if g == constraint.g:
+    g = _rewrite(constraint.g, name, symbols)
+    if g is None:  # fails, changes nothing or grows too much
         return None, False, True
     ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
     try:
@@ -329,7 +345,8 @@ def selection(arch, spec: str = "natural", choice=None):
     tightest: `choice`, from choice.choose), a form name (the file's alternatives, or a generated rewrite
     such as 'rationalized'), 'centered' or 'monotone' (natural, refined by derivatives), or
     NAME+DERIVATIVE (a form, refined by derivatives: centered, monotone, best = both, gradient = the
-    programs only). A constraint without the named form keeps its natural form."""
+    programs only). A constraint without the named form keeps its natural form. The selection records the
+    rewrites it would have used that were over their budget (best: those the choice did not measure)."""
     base, deriv = split_form(spec)
     if deriv and deriv not in DERIVATIVE_PROGRAMS:
         raise ArchitectureError(f"unknown derivative form {deriv!r} (choose from {', '.join(DERIVATIVE_PROGRAMS)})",
@@ -343,13 +360,14 @@ def selection(arch, spec: str = "natural", choice=None):
     if base == "best":
         if choice is None:
             raise ValueError("form 'best': give the choice measured for it (choice.choose)")
-        names, dependent = [choice.forms[c.name] for c in arch.constraints], False
+        names, dependent, cut = [choice.forms[c.name] for c in arch.constraints], False, choice.cut
         for name in sorted(set(names) - {"natural"}):  # the chosen rewrites (in parallel; known when measured here)
             find_forms(arch, [c for c, n in zip(arch.constraints, names) if n == name], [name])
     else:
         if base != "natural":
             find_forms(arch, arch.constraints, [base])  # (in parallel)
         names, dependent = [base] * len(arch.constraints), False
+        cut = () if base == "natural" else over_budget_rewrites(arch, arch.constraints, [base])
     gs, guards, chosen = [], [], []
     for c, name in zip(arch.constraints, names):
         form, depends = (None, False) if name == "natural" else _form_verdict(arch, c, name)
@@ -363,7 +381,7 @@ def selection(arch, spec: str = "natural", choice=None):
             guards.append(tuple(domain_guards(c.g)))
             chosen.append(name)
     return Selection(spec, tuple(gs), tuple(guards), deriv or None, dependent,
-                     tuple(chosen) if base == "best" else None)
+                     tuple(chosen) if base == "best" else None, cut)
 
 
 def user_form(arch, constraint, name: str) -> Form:

@@ -118,7 +118,8 @@ def _environment() -> jinja2.Environment:
 def metadata(arch: Architecture, plan_: Plan, accuracy: dict | None = None) -> dict:
     """What a compiled module says about itself (`CompiledModule.meta`, with the numbers of its
     description.Description): only what shapes its C, so that editing a range, an epsilon or a check point
-    does not change it. The key "accuracy" (AccuracyUnits.meta) only for modules with an inverse Jacobian."""
+    does not change it. The key "accuracy" (AccuracyUnits.meta) only for modules with an inverse Jacobian,
+    "forms" only for --form best, "cut" only when a rewrite was over its budget."""
     meta = {
         "name": arch.name,
         "ivdesign": __version__,
@@ -135,6 +136,8 @@ def metadata(arch: Architecture, plan_: Plan, accuracy: dict | None = None) -> d
     }
     if plan_.forms is not None:  # --form best: what was chosen for each constraint
         meta["forms"] = {c.name: f for c, f in zip(arch.constraints, plan_.forms)}
+    if plan_.cut:  # [constraint, rewrite] not tried, over the budget (budget.py)
+        meta["cut"] = [list(pair) for pair in plan_.cut]
     if accuracy is not None:
         meta["accuracy"] = accuracy
     return meta

@@ -55,6 +55,7 @@ class Plan:
     temps: tuple[str, ...]
     selection: str = "natural"
     forms: tuple[str, ...] | None = None   # each constraint's form by name (Selection.forms)
+    cut: tuple[tuple[str, str], ...] = ()  # rewrites over their budget (Selection.cut)
     values: frozenset[str] = frozenset()   # temporaries the values of g need (not the guards'): the point evaluator's
     # set by refinement.refined (which builds on this module): the derivative-based forms' programs
     gradient: Any = None   # refinement.GradientPlan | None
@@ -98,6 +99,7 @@ class Selection:
     derivatives: str | None = None
     range_dependent: bool = False   # a form accepted or refused at sampled points of the ranges only
     forms: tuple[str, ...] | None = None  # each constraint's form by name, when they differ (--form best)
+    cut: tuple[tuple[str, str], ...] = ()  # (constraint, rewrite) not tried: over the budget (budget.py)
 
 
 def natural(arch: Architecture) -> Selection:
@@ -178,6 +180,6 @@ def _schedule(arch: Architecture, selection: Selection, ops: list[Op], constants
         outputs=outputs,
         flags=tuple(op.flag for op in used if op.flag is not None),
         temps=tuple(t for op in used for t in op.targets),
-        selection=selection.name, forms=selection.forms,
+        selection=selection.name, forms=selection.forms, cut=selection.cut,
         values=values,
     )

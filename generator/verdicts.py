@@ -12,9 +12,11 @@ Each verdict is a JSON file under `rewrites/` of the cache folder, named by a ha
 The rewritten expression is stored as a tree of class names and arguments, and rebuilt only from the
 classes of `_CLASSES`, unevaluated, so that it is the same expression (checked before it is stored): no
 `eval`, no pickle. Only what is a function of the expression is kept: a rewrite proved equivalent
-symbolically, or none (the rewrite fails or changes nothing). A verdict that rests on sampled points
-(they are drawn in the ranges), and a rewrite cut off by its time limit (REWRITE_SECONDS depends on the
-machine's load), are found again on each run.
+symbolically, or none (the rewrite fails, changes nothing or grows too much). A verdict that rests on
+sampled points (they are drawn in the ranges) is found again on each run. A rewrite over its budget
+(budget.py) is neither stored nor looked up: the budget is checked first, so a verdict stored before a
+budget was lowered is not used for a rewrite it now cuts. (The time limit that came before the budget
+left nothing here either: what it cut was not stored.)
 """
 from __future__ import annotations
 

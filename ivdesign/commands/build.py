@@ -7,7 +7,8 @@ from pathlib import Path
 
 from generator.formnames import BOX_FORM, DEFAULT_FORM
 
-from .common import FORM_HELP, add_file_arguments, compiled_module, obtained, parse_box, say, shown, warn_check_points
+from .common import (FORM_HELP, add_file_arguments, compiled_module, cut_text, obtained, parse_box, say, shown,
+                     warn_check_points)
 
 
 def add_parser(subparsers) -> None:
@@ -78,6 +79,8 @@ def run_gen(args: argparse.Namespace) -> int:
             chosen.setdefault(f, []).append(c)
         for k, (f, cs) in enumerate(sorted(chosen.items(), key=lambda item: -len(item[1]))):
             say(q, f"  {'forms' if k == 0 else '':15s}{f} ({len(cs)}): {', '.join(cs)}")
+    if meta.get("cut"):  # rewrites that were not tried: the same on every machine (generator/budget.py)
+        say(q, f"  not tried      {cut_text(meta['cut'])} (over the rewrite budget)")
     say(q, f"  operations     {meta['operations']} after common-subexpression elimination"
            + (f" (and {meta['accuracy']['operations']} for J^-1)" if module.has_accuracy else ""))
     say(q, f"  generated C    {shown(paths[0])}  ({len(files)} unit(s), with the fixed C they include)")

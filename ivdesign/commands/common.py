@@ -115,6 +115,18 @@ def check_folder(folder: Path, what: str, path: Path | None = None) -> None:
                 pass
 
 
+def cut_text(cut) -> str:
+    """The rewrites not tried, over their budget ([(constraint, rewrite)], a module's meta "cut"), in one
+    line: 'expanded, factored of c1, c2; trig-contracted of c3'."""
+    by_rewrite: dict[str, list[str]] = {}
+    for constraint, rewrite in cut:
+        by_rewrite.setdefault(rewrite, []).append(constraint)
+    groups: dict[tuple[str, ...], list[str]] = {}
+    for rewrite, constraints in by_rewrite.items():
+        groups.setdefault(tuple(constraints), []).append(rewrite)
+    return "; ".join(f"{', '.join(rewrites)} of {', '.join(cs)}" for cs, rewrites in groups.items())
+
+
 def say(quiet: bool, text: str = "") -> None:
     if not quiet:
         print(text)

@@ -5,7 +5,7 @@ import argparse
 import sys
 
 from ..errors import UsageError
-from .common import add_file_arguments, shown
+from .common import add_file_arguments, cut_text, shown
 
 
 def add_parser(subparsers) -> None:
@@ -30,7 +30,9 @@ def add_parser(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from generator import load_architecture
-    from generator.tightness import SIZES, measure, plot, render_table
+    from generator.formnames import split_form
+    from generator.forms import over_budget_rewrites
+    from generator.tightness import SIZES, form_names, measure, plot, render_table
 
     arch = load_architecture(args.file)
     names = args.constraint or None
@@ -44,6 +46,10 @@ def run(args: argparse.Namespace) -> int:
     print(f"ivdesign forms: {arch.name}, {args.boxes} random boxes per size (seed {args.seed}), sizes "
           + ", ".join(f"{s:g}" for s in SIZES) + " of each range")
     print(render_table(table))
+    constraints = [arch.constraint(n) for n in names] if names else arch.constraints
+    cut = over_budget_rewrites(arch, constraints, [split_form(f)[0] for f in args.form or form_names(arch, constraints)])
+    if cut:
+        print(f"not tried (over the rewrite budget): {cut_text(cut)}")
     if args.plot:
         for path in plot(table, args.plot):
             print(f"  plot {shown(path)}")
