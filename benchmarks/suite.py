@@ -194,6 +194,7 @@ def environment() -> dict:
     import sympy
 
     import generator
+    from generator.processes import usable_cpus
 
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()
@@ -212,7 +213,8 @@ def environment() -> dict:
     return {"date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
             "commit": commit, "ivdesign": generator.__version__, "python": platform.python_version(),
             "numpy": numpy.__version__, "sympy": sympy.__version__, "cffi": cffi.__version__,
-            "distributed": dask_version, "cpu": cpu, "cores": os.cpu_count(), "platform": platform.platform()}
+            "distributed": dask_version, "cpu": cpu, "cores": os.cpu_count(),
+            "usable_cpus": usable_cpus(), "platform": platform.platform()}
 
 
 def suite(quick: bool) -> dict:
@@ -285,7 +287,8 @@ def markdown(res: dict) -> str:
     env = res["environment"]
     lines = [f"# ivdesign benchmark suite{' (quick settings)' if res['quick'] else ''}", "",
              f"{env['date']}, commit {env['commit'][:12]}, ivdesign {env['ivdesign']}, Python {env['python']}, "
-             f"numpy {env['numpy']}, {env['cpu']} ({env['cores']} cores). Active wrist (Hao & Merlet 2005).", ""]
+             f"numpy {env['numpy']}, {env['cpu']} ({env['cores']} cores, {env.get('usable_cpus', '?')} usable). "
+             "Active wrist (Hao & Merlet 2005).", ""]
     ev = res["evaluator"]
     lines += ["## Evaluator", ""]
     if "error" in ev:

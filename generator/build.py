@@ -38,6 +38,7 @@ from .cache import default_cache_dir, locked, write_index
 from .errors import BuildError, CompilerError, CompilerNotFoundError
 from .formnames import split_form
 from .module import CompiledModule, TapeRunner, library_name, load_module, load_tape_runner
+from .processes import usable_cpus
 from .toolchain import COLD_FLAGS, INTERVAL_FLAGS, OPTIMIZE_FLAGS, check_flags, compiler_identity, find_compiler, user_cflags
 
 
@@ -131,9 +132,9 @@ def _compile_object(cache: Path, scratch: Path, file_name: str, text: str, cc, c
 
 
 def compile_units(cache: Path, scratch: Path, units: list[tuple[str, str]], cc, cflags, jobs: int | None = None) -> list[Path]:
-    """Object files of the units (file name, text), compiled `jobs` at a time (default: one per core).
+    """Object files of the units (file name, text), compiled `jobs` at a time (default: one per usable CPU).
     A CompilerError names the first unit that failed, generated units before the fixed ones."""
-    jobs = jobs or os.cpu_count() or 1
+    jobs = jobs or usable_cpus()
     with ThreadPoolExecutor(max_workers=jobs) as pool:
         futures = [pool.submit(_compile_object, cache, scratch, name, text, cc, cflags) for name, text in units]
         errors = [f.exception() for f in futures]

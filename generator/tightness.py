@@ -8,7 +8,6 @@ true overestimation ratio and >= 1; its median and worst over the boxes of each 
 """
 from __future__ import annotations
 
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
@@ -19,7 +18,7 @@ from .cache import cache_folder
 from .choice import random_boxes
 from .formnames import split_form
 from .forms import REWRITES, find_forms, form_of, selection
-from .processes import fork_map
+from .processes import fork_map, usable_cpus
 from .render import generate
 from .schedule import constraints_tape
 
@@ -162,7 +161,7 @@ def measure(arch, constraint_names: list[str] | None = None, forms: list[str] | 
     finally:
         _JOB.clear()
     natural_module = build(generate(arch, "natural", with_accuracy=False), cache_dir=cache_dir)
-    with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
+    with ThreadPoolExecutor(max_workers=usable_cpus()) as pool:
         compiled = {spec: pool.submit(build, what, cache_dir=cache_dir)
                     for spec, derivative, _, what in prepared if derivative}
         if compiled:

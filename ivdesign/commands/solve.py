@@ -2,13 +2,13 @@
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
 
 from generator.formnames import BOX_FORM, DEFAULT_FORM, default_form
 from generator.locate import resolve
+from generator.processes import usable_cpus
 
 from ..errors import UsageError
 from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown,
@@ -61,9 +61,9 @@ def add_parser(subparsers) -> None:
                    help="replace the results file and checkpoint if they exist (without it, an existing one stops "
                         "the run before any work)")
     p.add_argument("--jobs", type=int, default=None, metavar="N",
-                   help=f"processes to use (default 1; this machine has {os.cpu_count()} cores); the paving "
+                   help=f"processes to use (default 1; this process may use {usable_cpus()} CPUs); the paving "
                         "is the same whatever N; with --dask local, the number of workers (default: "
-                        "the number of cores)")
+                        "the CPUs this process may use: its affinity, within its cgroup's quota)")
     p.add_argument("--scheduler", metavar="ADDRESS", default=None,
                    help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (default: none, no "
                         "network); its workers need ivdesign installed")
@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
     options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
                       time_limit=args.time_limit,
                       jobs=args.jobs if args.jobs is not None else (
-                          (os.cpu_count() or 2) if args.dask == "local" else 1),
+                          usable_cpus() if args.dask == "local" else 1),
                       scheduler="local" if args.dask == "local" else args.scheduler,
                       require=problem["require"], accuracy_test=problem["accuracy_test"],
                       delta_x=problem["delta_x"], delta_rho=problem["delta_rho"],
