@@ -1,11 +1,16 @@
 """The C toolchain: which compiler, with which flags (no sympy, no cffi: cheap to import).
 
 The interval flags are not negotiable: never -ffast-math, and the rounding-mode flags come after the
-user's own (the last flag wins); flags that would undo them are refused.
+user's own (the last flag wins). The user's flags ($IVDESIGN_CFLAGS, --cflags) are taken only from a
+list of flags known to keep IEEE binary64 semantics: a flag that changes them makes interval bounds
+unsound, often without a warning (-fsingle-precision-constant turns both bounds of pi into the float
+0x1.921fb6p+1, above pi; -mfpmath=387 computes in extended precision and rounds twice), and there are
+too many such flags, with new ones in each compiler release, to refuse them one by one.
 """
 from __future__ import annotations
 
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -19,17 +24,37 @@ OPTIMIZE_FLAGS = ("-O2",)
 COLD_FLAGS = ("-O1",)
 INTERVAL_FLAGS = ("-fPIC", "-std=c99", "-frounding-math", "-fno-fast-math", "-ffp-contract=off",
                   "-fno-math-errno")
-UNSAFE_FLAGS = ("-ffast-math", "-Ofast", "-ffinite-math-only", "-fno-rounding-math", "-fassociative-math",
-                "-freciprocal-math", "-fno-signed-zeros", "-funsafe-math-optimizations", "-fno-trapping-math",
-                "-ffp-contract=fast", "-ffp-contract=on", "-mdaz-ftz", "-ffp-model=fast")
+# The macros the fixed C reads (templates/runtime: #ifndef NAME ... #define NAME default), to tune it.
+MACROS = ("ACC_SPLIT_DELTA", "ACC_SPLIT_DEPTH", "CG_MONO_ROUNDS", "CT_FULL_BACKWARD", "FACE_ROUNDS",
+          "GUARD_FACE_ROUNDS")
+_NUMBER = r"[-+]?[0-9]+(\.[0-9]*)?([eE][-+]?[0-9]+)?"
+# The flags a user may add, whole (re.fullmatch): optimisation levels, debugging information, warnings
+# (not -Wl, -Wa, -Wp: options passed through to other tools), the target processor, code generation
+# that leaves floating point alone (frame pointers, stack protection, unrolling, vectorisation: GCC and
+# clang reorder floating-point operations only under the fast-math flags), and MACROS set to a number.
+SAFE_FLAGS = (
+    r"-O[0-3sgz]?",
+    r"-g|-g[0-3]|-ggdb[0-3]?|-gdwarf(-[2-5])?",
+    r"-w|-W(?![lap],)[A-Za-z0-9_=+,-]+|-pedantic(-errors)?",
+    r"-m(arch|tune|cpu)=[A-Za-z0-9_.+-]+",
+    r"-pipe",
+    r"-f(no-)?(omit-frame-pointer|unroll-loops|tree-vectorize|stack-protector(-strong|-all)?|stack-clash-protection)",
+    r"-fcf-protection(=(full|branch|return|none))?",
+    rf"-D({'|'.join(MACROS)})(={_NUMBER})?",
+)
+_SAFE = re.compile("|".join(f"(?:{f})" for f in SAFE_FLAGS))
+ALLOWED = ("-O0..-O3, -Os, -Og, -Oz; -g...; warnings -W..., -w; -march=, -mtune=, -mcpu=; -pipe; "
+           "-f[no-]omit-frame-pointer, -f[no-]unroll-loops, -f[no-]tree-vectorize, stack and control-flow "
+           f"protection; -DNAME=NUMBER for NAME in {', '.join(MACROS)}")
 
 
 def check_flags(flags: list[str] | tuple[str, ...], origin: str) -> None:
-    """Refuse compiler flags that would let the compiler break outward rounding."""
+    """Refuse any flag not known to keep IEEE binary64 semantics (SAFE_FLAGS): a BuildError in one line
+    that names the flag, where it came from and what is accepted."""
     for flag in flags:
-        if flag in UNSAFE_FLAGS or flag.startswith("-ffast-math"):
-            raise BuildError(f"{origin}: {flag} is refused: it lets the compiler ignore the rounding "
-                             "direction or NaN checks, which would make interval bounds unsound")
+        if not _SAFE.fullmatch(flag):
+            raise BuildError(f"{origin}: {flag} is refused: only compiler flags known to keep IEEE double "
+                             f"precision (which the interval bounds rely on) are accepted: {ALLOWED}")
 
 
 def find_compiler() -> list[str]:

@@ -3,6 +3,7 @@ errors a user sees when there is no compiler or the compiler fails."""
 from __future__ import annotations
 
 import os
+import re
 import subprocess
 import sys
 import textwrap
@@ -97,13 +98,13 @@ def test_no_compiler_gives_a_clear_error(tmp_path, monkeypatch):
 
 
 def test_compiler_error_shows_command_stderr_and_kept_source(tmp_path, monkeypatch):
-    monkeypatch.setenv("IVDESIGN_CFLAGS", "-include /nonexistent/missing.h")
+    monkeypatch.setenv("IVDESIGN_CFLAGS", "-march=nonexistent")   # accepted here, refused by the compiler
     with pytest.raises(CompilerError) as info:
         build(generate(tiny_arch(offset=6)), cache_dir=tmp_path)
     err = info.value
-    assert "-include" in err.command and "missing.h" in err.stderr
+    assert "-march=nonexistent" in err.command and "nonexistent" in err.stderr
     assert Path(err.source).is_file() and Path(err.source).name == "tiny.c"
-    assert err.source in str(err) and "missing.h" in str(err)
+    assert err.source in str(err) and "nonexistent" in err.stderr
     leftovers = [p for p in tmp_path.glob("tiny-*") if p.suffix != ".lock"]
     assert not leftovers, "nothing half-built is left in the cache (lock files stay, unlocked)"
 
@@ -154,16 +155,40 @@ def test_cache_dir_from_environment(tmp_path, monkeypatch):
     assert os.path.isfile(module.path)
 
 
-@pytest.mark.parametrize("flag", ["-ffast-math", "-Ofast", "-ffinite-math-only", "-fno-rounding-math"])
-def test_unsafe_compiler_flags_are_refused(tmp_path, monkeypatch, flag):
+# Flags that change floating-point semantics (-fsingle-precision-constant: both bounds of pi become the
+# float 0x1.921fb6p+1, above pi; -mfpmath=387: extended precision, rounded twice), flags passed through
+# to other tools or that bring in other code, macros the fixed C does not read, macros set to code.
+REFUSED = ["-ffast-math", "-Ofast", "-ffinite-math-only", "-fno-rounding-math", "-fsingle-precision-constant",
+           "-mfpmath=387", "-fexcess-precision=fast", "-ffp-contract=fast", "-mdaz-ftz", "-funsafe-math-optimizations",
+           "-fno-signed-zeros", "-Wl,-z,now", "-Wp,-DCG_MONO_ROUNDS=0", "-include", "-std=c11", "-DNDEBUG",
+           "-DIVCOLD_DEFINE", "-DCG_MONO_ROUNDS=0;", "-UCG_MONO_ROUNDS", "-m32"]
+# Every flag the README, the tests and the benchmarks use, and the usual tuning and debugging ones.
+ACCEPTED = ["-O0", "-O1", "-O2", "-O3", "-Os", "-Og", "-g", "-g3", "-ggdb", "-Wall", "-Wextra", "-Werror",
+            "-Werror=format", "-Wno-unused-function", "-Wlogical-op", "-w", "-pedantic", "-march=native",
+            "-mtune=generic", "-march=x86-64-v3", "-mcpu=apple-m1", "-pipe", "-fno-omit-frame-pointer",
+            "-fstack-protector-strong", "-fcf-protection", "-funroll-loops", "-DCG_MONO_ROUNDS=0",
+            "-DCG_MONO_ROUNDS=4", "-DCT_FULL_BACKWARD", "-DACC_SPLIT_DEPTH=6", "-DACC_SPLIT_DELTA=2.5",
+            "-DFACE_ROUNDS=1", "-DGUARD_FACE_ROUNDS=2"]
+
+
+@pytest.mark.parametrize("flag", REFUSED)
+def test_flags_that_may_break_ieee_semantics_are_refused(tmp_path, monkeypatch, flag):
     from generator.errors import BuildError
 
     monkeypatch.setenv("IVDESIGN_CFLAGS", f"-O3 {flag}")
-    with pytest.raises(BuildError, match=f"IVDESIGN_CFLAGS: {flag} is refused"):
+    with pytest.raises(BuildError, match=f"^IVDESIGN_CFLAGS: {re.escape(flag)} is refused: only compiler flags "
+                                         "known to keep IEEE double precision") as info:
         build(generate(tiny_arch(offset=8)), cache_dir=tmp_path)
+    assert "\n" not in str(info.value) and "-march=" in str(info.value) and "CG_MONO_ROUNDS" in str(info.value)
     monkeypatch.delenv("IVDESIGN_CFLAGS")
-    with pytest.raises(BuildError, match="is refused"):
+    with pytest.raises(BuildError, match=f"^extra compiler flags: {re.escape(flag)} is refused"):
         build(generate(tiny_arch(offset=8)), cache_dir=tmp_path, extra_cflags=[flag])
+
+
+def test_flags_that_keep_ieee_semantics_are_accepted():
+    from generator.toolchain import check_flags
+
+    check_flags(ACCEPTED, "IVDESIGN_CFLAGS")
 
 
 FTZ_C = """

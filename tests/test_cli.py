@@ -78,8 +78,8 @@ def test_errors_stop_before_anything_is_overwritten(tmp_path):
     toy.write_text(GOOD.replace("(1, 2)", "(2, 1)").replace("a <= sp", "a + 1 <= sp"))
     assert_clean_error(ivdesign("gen", "toy.py", cwd=tmp_path), "toy.py:", "design range of 'a'", "reversed")
     toy.write_text(GOOD.replace("a <= sp", "a + 1 <= sp"))
-    failed = ivdesign("gen", "toy.py", cwd=tmp_path, env={"IVDESIGN_CFLAGS": "-include /nonexistent/x.h"})
-    assert_clean_error(failed, "the C compiler failed", "command:", "x.h", "source kept at")
+    failed = ivdesign("gen", "toy.py", cwd=tmp_path, env={"IVDESIGN_CFLAGS": "-march=nonexistent"})
+    assert_clean_error(failed, "the C compiler failed", "command:", "nonexistent", "source kept at")
     assert c_file.read_bytes() == before
 
 
@@ -92,6 +92,19 @@ def test_user_errors_are_one_line_without_traceback(tmp_path):
     assert_clean_error(ivdesign("eval", "active_wrist", "--design", "R=9:1", cwd=tmp_path), "reversed")
     assert_clean_error(ivdesign("eval", "active_wrist", "--pose", "w=1", cwd=tmp_path),
                        "'w' is not a parameter")
+
+
+def test_a_refused_compiler_flag_is_one_line_naming_it(tmp_path):
+    """A flag that may break IEEE semantics stops gen and solve before anything is built, in one line that
+    names the flag and where it came from."""
+    for command, how in ((["gen", "planar_3rpr", "--cflags=-O3 -fsingle-precision-constant"], {}),
+                         (["solve", "planar_3rpr", "--poses", "points"], {"IVDESIGN_CFLAGS": "-mfpmath=387"})):
+        result = ivdesign(*command, cwd=tmp_path, env=how)
+        flag = "-fsingle-precision-constant" if not how else "-mfpmath=387"
+        origin = "--cflags" if not how else "IVDESIGN_CFLAGS"
+        assert_clean_error(result, f"{origin}: {flag} is refused", "IEEE", "-march=")
+        assert result.stderr.count("\n") == 1 and result.stdout == ""
+    assert not (tmp_path / "build").exists() and not (tmp_path / "results").exists()
 
 
 def test_eval_prints_every_constraint(tmp_path):

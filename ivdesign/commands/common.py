@@ -32,7 +32,12 @@ def add_results_arguments(p: argparse.ArgumentParser, *, arch: bool) -> None:
 
 
 def cflags(args: argparse.Namespace) -> list[str]:
-    return args.cflags.split() if getattr(args, "cflags", None) else []
+    """--cflags, each flag checked (generator/toolchain.py: only flags that keep IEEE semantics)."""
+    from generator.toolchain import check_flags
+
+    flags = args.cflags.split() if getattr(args, "cflags", None) else []
+    check_flags(flags, "--cflags")
+    return flags
 
 
 def number(text: str, item: str) -> float:
