@@ -225,3 +225,15 @@ def test_flush_to_zero_set_by_another_library_does_not_break_bounds(tmp_path, co
     finally:
         lib.ftz_off()
     assert ev.lo[0, 0] > 0 and ev.status[0, 0] == -1
+
+
+def test_the_accepted_macros_are_those_the_fixed_c_reads():
+    """-D is accepted for the tuning macros of templates/runtime (#ifdef / #ifndef NAME) and no other: not
+    the header guards, nor IVCOLD_DEFINE (prims.c's own switch)."""
+    from generator import runtime
+    from generator.toolchain import MACROS
+
+    read = set()
+    for path in runtime.folder().iterdir():
+        read |= set(re.findall(r"^\s*#\s*ifn?def\s+(\w+)", path.read_text(), flags=re.M))
+    assert {m for m in read if not m.endswith("_H") and m != "IVCOLD_DEFINE"} == set(MACROS)
