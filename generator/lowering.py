@@ -6,9 +6,10 @@ double-precision point evaluator. The printer dispatches on the class MRO of eac
 (`_lower_<Class>`); a node without a handler is an error naming the constraint and the sub-expression,
 never a silent fallback.
 
-Choices that matter for tight enclosures: x**2 is `sqr` (never x*x), x**n a dedicated integer power,
-x**(1/2) is `sqrt`, x**-1 an inverse, a/b a single division; sin(u) and cos(u) of the same u share one
-`sincos`; every constant sub-expression (1/3, pi/9, sqrt(2)) becomes one outward-rounded enclosure.
+Choices that matter for tight enclosures: x**2 is `sqr` (never x*x), x**n (n >= 3) a dedicated integer
+power `powi`, x**(1/2) is `sqrt`, x**-n the inverse of x**n (powi's power is never negative), a/b a
+single division; sin(u) and cos(u) of the same u share one `sincos`; every constant sub-expression (1/3,
+pi/9, sqrt(2)) becomes one outward-rounded enclosure.
 """
 from __future__ import annotations
 

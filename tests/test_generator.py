@@ -40,6 +40,7 @@ def printed(expr) -> str:
     (x**3, "t0 = iv_powi(p_x, 3); -> t0"),
     (x**-1, "t0 = iv_inv(p_x, &d0); -> t0"),
     (x**-2, "t0 = iv_sqr(p_x); t1 = iv_inv(t0, &d0); -> t1"),
+    (x**-3, "t0 = iv_powi(p_x, 3); t1 = iv_inv(t0, &d0); -> t1"),   # (powi never has a negative power)
     (sp.sqrt(x), "t0 = iv_sqrt(p_x, &d0); -> t0"),
     (x**sp.Rational(3, 2), "t0 = iv_sqrt(p_x, &d0); t1 = iv_powi(t0, 3); -> t1"),
     (x**sp.Rational(1, 3), "t0 = iv_powr(p_x, K0, &d0); -> t0"),

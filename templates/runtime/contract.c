@@ -78,16 +78,15 @@ static inline int ct_same(const iv *W, const iv *S, int k)
 /* Whether the backward operator of op may be skipped: a function defined everywhere (its backward
  * operator removes only the points whose image lies outside the result) whose result (results, for
  * sincos) still holds its forward value S, which contains the image of the arguments as they are
- * now (they only narrow): nothing would be removed. The functions with a domain (division, roots,
- * logarithms, ..., negative integer powers) are always run: they also remove where they are undefined. */
+ * now (they only narrow): nothing would be removed. The functions with a domain (division, inverse,
+ * roots, logarithms, ...) are always run: they also remove where they are undefined. (powi's power is
+ * always 3 or more: generator/lowering.py writes x^-n as the inverse of x^n.) */
 static inline int ct_unchanged(const int32_t *op, const iv *W, const iv *S)
 {
     switch (op[0]) {
-    case T_ADD: case T_SUB: case T_NEG: case T_MUL: case T_SQR: case T_EXP: case T_SIN: case T_COS:
-    case T_ATAN: case T_ABS: case T_MIN: case T_MAX:
+    case T_ADD: case T_SUB: case T_NEG: case T_MUL: case T_SQR: case T_POWI: case T_EXP: case T_SIN:
+    case T_COS: case T_ATAN: case T_ABS: case T_MIN: case T_MAX:
         return ct_same(W, S, op[1]);
-    case T_POWI:
-        return op[3] >= 0 && ct_same(W, S, op[1]);
     case T_SINCOS:
         return ct_same(W, S, op[1]) && ct_same(W, S, op[3]);
     default:
