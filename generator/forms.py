@@ -10,8 +10,9 @@ form never reports as defined what the constraint leaves undefined.
 A generated rewrite is tried only within its budget (budget.py: from the size of the expression, the
 same on every machine), and offered only if it grows the expression at most MAX_GROWTH times. sympy's
 random generator is seeded for each rewrite and equivalence check (and put back after): sympy.factor
-draws evaluation points from it, and on the wrist's assembly constraints 1 seed in 20 or so makes it
-run for many minutes where it otherwise takes 0.05 s; seeded, its path is the same on every run.
+draws evaluation points from it, and on the wrist's assembly constraints about 1 seed in 30 makes it run
+for minutes (one run was stopped after 10) where it otherwise takes 0.05 s; seeded, its path is the same
+on every run.
 """
 from __future__ import annotations
 
@@ -36,8 +37,8 @@ from .verdicts import Store
 # A rewrite that grows the expression beyond this many times its operation count is not offered.
 MAX_GROWTH = 8
 # The seed of sympy's random generator in a rewrite: one under which every rewrite of the bundled
-# mechanisms takes well under a second (seeds 4, 9, 14, 15, 20, 25 and 36 make sympy.factor run for
-# minutes on one of the wrist's assembly constraints).
+# mechanisms takes well under a second (of seeds 0 to 39, 4, 9, 14, 15, 20, 25 and 36 make sympy.factor
+# run for more than 2 s on one of the wrist's assembly constraints; seed 9 more than 30 s on leg0's).
 SYMPY_SEED = 0
 
 
