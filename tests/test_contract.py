@@ -8,6 +8,8 @@ with mpmath at 40 digits from the architecture's sympy expressions, not with the
 """
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 import pytest
 import sympy as sp
@@ -94,7 +96,7 @@ def test_contraction_removes_no_design_it_should_keep(name, mode, compile_strict
     arch = _toy(name)
     kw = MODES[mode]
     module = compile_strict(arch, form="natural+gradient") if kw.get("gradient") else compile_strict(arch)
-    rng = np.random.default_rng(hash(name) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))  # (not hash(): salted anew in every process)
     lo0 = np.array([p.lo for p in arch.design])
     hi0 = np.array([p.hi for p in arch.design])
     totals = np.zeros(2, dtype=int)
