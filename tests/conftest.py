@@ -9,10 +9,25 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, settings
 
-# Reproducible property tests: the same examples on every run and machine.
-settings.register_profile("ivdesign", derandomize=True, deadline=None,
+# Reproducible property tests: the same examples on every run and machine, whatever else is collected.
+# derandomize seeds each test from its own source (and no example database is read), but Hypothesis also
+# mixes into its draws the constants it finds in the project's modules imported so far (its "local
+# constants", hypothesis.internal.conjecture.providers): that pool grows with what the collected files
+# import (test_contract.py brings generator.forms, generator.schedule, ...), and with it the examples
+# changed. It is kept empty; tests/test_reproducible.py checks that the examples no longer depend on it,
+# and that every @given test of the suite runs with this profile. (Loaded here, before any test module
+# is imported: a test's @settings(...) inherits the profile in effect when its module is imported.)
+settings.register_profile("ivdesign", derandomize=True, database=None, deadline=None,
                           suppress_health_check=[HealthCheck.too_slow])
 settings.load_profile("ivdesign")
+try:
+    from hypothesis.internal.conjecture import providers as _providers
+    from hypothesis.internal.constants_ast import Constants as _Constants
+except ImportError:  # (a Hypothesis without local constants: nothing to keep empty)
+    _providers = None
+if _providers is not None and hasattr(_providers, "_get_local_constants"):
+    _NO_LOCAL_CONSTANTS = _Constants()
+    _providers._get_local_constants = lambda: _NO_LOCAL_CONSTANTS
 
 REPO = Path(__file__).resolve().parent.parent
 STRICT_CFLAGS = ("-Wall", "-Wextra", "-Werror")
