@@ -7,7 +7,7 @@ hypothesis examples is one C call (plus one for the targets when they are forwar
 the runtime itself):
 
   - soundness: for argument boxes and a target Z, every point whose exact image lies in Z (and in f's
-    domain, keep = 0) lies in the contracted box, and the operator did not return 0; the result never
+    domain) lies in the contracted box, and the operator did not return 0; the result never
     leaves the argument. The points: end points and corners, random interior points, special points
     (0, +-1, k pi/2, next to the poles), and the exact preimages of Z's end points and of interior
     points of Z on every branch (binary operations: the solutions through each sampled point of one
@@ -15,8 +15,6 @@ the runtime itself):
     point is the real number +-2^1100 (beyond every double), as in test_primitives.py. Images are
     computed in mpmath at 80 digits (2300 bits for +, -, *, /, which makes them exact); preimages
     carry the error of 80 digits, so their containment allows 2^-200 relative.
-  - keep = 1: every point of the argument outside f's domain stays, and the operator never returns 0
-    while there is one.
   - effectiveness (an operator returning its argument unchanged fails): where f is monotone, Z = f(X_sub)
     contracts X to X_sub within 64 ulps, or to a box whose image is within 64 ulps of f(X_sub) (no
     preimage of an ill-conditioned function can be tighter); binary operations on known answers.
@@ -67,8 +65,8 @@ UNARY_CODES = {n: i for i, n in enumerate(
 BINARY_CODES = {n: i for i, n in enumerate(["add", "sub", "mul", "div", "min", "max", "atan2"])}
 
 CDEF = """
-void bh_unary(int op, size_t n, const double *z, double *x, int *ok, int keep, int n_pow, const double *e);
-void bh_binary(int op, size_t n, const double *z, double *x, double *y, int *ok, int keep);
+void bh_unary(int op, size_t n, const double *z, double *x, int *ok, int n_pow, const double *e);
+void bh_binary(int op, size_t n, const double *z, double *x, double *y, int *ok);
 void bh_sincos(size_t n, const double *s, const double *c, double *x, int *ok);
 void bh_meet(size_t n, double *x, const double *y, int *ok);
 void bh_forward_unary(int op, size_t n, const double *x, double *z, unsigned *dom, int n_pow, const double *e);
@@ -92,18 +90,18 @@ class Harness:
     def _ivs(v) -> np.ndarray:
         return np.array(v, dtype=np.float64).reshape(-1, 2).copy(order="C")
 
-    def unary(self, op: str, z, x, keep: int = 0, n_pow: int = 0, e=(0.0, 0.0)):
+    def unary(self, op: str, z, x, n_pow: int = 0, e=(0.0, 0.0)):
         z, x, e = self._ivs(z), self._ivs(x), np.array(e, dtype=np.float64)
         ok = np.zeros(len(x), dtype=np.intc)
-        self.lib.bh_unary(UNARY_CODES[op], len(x), self._buf(z), self._buf(x), self._buf(ok, "int[]"), keep, n_pow,
+        self.lib.bh_unary(UNARY_CODES[op], len(x), self._buf(z), self._buf(x), self._buf(ok, "int[]"), n_pow,
                           self._buf(e))
         return x, ok
 
-    def binary(self, op: str, z, x, y, keep: int = 0):
+    def binary(self, op: str, z, x, y):
         z, x, y = self._ivs(z), self._ivs(x), self._ivs(y)
         ok = np.zeros(len(x), dtype=np.intc)
         self.lib.bh_binary(BINARY_CODES[op], len(x), self._buf(z), self._buf(x), self._buf(y),
-                           self._buf(ok, "int[]"), keep)
+                           self._buf(ok, "int[]"))
         return x, y, ok
 
     def sincos(self, s, c, x):
@@ -309,7 +307,6 @@ class Unary:
     op: str  # the harness's operator
     f: Callable
     pre: Callable  # (z, lo, hi) -> the reals of [lo, hi] with f = z
-    keep: bool = False  # a domain function: takes keep
     n_pow: int = 0
     r: object = None  # powr's exponent (exact)
     trig: bool = False
@@ -326,7 +323,7 @@ def _powr_op(name: str, r) -> Unary:
         if z < 0 or (z == 0 and r < 0):
             return []
         return _in([mpf(0) if z == 0 else mp.power(z, 1 / r)], lo, hi)
-    return Unary(name, "powr", _powr(r), pre, keep=True, r=r, regions=((1e-2, 1e2),))
+    return Unary(name, "powr", _powr(r), pre, r=r, regions=((1e-2, 1e2),))
 
 
 def _powi_op(n: int) -> Unary:
@@ -343,36 +340,35 @@ with mp.workdps(DPS):  # the exponents of x^r, exact to 80 digits (their enclosu
 _HALF_PI = math.pi / 2
 UNARY = {u.name: u for u in [
     Unary("neg", "neg", lambda p: -p, lambda z, lo, hi: _in([-z], lo, hi), regions=((-1e300, 1e300),), slack=0.0),
-    Unary("inv", "inv", _inv, lambda z, lo, hi: _in([1 / z], lo, hi) if z != 0 else [], keep=True,
+    Unary("inv", "inv", _inv, lambda z, lo, hi: _in([1 / z], lo, hi) if z != 0 else [],
           regions=((1e-3, 1e3), (-1e3, -1e-300)), slack=0.0),
     Unary("sqr", "sqr", lambda p: p * p, _pre_even(mp.sqrt), regions=((0.0, 1e150), (-1e3, -1e-300)), slack=0.0),
     _powi_op(3), _powi_op(4), _powi_op(5), _powi_op(6),
     *[_powr_op(name, r) for name, r in EXPONENTS.items()],
-    Unary("sqrt", "sqrt", _sqrt, lambda z, lo, hi: _in([z * z], lo, hi) if z >= 0 else [], keep=True,
+    Unary("sqrt", "sqrt", _sqrt, lambda z, lo, hi: _in([z * z], lo, hi) if z >= 0 else [],
           regions=((0.0, 1e300),), slack=0.0),
     Unary("exp", "exp", _exp, lambda z, lo, hi: _in([mp.log(z)], lo, hi) if z > 0 else [],
           regions=((-700.0, 700.0), (-1e-3, 1e-3))),
-    Unary("log", "log", _log, lambda z, lo, hi: _in([mp.exp(z)], lo, hi) if abs(z) < 1e5 else [], keep=True,
+    Unary("log", "log", _log, lambda z, lo, hi: _in([mp.exp(z)], lo, hi) if abs(z) < 1e5 else [],
           regions=((1e-300, 1e300), (0.5, 2.0))),
     Unary("sin", "sin", mp.sin, _pre_sin, trig=True, slack=TRIG_SLACK,
           regions=((-_HALF_PI + 1e-9, _HALF_PI - 1e-9), (_HALF_PI + 1e-9, 3 * _HALF_PI - 1e-9),
                    (-201 * _HALF_PI + 1e-7, -199 * _HALF_PI - 1e-7))),
     Unary("cos", "cos", mp.cos, _pre_cos, trig=True, slack=TRIG_SLACK,
           regions=((1e-9, math.pi - 1e-9), (-math.pi + 1e-9, -1e-9), (300 * math.pi + 1e-7, 301 * math.pi - 1e-7))),
-    Unary("tan", "tan", mp.tan, _pre_tan, keep=True, trig=True,
+    Unary("tan", "tan", mp.tan, _pre_tan, trig=True,
           regions=((-_HALF_PI + 1e-6, _HALF_PI - 1e-6), (_HALF_PI + 1e-6, 3 * _HALF_PI - 1e-6))),
     Unary("asin", "asin", _unit(mp.asin),
-          lambda z, lo, hi: _in([mp.sin(z)], lo, hi) if abs(z) <= mp.pi / 2 else [], keep=True,
+          lambda z, lo, hi: _in([mp.sin(z)], lo, hi) if abs(z) <= mp.pi / 2 else [],
           regions=((-1.0, 1.0), (-0.5, 0.5))),
     Unary("acos", "acos", _unit(mp.acos),
-          lambda z, lo, hi: _in([mp.cos(z)], lo, hi) if 0 <= z <= mp.pi else [], keep=True,
+          lambda z, lo, hi: _in([mp.cos(z)], lo, hi) if 0 <= z <= mp.pi else [],
           regions=((-1.0, 1.0), (-0.5, 0.5))),
     Unary("atan", "atan", mp.atan, lambda z, lo, hi: _in([mp.tan(z)], lo, hi) if abs(z) < mp.pi / 2 else [],
           regions=((-1e6, 1e6), (-1.0, 1.0))),
     Unary("abs", "abs", abs, lambda z, lo, hi: _in([z, -z], lo, hi) if z >= 0 else [],
           regions=((0.0, 1e300), (-1e300, 0.0)), slack=0.0),
 ]}
-DOMAIN_OPS = [n for n, u in UNARY.items() if u.keep]
 
 
 # -- strategies -----------------------------------------------------------------------------------
@@ -548,10 +544,9 @@ def _valid(lo: float, hi: float, a: float, b: float) -> bool:
     return lo <= hi and a <= lo and hi <= b and lo < INF and hi > -INF
 
 
-def _check_unary_one(u: Unary, x: Box, z: tuple[float, float], zts, lo: float, hi: float, ok: int,
-                     keep: int) -> list[str]:
+def _check_unary_one(u: Unary, x: Box, z: tuple[float, float], zts, lo: float, hi: float, ok: int) -> list[str]:
     zl, zh = z
-    where = f"{u.name} keep={keep}: X=[{x.a!r}, {x.b!r}] Z=[{zl!r}, {zh!r}] -> [{lo!r}, {hi!r}] ok={ok}"
+    where = f"{u.name}: X=[{x.a!r}, {x.b!r}] Z=[{zl!r}, {zh!r}] -> [{lo!r}, {hi!r}] ok={ok}"
     if ok not in (0, 1):
         return [f"{where}: bad return value"]
     if ok == 1 and not _valid(lo, hi, x.a, x.b):
@@ -567,8 +562,6 @@ def _check_unary_one(u: Unary, x: Box, z: tuple[float, float], zts, lo: float, h
     for p, fuzzy in points:
         v = u.f(p)
         if v is None:  # outside the domain
-            if keep and not (ok == 1 and _contains(lo, hi, p)):
-                return [f"{where}: drops {mp.nstr(p, 20)}, outside the domain (keep = 1)"]
             continue
         if fuzzy or _image_in_z(u.f, (p,), v, zl, zh):
             if ok == 0:
@@ -578,16 +571,15 @@ def _check_unary_one(u: Unary, x: Box, z: tuple[float, float], zts, lo: float, h
     return []
 
 
-def check_unary(h: Harness, u: Unary, xs: list[Box], specs: list, keep: int = 0) -> None:
+def check_unary(h: Harness, u: Unary, xs: list[Box], specs: list) -> None:
     """One batch: targets, then the backward operator; every case checked against mpmath."""
     zs = _targets(lambda fr: h.forward_unary(u.op, _sub_boxes(xs, fr), u.n_pow, u.e)[0], specs)
-    res, ok = h.unary(u.op, zs, [x.iv for x in xs], keep, u.n_pow, u.e)
+    res, ok = h.unary(u.op, zs, [x.iv for x in xs], u.n_pow, u.e)
     problems: list[str] = []
     with mp.workdps(DPS):
         for i, x in enumerate(xs):
             zts = specs[i][1].ts if specs[i][0] == "box" else x.ts
-            problems += _check_unary_one(u, _with_sub(x, specs[i]), zs[i], zts, res[i, 0], res[i, 1], int(ok[i]),
-                                         keep)
+            problems += _check_unary_one(u, _with_sub(x, specs[i]), zs[i], zts, res[i, 0], res[i, 1], int(ok[i]))
             if len(problems) >= 6:
                 break
     assert not problems, "\n".join(problems)
@@ -613,7 +605,7 @@ def test_unary_sound(harness, name, batch):
     """Every point of the argument whose exact image lies in Z (and in the domain) is kept, on ordinary,
     extreme, infinite and domain-edge boxes, against drawn targets, forward images and half lines."""
     xs, specs = _split(batch)
-    check_unary(harness, UNARY[name], xs, specs, keep=0)
+    check_unary(harness, UNARY[name], xs, specs)
 
 
 @pytest.mark.parametrize("name", TRIG)
@@ -623,17 +615,7 @@ def test_trig_sound(harness, name, batch):
     """sin, cos, tan: sound on boxes with an end point within ulps of k pi/2 (small k and up to 2^39),
     of every width around one period, and beyond the enumeration limit."""
     xs, specs = _split(batch)
-    check_unary(harness, UNARY[name], xs, specs, keep=0)
-
-
-@pytest.mark.parametrize("name", DOMAIN_OPS)
-@settings(max_examples=20)
-@given(batch=cases(st.one_of(ARGS, trig_boxes())))
-def test_keep_keeps_outside_domain(harness, name, batch):
-    """keep = 1: the points outside the domain all stay (and the operator never returns 0 while there is
-    one); the points inside are narrowed soundly."""
-    xs, specs = _split(batch)
-    check_unary(harness, UNARY[name], xs, specs, keep=1)
+    check_unary(harness, UNARY[name], xs, specs)
 
 
 # -- unary effectiveness ----------------------------------------------------------------------------
@@ -667,7 +649,7 @@ def test_unary_effective(harness, name, data):
     batch = data.draw(st.lists(monotone_cases(u), min_size=4, max_size=12))
     xs, subs = [c[0] for c in batch], [c[1] for c in batch]
     zs, _ = harness.forward_unary(u.op, subs, u.n_pow, u.e)
-    res, ok = harness.unary(u.op, zs, [x.iv for x in xs], 0, u.n_pow, u.e)
+    res, ok = harness.unary(u.op, zs, [x.iv for x in xs], u.n_pow, u.e)
     problems = []
     with mp.workdps(DPS):
         for i, (x, (s0, s1)) in enumerate(zip(xs, subs)):
@@ -720,9 +702,9 @@ BINARY_F = {
 EXACT_BINARY = {"add", "sub", "min", "max"}  # the constructed solutions are exact
 
 
-def _check_binary_one(name, x: Box, y: Box, z, zts, res_x, res_y, ok, keep) -> list[str]:
+def _check_binary_one(name, x: Box, y: Box, z, zts, res_x, res_y, ok) -> list[str]:
     zl, zh = z
-    where = (f"{name} keep={keep}: X=[{x.a!r}, {x.b!r}] Y=[{y.a!r}, {y.b!r}] Z=[{zl!r}, {zh!r}] -> "
+    where = (f"{name}: X=[{x.a!r}, {x.b!r}] Y=[{y.a!r}, {y.b!r}] Z=[{zl!r}, {zh!r}] -> "
              f"[{res_x[0]!r}, {res_x[1]!r}] x [{res_y[0]!r}, {res_y[1]!r}] ok={ok}")
     if ok not in (0, 1):
         return [f"{where}: bad return value"]
@@ -744,8 +726,6 @@ def _check_binary_one(name, x: Box, y: Box, z, zts, res_x, res_y, ok, keep) -> l
             continue
         v = f(p, q)
         if v is None:
-            if keep and not (ok == 1 and _contains(*res_x, p) and _contains(*res_y, q)):
-                return [f"{where}: drops ({mp.nstr(p, 20)}, {mp.nstr(q, 20)}), outside the domain (keep = 1)"]
             continue
         if fz or _image_in_z(f, (p, q), v, zl, zh):
             if ok == 0:
@@ -755,15 +735,15 @@ def _check_binary_one(name, x: Box, y: Box, z, zts, res_x, res_y, ok, keep) -> l
     return []
 
 
-def check_binary(h: Harness, name: str, xs: list[Box], ys: list[Box], specs: list, keep: int = 0) -> None:
+def check_binary(h: Harness, name: str, xs: list[Box], ys: list[Box], specs: list) -> None:
     zs = _targets(lambda fr: h.forward_binary(name, _sub_boxes(xs, fr), _sub_boxes(ys, fr))[0], specs)
-    rx, ry, ok = h.binary(name, zs, [x.iv for x in xs], [y.iv for y in ys], keep)
+    rx, ry, ok = h.binary(name, zs, [x.iv for x in xs], [y.iv for y in ys])
     problems: list[str] = []
     with mp.workprec(EXACT_PREC):
         for i in range(len(xs)):
             zts = specs[i][1].ts if specs[i][0] == "box" else xs[i].ts
             problems += _check_binary_one(name, _with_sub(xs[i], specs[i]), _with_sub(ys[i], specs[i]), zs[i], zts,
-                                          rx[i], ry[i], int(ok[i]), keep)
+                                          rx[i], ry[i], int(ok[i]))
             if len(problems) >= 6:
                 break
     assert not problems, "\n".join(problems)
@@ -777,52 +757,41 @@ BINARY_ARGS = st.one_of(boxes(ORDINARY), boxes(WITH_INF), boxes(st.one_of(NEAR_E
 @given(batch=st.lists(st.tuples(BINARY_ARGS, BINARY_ARGS, targets()), min_size=2, max_size=12))
 def test_binary_sound(harness, name, batch):
     """+, -, *, /, min, max: every solution through a sampled point of either argument, and every sampled
-    pair whose image is in Z, is kept (division: keep = 0)."""
+    pair whose image is in Z, is kept."""
     xs, ys, specs = [c[0] for c in batch], [c[1] for c in batch], [c[2] for c in batch]
     check_binary(harness, name, xs, ys, specs)
 
 
-@settings(max_examples=25)
-@given(batch=st.lists(st.tuples(BINARY_ARGS, boxes(st.one_of(NEAR_EDGES, st.floats(-3, 3))), targets()),
-                      min_size=2, max_size=12))
-def test_div_keep(harness, batch):
-    """x / y with keep = 1: every (x, 0) of the box stays (x unchanged, 0 kept in y)."""
-    xs, ys, specs = [c[0] for c in batch], [c[1] for c in batch], [c[2] for c in batch]
-    check_binary(harness, "div", xs, ys, specs, keep=1)
-
-
 KNOWN = [
-    # op, keep, Z, X, Y, expected X, expected Y (exact)
-    ("add", 0, (3, 3), (0, 10), (0, 10), (0, 3), (0, 3)),
-    ("add", 0, (15, 20), (0, 10), (0, 10), (5, 10), (5, 10)),
-    ("add", 0, (-INF, 0), (-1, 10), (2, 10), None, None),
-    ("add", 0, (-INF, 4), (-INF, INF), (2, 10), (-INF, 2), (2, 10)),
-    ("sub", 0, (8, 10), (0, 10), (0, 10), (8, 10), (0, 2)),
-    ("sub", 0, (0, INF), (0, 1), (0.5, 10), (0.5, 1), (0.5, 1)),
-    ("mul", 0, (2, 2), (1, 4), (-10, 10), (1, 4), (0.5, 2)),
-    ("mul", 0, (1, 1), (-1, 1), (2, 4), (0.25, 0.5), (2, 4)),
-    ("mul", 0, (4, 4), (-3, 10), (-1, 2), (2, 10), (0.4, 2)),  # 0 in y: two half lines, one meets x
-    ("mul", 0, (1, 2), (-1, 1), (0, 0), None, None),
-    ("mul", 0, (0, 0), (1, 2), (-5, 5), (1, 2), (0, 0)),
-    ("mul", 0, (-INF, -1), (0, INF), (0, 1), None, None),  # x y <= -1 with x, y >= 0
-    ("div", 0, (1, 1), (1, 2), (-10, 10), (1, 2), (1, 2)),
-    ("div", 1, (1, 1), (1, 2), (-10, 10), (1, 2), (0, 2)),
-    ("div", 0, (1, 2), (-1, 1), (0, 0), None, None),
-    ("div", 1, (1, 2), (-1, 1), (0, 0), (-1, 1), (0, 0)),
-    ("div", 0, (2, 4), (-1, 8), (-1, 1), (-1, 4), (-0.5, 1)),
-    ("min", 0, (1, 2), (0, 10), (5, 6), (1, 2), (5, 6)),
-    ("min", 0, (1, 2), (3, 10), (5, 6), None, None),
-    ("min", 0, (1, 7), (0, 10), (-5, 6), (1, 10), (1, 6)),
-    ("max", 0, (5, 6), (0, 10), (1, 2), (5, 6), (1, 2)),
-    ("max", 0, (5, 6), (0, 3), (1, 2), None, None),
-    ("max", 0, (-INF, 3), (-INF, INF), (-INF, INF), (-INF, 3), (-INF, 3)),
+    # op, Z, X, Y, expected X, expected Y (exact)
+    ("add", (3, 3), (0, 10), (0, 10), (0, 3), (0, 3)),
+    ("add", (15, 20), (0, 10), (0, 10), (5, 10), (5, 10)),
+    ("add", (-INF, 0), (-1, 10), (2, 10), None, None),
+    ("add", (-INF, 4), (-INF, INF), (2, 10), (-INF, 2), (2, 10)),
+    ("sub", (8, 10), (0, 10), (0, 10), (8, 10), (0, 2)),
+    ("sub", (0, INF), (0, 1), (0.5, 10), (0.5, 1), (0.5, 1)),
+    ("mul", (2, 2), (1, 4), (-10, 10), (1, 4), (0.5, 2)),
+    ("mul", (1, 1), (-1, 1), (2, 4), (0.25, 0.5), (2, 4)),
+    ("mul", (4, 4), (-3, 10), (-1, 2), (2, 10), (0.4, 2)),  # 0 in y: two half lines, one meets x
+    ("mul", (1, 2), (-1, 1), (0, 0), None, None),
+    ("mul", (0, 0), (1, 2), (-5, 5), (1, 2), (0, 0)),
+    ("mul", (-INF, -1), (0, INF), (0, 1), None, None),  # x y <= -1 with x, y >= 0
+    ("div", (1, 1), (1, 2), (-10, 10), (1, 2), (1, 2)),
+    ("div", (1, 2), (-1, 1), (0, 0), None, None),
+    ("div", (2, 4), (-1, 8), (-1, 1), (-1, 4), (-0.5, 1)),
+    ("min", (1, 2), (0, 10), (5, 6), (1, 2), (5, 6)),
+    ("min", (1, 2), (3, 10), (5, 6), None, None),
+    ("min", (1, 7), (0, 10), (-5, 6), (1, 10), (1, 6)),
+    ("max", (5, 6), (0, 10), (1, 2), (5, 6), (1, 2)),
+    ("max", (5, 6), (0, 3), (1, 2), None, None),
+    ("max", (-INF, 3), (-INF, INF), (-INF, INF), (-INF, 3), (-INF, 3)),
 ]
 
 
-@pytest.mark.parametrize("op, keep, z, x, y, want_x, want_y", KNOWN)
-def test_binary_known_answers(harness, op, keep, z, x, y, want_x, want_y):
+@pytest.mark.parametrize("op, z, x, y, want_x, want_y", KNOWN)
+def test_binary_known_answers(harness, op, z, x, y, want_x, want_y):
     """Simple contractions with a known answer, within 2 ulps (None: proved empty, the operator returns 0)."""
-    rx, ry, ok = harness.binary(op, [z], [x], [y], keep)
+    rx, ry, ok = harness.binary(op, [z], [x], [y])
     if want_x is None:
         assert ok[0] == 0, (rx, ry)
         return
@@ -862,9 +831,9 @@ def _atan2_specials(x: Box, y: Box) -> list:
     return out
 
 
-def _check_atan2_one(x: Box, y: Box, z, zts, res_x, res_y, ok, keep) -> list[str]:
+def _check_atan2_one(x: Box, y: Box, z, zts, res_x, res_y, ok) -> list[str]:
     zl, zh = z
-    where = (f"atan2 keep={keep}: X=[{x.a!r}, {x.b!r}] Y=[{y.a!r}, {y.b!r}] Z=[{zl!r}, {zh!r}] -> "
+    where = (f"atan2: X=[{x.a!r}, {x.b!r}] Y=[{y.a!r}, {y.b!r}] Z=[{zl!r}, {zh!r}] -> "
              f"X [{res_x[0]!r}, {res_x[1]!r}] Y [{res_y[0]!r}, {res_y[1]!r}] ok={ok}")
     if ok not in (0, 1):
         return [f"{where}: bad return value"]
@@ -883,8 +852,6 @@ def _check_atan2_one(x: Box, y: Box, z, zts, res_x, res_y, ok, keep) -> list[str
             continue
         v = _atan2(q, p)
         if v is None:
-            if keep and not (ok == 1 and _contains(*res_x, p) and _contains(*res_y, q)):
-                return [f"{where}: drops the origin (keep = 1)"]
             continue
         if fz or _image_in_z(_atan2, (q, p), v, zl, zh):
             if ok == 0:
@@ -908,29 +875,27 @@ def atan2_targets(draw):
     return draw(st.one_of(targets(st.one_of(st.floats(-4, 4), near)), st.just(("box", Box(PI_LO, PI_HI)))))
 
 
-def check_atan2(h: Harness, xs, ys, specs, keep: int) -> None:
+def check_atan2(h: Harness, xs, ys, specs) -> None:
     zs = _targets(lambda fr: h.forward_binary("atan2", _sub_boxes(xs, fr), _sub_boxes(ys, fr))[0], specs)
-    rx, ry, ok = h.binary("atan2", zs, [x.iv for x in xs], [y.iv for y in ys], keep)
+    rx, ry, ok = h.binary("atan2", zs, [x.iv for x in xs], [y.iv for y in ys])
     problems: list[str] = []
     with mp.workdps(DPS):
         for i in range(len(xs)):
             zts = specs[i][1].ts if specs[i][0] == "box" else xs[i].ts
             problems += _check_atan2_one(_with_sub(xs[i], specs[i]), _with_sub(ys[i], specs[i]), zs[i], zts,
-                                         rx[i], ry[i], int(ok[i]), keep)
+                                         rx[i], ry[i], int(ok[i]))
             if len(problems) >= 6:
                 break
     assert not problems, "\n".join(problems)
 
 
-@pytest.mark.parametrize("keep", [0, 1])
-@settings(max_examples=40)
+@settings(max_examples=80)
 @given(batch=st.lists(st.tuples(ATAN2_ARGS, ATAN2_ARGS, atan2_targets()), min_size=2, max_size=12))
-def test_atan2_backward_sound(harness, keep, batch):
+def test_atan2_backward_sound(harness, batch):
     """z = atan2(y, x) backwards: every point of the box on a ray of angle in Z (entering, leaving, inside),
-    every sampled pair with its angle in Z, points at the cut (y = 0, x < 0: angle pi) are kept; with
-    keep = 1 the origin too."""
+    every sampled pair with its angle in Z, points at the cut (y = 0, x < 0: angle pi) are kept."""
     xs, ys, specs = [c[0] for c in batch], [c[1] for c in batch], [c[2] for c in batch]
-    check_atan2(harness, xs, ys, specs, keep)
+    check_atan2(harness, xs, ys, specs)
 
 
 ATAN2_KNOWN = [
@@ -952,7 +917,7 @@ def test_atan2_backward_known_answers(harness, z, x, y, want_x, want_y):
     """Contractions of atan2 with a known answer: the diagonals, the axes, the cut (angle pi: y = 0, x < 0)
     and strips on x = +-1. The result holds the exact answer and is within 2^-46 times the box's scale of
     it (Z's bounds are doubles, a few ulps from the exact angles)."""
-    rx, ry, ok = harness.binary("atan2", [z], [x], [y], 0)
+    rx, ry, ok = harness.binary("atan2", [z], [x], [y])
     assert ok[0] == 1
     scale = max(abs(v) for v in (*x, *y)) * 2.0**-46
     with mp.workdps(DPS):
@@ -963,22 +928,20 @@ def test_atan2_backward_known_answers(harness, z, x, y, want_x, want_y):
 
 
 ATAN2_DOMAIN = [
-    # Z, X, Y, keep, expected ok, expected X, Y (when ok)
-    ((-INF, INF), (0.0, 0.0), (0.0, 0.0), 0, 0, None, None),  # the origin alone is outside the domain
-    ((-INF, INF), (0.0, 0.0), (0.0, 0.0), 1, 1, (0.0, 0.0), (0.0, 0.0)),
-    ((1.0, 2.0), (0.0, 0.0), (0.0, 0.0), 1, 1, (0.0, 0.0), (0.0, 0.0)),
-    ((4.0, 5.0), (1.0, 2.0), (1.0, 2.0), 0, 0, None, None),  # beyond pi: no angle
-    ((-5.0, -4.0), (1.0, 2.0), (1.0, 2.0), 1, 0, None, None),  # no origin in the box: nothing to keep
-    ((4.0, 5.0), (-1.0, 2.0), (-1.0, 3.0), 1, 1, (0.0, 0.0), (0.0, 0.0)),  # only the origin is kept
-    ((-2.0, -1.0), (0.0, 1.0), (0.0, 1.0), 0, 0, None, None),  # only the origin has x, y >= 0, y = x tan z < 0
+    # Z, X, Y, expected ok, expected X, Y (when ok)
+    ((-INF, INF), (0.0, 0.0), (0.0, 0.0), 0, None, None),  # the origin alone is outside the domain
+    ((4.0, 5.0), (1.0, 2.0), (1.0, 2.0), 0, None, None),  # beyond pi: no angle
+    ((4.0, 5.0), (-1.0, 2.0), (-1.0, 3.0), 0, None, None),  # beyond pi, the origin in the box: no angle either
+    ((-2.0, -1.0), (0.0, 1.0), (0.0, 1.0), 0, None, None),  # only the origin has x, y >= 0, y = x tan z < 0
+    ((3.0, 3.2), (-1.0, 1.0), (0.0, 0.0), 1, (-1.0, 0.0), (0.0, 0.0)),  # the cut (angle pi): x <= 0 only
 ]
 
 
-@pytest.mark.parametrize("z, x, y, keep, want_ok, want_x, want_y", ATAN2_DOMAIN)
-def test_atan2_backward_domain(harness, z, x, y, keep, want_ok, want_x, want_y):
-    """The origin: outside the domain (dropped with keep = 0, kept with keep = 1 when the box holds it);
-    a Z that misses [-pi, pi] leaves nothing else."""
-    rx, ry, ok = harness.binary("atan2", [z], [x], [y], keep)
+@pytest.mark.parametrize("z, x, y, want_ok, want_x, want_y", ATAN2_DOMAIN)
+def test_atan2_backward_domain(harness, z, x, y, want_ok, want_x, want_y):
+    """The origin is outside the domain (a box reduced to it is dropped); a Z that misses [-pi, pi]
+    leaves nothing else."""
+    rx, ry, ok = harness.binary("atan2", [z], [x], [y])
     assert ok[0] == want_ok, (rx[0], ry[0])
     if want_ok:
         assert tuple(rx[0]) == want_x and tuple(ry[0]) == want_y
@@ -1215,13 +1178,12 @@ def test_nan_means_no_information(harness):
     x = (-2.0, 3.0)
     for name, u in UNARY.items():
         for z, arg in (((NAN, 1.0), x), ((0.5, NAN), x), ((0.5, 1.0), (NAN, 3.0))):
-            for keep in ((0, 1) if u.keep else (0,)):
-                res, ok = harness.unary(u.op, [z], [arg], keep, u.n_pow, u.e)
-                assert ok[0] == 1, (name, z, arg)
-                assert np.array_equal(res[0], np.array(arg), equal_nan=True), (name, z, arg, res[0])
+            res, ok = harness.unary(u.op, [z], [arg], u.n_pow, u.e)
+            assert ok[0] == 1, (name, z, arg)
+            assert np.array_equal(res[0], np.array(arg), equal_nan=True), (name, z, arg, res[0])
     for name in BINARY_CODES:
         for z, a, b in (((NAN, 1.0), x, x), ((0.5, 1.0), (NAN, NAN), x), ((0.5, 1.0), x, (1.0, NAN))):
-            rx, ry, ok = harness.binary(name, [z], [a], [b], 0)
+            rx, ry, ok = harness.binary(name, [z], [a], [b])
             assert ok[0] == 1 and np.array_equal(rx[0], np.array(a), equal_nan=True) \
                 and np.array_equal(ry[0], np.array(b), equal_nan=True), (name, z, a, b)
     res, ok = harness.sincos([(NAN, 1.0)], [(0.0, 1.0)], [x])
@@ -1230,56 +1192,45 @@ def test_nan_means_no_information(harness):
 
 # -- documented special cases --------------------------------------------------------------------
 SPECIAL_CASES = [
-    # op, keep, Z, X, expected X or None (proved empty)
-    ("sqrt", 0, (-2.0, -1.0), (-5.0, 5.0), None),
-    ("sqrt", 1, (-2.0, -1.0), (-5.0, 5.0), (-5.0, 0.0)),
-    ("sqrt", 0, (2.0, 3.0), (-5.0, 5.0), (4.0, 5.0)),
-    ("sqrt", 1, (2.0, 3.0), (-5.0, 5.0), (-5.0, 5.0)),
-    ("sqrt", 1, (2.0, 3.0), (-5.0, -1.0), (-5.0, -1.0)),
-    ("log", 0, (-INF, 0.0), (-1.0, 0.0), None),
-    ("log", 1, (-INF, 0.0), (-1.0, 0.0), (-1.0, 0.0)),
-    ("log", 1, (-INF, 0.0), (0.0, 5.0), (0.0, 1.0)),
-    ("exp", 0, (-INF, 0.0), (-INF, INF), None),
-    ("exp", 0, (0.0, 1.0), (-INF, INF), (-INF, 0.0)),
-    ("inv", 0, (0.5, 1.0), (-3.0, 3.0), (1.0, 2.0)),
-    ("inv", 1, (0.5, 1.0), (-3.0, 3.0), (0.0, 2.0)),
-    ("inv", 0, (-INF, INF), (0.0, 0.0), None),
-    ("inv", 1, (-INF, INF), (0.0, 0.0), (0.0, 0.0)),
-    ("inv", 0, (1.0, INF), (-1.0, 0.0), None),
-    ("inv", 0, (-1.0, 1.0), (-3.0, 3.0), (-3.0, 3.0)),
-    ("sqr", 0, (4.0, 9.0), (-10.0, 2.5), (-3.0, 2.5)),
-    ("sqr", 0, (4.0, 9.0), (-1.0, 1.0), None),
-    ("sqr", 0, (-INF, -1.0), (-1.0, 1.0), None),
-    ("abs", 0, (1.0, 2.0), (-10.0, 1.5), (-2.0, 1.5)),
-    ("abs", 0, (-INF, -1.0), (-10.0, 1.5), None),
-    ("asin", 0, (2.0, 3.0), (-1.0, 1.0), None),
-    ("asin", 1, (2.0, 3.0), (-2.0, 3.0), (-2.0, 3.0)),
-    ("asin", 1, (2.0, 3.0), (-2.0, 0.5), (-2.0, -1.0)),
-    ("acos", 0, (-1.0, -0.5), (-1.0, 1.0), None),
-    ("atan", 0, (2.0, 3.0), (-INF, INF), None),
-    ("atan", 0, (0.0, 2.0), (-INF, INF), (0.0, INF)),
-    ("sin", 0, (1.5, 2.0), (-INF, INF), None),
-    ("sin", 0, (-0.5, 0.5), (-INF, INF), (-INF, INF)),
-    ("cos", 0, (-3.0, -1.5), (0.0, 1.0), None),
-    ("cos", 0, (0.0, 1.0), (0.0, 10.0), (0.0, 10.0)),  # spans 2 pi: unchanged
-    ("tan", 0, (0.0, 1.0), (0.0, 4.0), (0.0, 4.0)),  # spans pi: unchanged
-    ("tan", 1, (-INF, INF), (1.0, 2.0), (1.0, 2.0)),
-    ("pow_1_3", 0, (2.0, 2.0), (-10.0, 10.0), (8.0, 8.0)),
-    ("pow_m2_3", 0, (1.0, INF), (-1.0, 0.0), None),
-    ("pow_m2_3", 1, (1.0, INF), (-1.0, 0.0), (-1.0, 0.0)),
-    ("pow3", 0, (-8.0, 27.0), (-10.0, 10.0), (-2.0, 3.0)),
-    ("pow4", 0, (16.0, 81.0), (-10.0, 2.5), (-3.0, 2.5)),
-    ("pow4", 0, (-INF, -1.0), (-10.0, 2.5), None),
-    ("pow5", 0, (-INF, INF), (-10.0, 2.5), (-10.0, 2.5)),
+    # op, Z, X, expected X or None (proved empty)
+    ("sqrt", (-2.0, -1.0), (-5.0, 5.0), None),
+    ("sqrt", (2.0, 3.0), (-5.0, 5.0), (4.0, 5.0)),
+    ("log", (-INF, 0.0), (-1.0, 0.0), None),
+    ("exp", (-INF, 0.0), (-INF, INF), None),
+    ("exp", (0.0, 1.0), (-INF, INF), (-INF, 0.0)),
+    ("inv", (0.5, 1.0), (-3.0, 3.0), (1.0, 2.0)),
+    ("inv", (-INF, INF), (0.0, 0.0), None),
+    ("inv", (1.0, INF), (-1.0, 0.0), None),
+    ("inv", (-1.0, 1.0), (-3.0, 3.0), (-3.0, 3.0)),
+    ("sqr", (4.0, 9.0), (-10.0, 2.5), (-3.0, 2.5)),
+    ("sqr", (4.0, 9.0), (-1.0, 1.0), None),
+    ("sqr", (-INF, -1.0), (-1.0, 1.0), None),
+    ("abs", (1.0, 2.0), (-10.0, 1.5), (-2.0, 1.5)),
+    ("abs", (-INF, -1.0), (-10.0, 1.5), None),
+    ("asin", (2.0, 3.0), (-1.0, 1.0), None),
+    ("acos", (-1.0, -0.5), (-1.0, 1.0), None),
+    ("atan", (2.0, 3.0), (-INF, INF), None),
+    ("atan", (0.0, 2.0), (-INF, INF), (0.0, INF)),
+    ("sin", (1.5, 2.0), (-INF, INF), None),
+    ("sin", (-0.5, 0.5), (-INF, INF), (-INF, INF)),
+    ("cos", (-3.0, -1.5), (0.0, 1.0), None),
+    ("cos", (0.0, 1.0), (0.0, 10.0), (0.0, 10.0)),  # spans 2 pi: unchanged
+    ("tan", (0.0, 1.0), (0.0, 4.0), (0.0, 4.0)),  # spans pi: unchanged
+    ("pow_1_3", (2.0, 2.0), (-10.0, 10.0), (8.0, 8.0)),
+    ("pow_m2_3", (1.0, INF), (-1.0, 0.0), None),
+    ("pow3", (-8.0, 27.0), (-10.0, 10.0), (-2.0, 3.0)),
+    ("pow4", (16.0, 81.0), (-10.0, 2.5), (-3.0, 2.5)),
+    ("pow4", (-INF, -1.0), (-10.0, 2.5), None),
+    ("pow5", (-INF, INF), (-10.0, 2.5), (-10.0, 2.5)),
 ]
 
 
-@pytest.mark.parametrize("name, keep, z, x, want", SPECIAL_CASES)
-def test_documented_special_cases(harness, name, keep, z, x, want):
-    """Domains, keep, half lines, infinite bounds and the periodic limits, with known answers (exact, or
+@pytest.mark.parametrize("name, z, x, want", SPECIAL_CASES)
+def test_documented_special_cases(harness, name, z, x, want):
+    """Domains, half lines, infinite bounds and the periodic limits, with known answers (exact, or
     within 32 ulps or 2^-1000 where the answer is a computed preimage)."""
     u = UNARY[name]
-    res, ok = harness.unary(u.op, [z], [x], keep, u.n_pow, u.e)
+    res, ok = harness.unary(u.op, [z], [x], u.n_pow, u.e)
     if want is None:
         assert ok[0] == 0, res[0]
         return

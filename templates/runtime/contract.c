@@ -94,8 +94,8 @@ static inline int ct_unchanged(const int32_t *op, const iv *W, const iv *S)
     }
 }
 
-/* Backward over the operations of the owners `active`, in reverse order (keep = 0: the relations hold
- * where every function is defined). W holds the forward values S, each root already narrowed; 0 when the
+/* Backward over the operations of the owners `active`, in reverse order (the relations hold where every
+ * function is defined). W holds the forward values S, each root already narrowed; 0 when the
  * relations were proved to have no solution in the box. An operation whose flag says it is undefined on
  * the whole box has no solution there. */
 static int ct_backward(const ct_tape *t, ct_list L, iv *W, const iv *S, const unsigned *F)
@@ -115,25 +115,25 @@ static int ct_backward(const ct_tape *t, ct_list L, iv *W, const iv *S, const un
         case T_SUB: ok = ivb_sub(W[s], &W[a], &W[b]); break;
         case T_NEG: ok = ivb_neg(W[s], &W[a]); break;
         case T_MUL: ok = ivb_mul(W[s], &W[a], &W[b]); break;
-        case T_DIV: ok = ivb_div(W[s], &W[a], &W[b], 0); break;
-        case T_INV: ok = ivb_inv(W[s], &W[a], 0); break;
+        case T_DIV: ok = ivb_div(W[s], &W[a], &W[b]); break;
+        case T_INV: ok = ivb_inv(W[s], &W[a]); break;
         case T_SQR: ok = ivb_sqr(W[s], &W[a]); break;
         case T_POWI: ok = ivb_powi(W[s], &W[a], b); break;
-        case T_POWR: ok = ivb_powr(W[s], &W[a], W[b], 0); break;
-        case T_SQRT: ok = ivb_sqrt(W[s], &W[a], 0); break;
+        case T_POWR: ok = ivb_powr(W[s], &W[a], W[b]); break;
+        case T_SQRT: ok = ivb_sqrt(W[s], &W[a]); break;
         case T_EXP: ok = ivb_exp(W[s], &W[a]); break;
-        case T_LOG: ok = ivb_log(W[s], &W[a], 0); break;
+        case T_LOG: ok = ivb_log(W[s], &W[a]); break;
         case T_SIN: ok = ivb_sin(W[s], &W[a]); break;
         case T_COS: ok = ivb_cos(W[s], &W[a]); break;
         case T_SINCOS: ok = ivb_sincos(W[s], W[b], &W[a]); break;
-        case T_TAN: ok = ivb_tan(W[s], &W[a], 0); break;
-        case T_ASIN: ok = ivb_asin(W[s], &W[a], 0); break;
-        case T_ACOS: ok = ivb_acos(W[s], &W[a], 0); break;
+        case T_TAN: ok = ivb_tan(W[s], &W[a]); break;
+        case T_ASIN: ok = ivb_asin(W[s], &W[a]); break;
+        case T_ACOS: ok = ivb_acos(W[s], &W[a]); break;
         case T_ATAN: ok = ivb_atan(W[s], &W[a]); break;
         case T_ABS: ok = ivb_abs(W[s], &W[a]); break;
         case T_MIN: ok = ivb_min(W[s], &W[a], &W[b]); break;
         case T_MAX: ok = ivb_max(W[s], &W[a], &W[b]); break;
-        case T_ATAN2: ok = ivb_atan2(W[s], &W[a], &W[b], 0); break;
+        case T_ATAN2: ok = ivb_atan2(W[s], &W[a], &W[b]); break;
         default: break;
         }
         if (!ok) return 0;

@@ -20,12 +20,11 @@
  *  - NaN means no information: when a bound of z or of an argument is NaN, the operator returns 1 and
  *    changes nothing. Infinite bounds are legal everywhere (z = [-inf, 0] for a constraint g <= 0); no
  *    NaN is produced from valid intervals (0 * inf counts as 0, as in the runtime).
- *  - Domains. Functions defined on part of the line (div, inv, powr, sqrt, log, tan, asin, acos, atan2)
- *    take `keep`. keep = 0: the relation is "z = f(x) and x in the domain", points outside the domain
- *    are removed (the outer contraction, where undefined counts as violated). keep = 1: points of the
- *    argument outside the domain are never removed; the result is the hull of the argument's part
- *    outside the domain and of the narrowed part inside (the inner contraction). Such an operator then
- *    never returns 0 while the argument has a part outside the domain.
+ *  - Domains. For the functions defined on part of the line (div, inv, powr, sqrt, log, tan, asin, acos,
+ *    atan2) the relation is "z = f(x) and x in the domain": points outside the domain are removed. Both
+ *    contractions of contract.c want that: the outer one, where undefined counts as violated, and the
+ *    inner one, which finds where a constraint may be undefined by a propagation of its own, from the
+ *    guard's argument outside the domain.
  *  - Periodic functions enumerate the monotone branches k pi + [-pi/2, pi/2] (sin, tan) or
  *    k pi + [0, pi] (cos) that meet the argument, with k pi enclosed by directed products with the
  *    enclosure [IV_PI_LO, IV_PI_HI]; they leave the argument unchanged when it spans 2 pi (pi for tan)
@@ -79,20 +78,6 @@ IVB_INLINE int ivb_meet(iv *x, iv y)
 {
     if (ivb_isnan(*x) || ivb_isnan(y)) return 1;
     return ivb_store(x, ivb_inter(*x, y));
-}
-
-/* keep = 1: r together with the points of x below d (and d itself when the domain is open there,
- * d not in it), i.e. the part of x outside a domain that starts at d; likewise above d. */
-IVB_INLINE iv ivb_keep_below(iv x, iv r, double d, int open)
-{
-    if (x.lo < d || (open && x.lo <= d)) r = ivb_hull(r, iv_make(x.lo, iv_fmin(x.hi, d)));
-    return r;
-}
-
-IVB_INLINE iv ivb_keep_above(iv x, iv r, double d, int open)
-{
-    if (x.hi > d || (open && x.hi >= d)) r = ivb_hull(r, iv_make(iv_fmax(x.lo, d), x.hi));
-    return r;
 }
 
 IVB_INLINE int ivb_contains_zero(iv a) { return a.lo <= 0.0 && a.hi >= 0.0; }
@@ -163,15 +148,10 @@ IVB_INLINE int ivb_mul(iv z, iv *x, iv *y)
     return 1;
 }
 
-/* z = x / y, defined for y != 0: x = z y, and y = x / z relationally (y any when x = z = 0).
- * keep = 1 with 0 in y: every (x, 0) is kept, so x is unchanged and y keeps 0. */
-IVB_INLINE int ivb_div(iv z, iv *x, iv *y, int keep)
+/* z = x / y, defined for y != 0: x = z y, and y = x / z relationally (y any when x = z = 0). */
+IVB_INLINE int ivb_div(iv z, iv *x, iv *y)
 {
     if (ivb_isnan(z) || ivb_isnan(*x) || ivb_isnan(*y)) return 1;
-    if (keep && ivb_contains_zero(*y)) {
-        *y = ivb_hull(iv_make(0.0, 0.0), ivb_divrel(*x, z, *y));
-        return 1;
-    }
     if (y->lo == 0.0 && y->hi == 0.0) return 0;
     const iv nx = ivb_inter(*x, iv_mul(z, *y));
     if (ivb_is_empty(nx)) return 0;
@@ -182,12 +162,11 @@ IVB_INLINE int ivb_div(iv z, iv *x, iv *y, int keep)
 }
 
 /* z = 1 / x, defined for x != 0: x = 1 / z relationally. */
-IVB_INLINE int ivb_inv(iv z, iv *x, int keep)
+IVB_INLINE int ivb_inv(iv z, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
-    iv r = ivb_divrel(iv_make(1.0, 1.0), z, *x);
-    if (keep && ivb_contains_zero(*x)) r = ivb_hull(r, iv_make(0.0, 0.0));
-    else if (r.lo == 0.0 && r.hi == 0.0) return 0; /* only 0 left, outside the domain */
+    const iv r = ivb_divrel(iv_make(1.0, 1.0), z, *x);
+    if (r.lo == 0.0 && r.hi == 0.0) return 0; /* only 0 left, outside the domain */
     return ivb_store(x, r);
 }
 
@@ -300,7 +279,7 @@ IVB_INLINE int ivb_powi(iv z, iv *x, int n)
  * r < 0), as iv_powr: x = z^(1/r) over Z' = Z intersected with [0, inf], computed as iv_powr(Z', 1 / e)
  * (1 / e outward), so that the uncertainty of r is accounted for. An e containing 0 gives no
  * information (the argument is returned unchanged). */
-IVB_INLINE int ivb_powr(iv z, iv *x, iv e, int keep)
+IVB_INLINE int ivb_powr(iv z, iv *x, iv e)
 {
     if (ivb_isnan(z) || ivb_isnan(*x) || ivb_isnan(e)) return 1;
     if (ivb_contains_zero(e)) return 1;
@@ -313,17 +292,15 @@ IVB_INLINE int ivb_powr(iv z, iv *x, iv e, int keep)
         in = ivb_inter(in, iv_powr(iv_make(iv_fmax(z.lo, 0.0), z.hi), inv_e, &dom));
     }
     if (open && !ivb_is_empty(in) && in.hi <= 0.0) in = ivb_empty();
-    if (keep) in = ivb_keep_below(*x, in, 0.0, open);
     return ivb_store(x, in);
 }
 
 /* z = sqrt(x), defined for x >= 0: x in iv_sqr(Z'), Z' = Z intersected with [0, inf]. */
-IVB_INLINE int ivb_sqrt(iv z, iv *x, int keep)
+IVB_INLINE int ivb_sqrt(iv z, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
     iv in = ivb_empty();
     if (z.hi >= 0.0) in = ivb_inter(*x, iv_sqr(iv_make(iv_fmax(z.lo, 0.0), z.hi)));
-    if (keep) in = ivb_keep_below(*x, in, 0.0, 0);
     return ivb_store(x, in);
 }
 
@@ -338,12 +315,11 @@ IVB_INLINE int ivb_exp(iv z, iv *x)
 }
 
 /* z = log(x), defined for x > 0: x in iv_exp(Z) (which lies in [0, inf]). */
-IVB_INLINE int ivb_log(iv z, iv *x, int keep)
+IVB_INLINE int ivb_log(iv z, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
     iv in = ivb_inter(*x, iv_exp(z));
     if (!ivb_is_empty(in) && in.hi <= 0.0) in = ivb_empty(); /* only 0 left, outside the domain */
-    if (keep) in = ivb_keep_below(*x, in, 0.0, 1);
     return ivb_store(x, in);
 }
 
@@ -359,7 +335,7 @@ IVB_INLINE iv ivb_tan_at(double a) { unsigned dom = 0u; return iv_tan(iv_make(a,
 /* z = asin(x), defined for -1 <= x <= 1, with values in [-pi/2, pi/2]: x = sin(z) over that range,
  * where sin is increasing. An end of Z that may lie beyond +-pi/2 gives +-1. (An end of Z between pi/2
  * and its enclosure's upper bound admits no solution: whatever bound it gives is sound.) */
-IVB_INLINE int ivb_asin(iv z, iv *x, int keep)
+IVB_INLINE int ivb_asin(iv z, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
     iv in = ivb_empty();
@@ -368,13 +344,12 @@ IVB_INLINE int ivb_asin(iv z, iv *x, int keep)
         const double hi = z.hi >= IVB_HALF_PI_LO ? 1.0 : iv_fmin(ivb_sin_up(z.hi), 1.0);
         in = ivb_inter(*x, iv_make(lo, hi));
     }
-    if (keep) in = ivb_keep_above(*x, ivb_keep_below(*x, in, -1.0, 0), 1.0, 0);
     return ivb_store(x, in);
 }
 
 /* z = acos(x), defined for -1 <= x <= 1, with values in [0, pi]: x = cos(z) over that range, where cos
  * is decreasing. */
-IVB_INLINE int ivb_acos(iv z, iv *x, int keep)
+IVB_INLINE int ivb_acos(iv z, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
     iv in = ivb_empty();
@@ -383,7 +358,6 @@ IVB_INLINE int ivb_acos(iv z, iv *x, int keep)
         const double hi = z.lo <= 0.0 ? 1.0 : iv_fmin(ivb_cos_up(z.lo), 1.0);
         in = ivb_inter(*x, iv_make(lo, hi));
     }
-    if (keep) in = ivb_keep_above(*x, ivb_keep_below(*x, in, -1.0, 0), 1.0, 0);
     return ivb_store(x, in);
 }
 
@@ -476,8 +450,8 @@ IVB_INLINE int ivb_sincos(iv s, iv c, iv *x)
 }
 
 /* z = tan(x), defined away from the poles (m + 1/2) pi: on the branch ((m - 1/2) pi, (m + 1/2) pi),
- * x in m pi + atan(Z). keep = 1 also keeps the enclosures of the poles that meet x. */
-IVB_INLINE int ivb_tan(iv z, iv *x, int keep)
+ * x in m pi + atan(Z). */
+IVB_INLINE int ivb_tan(iv z, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
     if (!ivb_trig_narrow(*x, IV_PI_LO)) return 1;
@@ -485,10 +459,7 @@ IVB_INLINE int ivb_tan(iv z, iv *x, int keep)
     double m0, m1;
     ivb_branches(*x, -0.5, 0.5, &m0, &m1);
     iv r = ivb_empty();
-    for (double m = m0; m <= m1; m += 1.0) {
-        r = ivb_hull(r, ivb_inter(*x, ivb_shift_pi(m, a)));
-        if (keep) r = ivb_hull(r, ivb_inter(*x, ivb_shift_pi(m + 0.5, iv_make(0.0, 0.0))));
-    }
+    for (double m = m0; m <= m1; m += 1.0) r = ivb_hull(r, ivb_inter(*x, ivb_shift_pi(m, a)));
     return ivb_store(x, r);
 }
 
@@ -505,8 +476,8 @@ IVB_INLINE int ivb_tan(iv z, iv *x, int keep)
  *
  * For each sector that Z may meet, t is enclosed from the ends of Z inside the sector (the sector's
  * own end values, exactly +-1 or 0, where Z may reach past them), the product relation is contracted
- * as in ivb_mul, and the result is the hull of the sectors' boxes. keep = 1 keeps the origin when the
- * box holds it; keep = 0 drops a box reduced to the origin. */
+ * as in ivb_mul, and the result is the hull of the sectors' boxes; a box reduced to the origin is
+ * dropped. */
 
 /* Bounds of tan (cot = 0) or cot (cot = 1) at the angle a, from iv_tan (cot a = tan(pi/2 - a)). */
 IVB_INLINE iv ivb_slope_at(double a, int cot)
@@ -544,10 +515,9 @@ IVB_INLINE int ivb_sector_box(iv t, int positive, iv *u, iv *v)
     return 1;
 }
 
-IVB_INLINE int ivb_atan2(iv z, iv *y, iv *x, int keep)
+IVB_INLINE int ivb_atan2(iv z, iv *y, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*y) || ivb_isnan(*x)) return 1;
-    const int origin = ivb_contains_zero(*x) && ivb_contains_zero(*y);
     /* sector: angle enclosures of its ends, slopes at its ends, cot or tan, x or y the signed one */
     static const struct { double sa_lo, sa_hi, sb_lo, sb_hi, ta, tb; int cot, on_x, positive; } sec[5] = {
         {-IVB_QUARTER_PI_HI, -IVB_QUARTER_PI_LO, IVB_QUARTER_PI_LO, IVB_QUARTER_PI_HI, -1.0, 1.0, 0, 1, 1},
@@ -567,12 +537,7 @@ IVB_INLINE int ivb_atan2(iv z, iv *y, iv *x, int keep)
             ry = ivb_hull(ry, by);
         }
     }
-    if (keep && origin) {
-        rx = ivb_hull(rx, iv_make(0.0, 0.0));
-        ry = ivb_hull(ry, iv_make(0.0, 0.0));
-    } else if (rx.lo == 0.0 && rx.hi == 0.0 && ry.lo == 0.0 && ry.hi == 0.0) {
-        return 0; /* only the origin left, outside the domain */
-    }
+    if (rx.lo == 0.0 && rx.hi == 0.0 && ry.lo == 0.0 && ry.hi == 0.0) return 0; /* the origin: outside the domain */
     if (ivb_is_empty(rx) || ivb_is_empty(ry)) return 0;
     *x = rx; *y = ry;
     return 1;

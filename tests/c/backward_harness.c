@@ -20,9 +20,9 @@ static iv load(const double *a, size_t i) { return iv_make(a[2 * i], a[2 * i + 1
 static void save(double *a, size_t i, iv v) { a[2 * i] = v.lo; a[2 * i + 1] = v.hi; }
 
 /* z[i] = f(x[i]) backwards: x (in and out), ok[i] the operator's result. n_pow is n for powi, e the
- * enclosure of r for powr; keep as the operators take it. */
-static __attribute__((noinline)) void unary_batch(int op, size_t n, const double *z, double *x, int *ok, int keep,
-                                                  int n_pow, const double *e)
+ * enclosure of r for powr. */
+static __attribute__((noinline)) void unary_batch(int op, size_t n, const double *z, double *x, int *ok, int n_pow,
+                                                  const double *e)
 {
     const iv ee = iv_make(e[0], e[1]);
     for (size_t i = 0; i < n; i++) {
@@ -31,18 +31,18 @@ static __attribute__((noinline)) void unary_batch(int op, size_t n, const double
         int r = 1;
         switch (op) {
         case U_NEG: r = ivb_neg(zi, &xi); break;
-        case U_INV: r = ivb_inv(zi, &xi, keep); break;
+        case U_INV: r = ivb_inv(zi, &xi); break;
         case U_SQR: r = ivb_sqr(zi, &xi); break;
         case U_POWI: r = ivb_powi(zi, &xi, n_pow); break;
-        case U_POWR: r = ivb_powr(zi, &xi, ee, keep); break;
-        case U_SQRT: r = ivb_sqrt(zi, &xi, keep); break;
+        case U_POWR: r = ivb_powr(zi, &xi, ee); break;
+        case U_SQRT: r = ivb_sqrt(zi, &xi); break;
         case U_EXP: r = ivb_exp(zi, &xi); break;
-        case U_LOG: r = ivb_log(zi, &xi, keep); break;
+        case U_LOG: r = ivb_log(zi, &xi); break;
         case U_SIN: r = ivb_sin(zi, &xi); break;
         case U_COS: r = ivb_cos(zi, &xi); break;
-        case U_TAN: r = ivb_tan(zi, &xi, keep); break;
-        case U_ASIN: r = ivb_asin(zi, &xi, keep); break;
-        case U_ACOS: r = ivb_acos(zi, &xi, keep); break;
+        case U_TAN: r = ivb_tan(zi, &xi); break;
+        case U_ASIN: r = ivb_asin(zi, &xi); break;
+        case U_ACOS: r = ivb_acos(zi, &xi); break;
         case U_ATAN: r = ivb_atan(zi, &xi); break;
         case U_ABS: r = ivb_abs(zi, &xi); break;
         default: r = -1; break;
@@ -52,16 +52,15 @@ static __attribute__((noinline)) void unary_batch(int op, size_t n, const double
     }
 }
 
-void bh_unary(int op, size_t n, const double *z, double *x, int *ok, int keep, int n_pow, const double *e)
+void bh_unary(int op, size_t n, const double *z, double *x, int *ok, int n_pow, const double *e)
 {
     const iv_fpstate saved = iv_enter(FE_UPWARD);
-    unary_batch(op, n, z, x, ok, keep, n_pow, e);
+    unary_batch(op, n, z, x, ok, n_pow, e);
     iv_leave(saved);
 }
 
 /* z[i] = f(x[i], y[i]) backwards (atan2: z = atan2(y, x)). */
-static __attribute__((noinline)) void binary_batch(int op, size_t n, const double *z, double *x, double *y, int *ok,
-                                                   int keep)
+static __attribute__((noinline)) void binary_batch(int op, size_t n, const double *z, double *x, double *y, int *ok)
 {
     for (size_t i = 0; i < n; i++) {
         const iv zi = load(z, i);
@@ -71,10 +70,10 @@ static __attribute__((noinline)) void binary_batch(int op, size_t n, const doubl
         case B_ADD: r = ivb_add(zi, &xi, &yi); break;
         case B_SUB: r = ivb_sub(zi, &xi, &yi); break;
         case B_MUL: r = ivb_mul(zi, &xi, &yi); break;
-        case B_DIV: r = ivb_div(zi, &xi, &yi, keep); break;
+        case B_DIV: r = ivb_div(zi, &xi, &yi); break;
         case B_MIN: r = ivb_min(zi, &xi, &yi); break;
         case B_MAX: r = ivb_max(zi, &xi, &yi); break;
-        case B_ATAN2: r = ivb_atan2(zi, &yi, &xi, keep); break;
+        case B_ATAN2: r = ivb_atan2(zi, &yi, &xi); break;
         default: r = -1; break;
         }
         save(x, i, xi);
@@ -83,10 +82,10 @@ static __attribute__((noinline)) void binary_batch(int op, size_t n, const doubl
     }
 }
 
-void bh_binary(int op, size_t n, const double *z, double *x, double *y, int *ok, int keep)
+void bh_binary(int op, size_t n, const double *z, double *x, double *y, int *ok)
 {
     const iv_fpstate saved = iv_enter(FE_UPWARD);
-    binary_batch(op, n, z, x, y, ok, keep);
+    binary_batch(op, n, z, x, y, ok);
     iv_leave(saved);
 }
 
