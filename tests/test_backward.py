@@ -143,17 +143,28 @@ class Harness:
         return out
 
 
-@pytest.fixture(scope="session")
-def harness(tmp_path_factory) -> Harness:
-    """The harness built with exactly the modules' flags, warnings as errors."""
+def _build_harness(tmp_path_factory, *defines: str, cdef: str = CDEF) -> Harness:
     out = tmp_path_factory.mktemp("backward") / "backward_harness.so"
-    cmd = [*find_compiler(), *OPTIMIZE_FLAGS, *INTERVAL_FLAGS, *STRICT_CFLAGS, "-shared", f"-I{RUNTIME}",
+    cmd = [*find_compiler(), *OPTIMIZE_FLAGS, *INTERVAL_FLAGS, *STRICT_CFLAGS, *defines, "-shared", f"-I{RUNTIME}",
            str(HARNESS), str(RUNTIME / "prims.c"), "-o", str(out), "-lm"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
     ffi = cffi.FFI()
-    ffi.cdef(CDEF)
+    ffi.cdef(cdef)
     return Harness(ffi, ffi.dlopen(str(out)))
+
+
+@pytest.fixture(scope="session")
+def harness(tmp_path_factory) -> Harness:
+    """The harness built with exactly the modules' flags, warnings as errors."""
+    return _build_harness(tmp_path_factory)
+
+
+@pytest.fixture(scope="session")
+def poisoned(tmp_path_factory) -> Harness:
+    """The harness built with -DBH_POISON: one chosen forward call inside an operator returns NaN."""
+    return _build_harness(tmp_path_factory, "-DBH_POISON",
+                          cdef=CDEF + "void bh_poison(long at, int how);\nlong bh_poison_calls(void);\n")
 
 
 # -- doubles and reals ----------------------------------------------------------------------------
@@ -1188,6 +1199,86 @@ def test_nan_means_no_information(harness):
                 and np.array_equal(ry[0], np.array(b), equal_nan=True), (name, z, a, b)
     res, ok = harness.sincos([(NAN, 1.0)], [(0.0, 1.0)], [x])
     assert ok[0] == 1 and tuple(res[0]) == x
+
+
+# A case of each path of each operator: (operator, Z, arguments); unary ones on X, binary ones on X, Y
+# (atan2: Z = atan2(Y, X)), sincos on S, C, X.
+NAN_CASES = [
+    ("neg", (1.0, 2.0), [(-5.0, 5.0)]),
+    ("inv", (0.5, 1.0), [(-3.0, 3.0)]), ("inv", (2.0, 4.0), [(0.1, 1.0)]), ("inv", (-4.0, -2.0), [(-1.0, 3.0)]),
+    ("sqr", (2.0, 3.0), [(-10.0, 2.5)]), ("sqr", (4.0, 9.0), [(-1.0, 1.0)]),
+    ("pow3", (2.0, 3.0), [(-10.0, 10.0)]), ("pow3", (-3.0, -2.0), [(-10.0, 10.0)]),
+    ("pow4", (2.0, 3.0), [(-10.0, 1.5)]), ("pow5", (-INF, 3.0), [(-10.0, 10.0)]),
+    ("pow_1_3", (2.0, 3.0), [(-1.0, 100.0)]), ("pow_m2_3", (0.5, 2.0), [(-1.0, 100.0)]),
+    ("pow_pi", (2.0, INF), [(0.0, 100.0)]),
+    ("sqrt", (0.1, 0.2), [(-1.0, 1.0)]), ("sqrt", (2.0, 3.0), [(-1.0, 1.0)]),
+    ("exp", (2.0, 3.0), [(-10.0, 10.0)]), ("exp", (0.0, 1.0), [(-INF, INF)]),
+    ("log", (1.0, 2.0), [(-1.0, 100.0)]), ("log", (-INF, 0.0), [(-1.0, 0.0)]),
+    ("sin", (0.5, 0.6), [(-1.0, 5.0)]), ("sin", (0.5, 0.6), [(2.0, 2.2)]),
+    ("cos", (0.5, 0.6), [(-1.0, 5.0)]), ("cos", (-0.6, -0.5), [(0.0, 1.0)]),
+    ("tan", (0.5, 1.0), [(-1.0, 2.0)]), ("tan", (0.5, 1.0), [(4.0, 4.5)]),
+    ("asin", (0.1, 0.2), [(-2.0, 2.0)]), ("asin", (-2.0, 0.2), [(-2.0, 2.0)]),
+    ("acos", (0.1, 0.2), [(-2.0, 2.0)]), ("acos", (1.0, 4.0), [(-2.0, 2.0)]),
+    ("atan", (0.5, 1.0), [(-10.0, 10.0)]), ("atan", (-2.0, 1.0), [(-10.0, 10.0)]),
+    ("abs", (1.0, 2.0), [(-10.0, 1.5)]),
+    ("add", (0.7, 0.7), [(0.0, 1.0), (0.1, 0.3)]), ("add", (-INF, 0.0), [(-1.0, 10.0), (2.0, 10.0)]),
+    ("sub", (0.7, 0.8), [(0.0, 1.0), (0.1, 0.3)]),
+    ("mul", (1.0, 2.0), [(-10.0, 0.1), (-3.0, 3.0)]), ("mul", (2.0, 2.0), [(1.0, 4.0), (-10.0, 10.0)]),
+    ("mul", (-2.0, -1.0), [(-10.0, 0.1), (-3.0, 3.0)]),
+    ("div", (2.0, 4.0), [(-1.0, 8.0), (-1.0, 1.0)]), ("div", (1.0, 3.0), [(1.0, 2.0), (0.1, 10.0)]),
+    ("min", (1.0, 2.0), [(0.0, 10.0), (5.0, 6.0)]), ("max", (5.0, 6.0), [(0.0, 10.0), (1.0, 2.0)]),
+    ("atan2", (0.5, 1.0), [(1.0, 1.0), (-10.0, 10.0)]), ("atan2", (2.0, 2.5), [(-1.0, -1.0), (-10.0, 10.0)]),
+    ("atan2", (3.0, 3.2), [(-1.0, 1.0), (0.0, 0.0)]), ("atan2", (-2.0, -1.0), [(-3.0, 3.0), (-3.0, 3.0)]),
+    ("atan2", (-0.5, 0.5), [(-3.0, 3.0), (-3.0, 3.0)]),
+    ("sincos", (0.5, 0.6), [(0.7, 0.9), (-1.0, 5.0)]), ("sincos", (0.5, 0.6), [(-0.9, -0.7), (-1.0, 5.0)]),
+]
+
+
+def _run_case(h: Harness, name: str, z, args) -> tuple[list[np.ndarray], int]:
+    """The arguments after the operator (sincos: X), and what it returned."""
+    if name == "sincos":
+        res, ok = h.sincos([z], [args[0]], [args[1]])
+        return [res[0]], int(ok[0])
+    if name in UNARY:
+        u = UNARY[name]
+        res, ok = h.unary(u.op, [z], [args[0]], u.n_pow, u.e)
+        return [res[0]], int(ok[0])
+    rx, ry, ok = h.binary(name, [z], [args[0]], [args[1]])
+    return [rx[0], ry[0]], int(ok[0])
+
+
+def test_a_nan_inside_an_operator_is_no_information(poisoned):
+    """A NaN produced inside an operator (the harness makes one forward call of the operator return NaN in
+    its lower bound, its upper bound or both, for every call the operator makes, on a case of each of its
+    paths): the operator returns 1 and leaves every argument as it was, bit for bit, or, where the
+    poisoned value goes unused, gives its result without the NaN. Never 0 (which would prove the box
+    empty: a false infeasible on the outer side, a false feasible on the inner), never a narrowing."""
+    lib = poisoned.lib
+    problems, hits = [], {}
+    for name, z, case in NAN_CASES:
+        lib.bh_poison(-1, 0)
+        clean, ok_clean = _run_case(poisoned, name, z, case)
+        calls = lib.bh_poison_calls()
+        args = case[1:] if name == "sincos" else case  # (what the operator narrows)
+        changed = ok_clean == 0 or any(not np.array_equal(r, np.array(a)) for r, a in zip(clean, args))
+        hits.setdefault(name, 0)
+        for at in range(calls):
+            for how in (1, 2, 3):
+                lib.bh_poison(at, how)
+                res, ok = _run_case(poisoned, name, z, case)
+                same = ok == 1 and all(r.tobytes() == np.array(a, dtype=np.float64).tobytes()
+                                       for r, a in zip(res, args))
+                as_clean = ok == ok_clean and all(r.tobytes() == c.tobytes() for r, c in zip(res, clean))
+                if not (same or as_clean):
+                    problems.append(f"{name} Z={z} args={args}, call {at} of {calls} NaN ({how}): returned {ok}, "
+                                    f"{[tuple(r) for r in res]} (without the NaN: {ok_clean}, "
+                                    f"{[tuple(c) for c in clean]})")
+                hits[name] += same and changed
+    lib.bh_poison(-1, 0)
+    names = ", ".join(sorted({p.split()[0] for p in problems}))
+    assert not problems, "\n".join(problems[:12]) + f"\n({len(problems)} in all, in {names})"
+    # every operator that calls forward operations was seen turning a NaN into no information
+    assert [n for n in hits if hits[n] == 0] == ["min", "max"], hits
 
 
 # -- documented special cases --------------------------------------------------------------------

@@ -28,7 +28,10 @@
  * backward operators of ivcontract.h (a shared node is narrowed by each of its users before its own
  * arguments are). Every narrowing intersects with an outward-rounded enclosure, so no point of a relation
  * is ever removed: soundness reduces to that of the forward arithmetic and of the backward operators
- * (tests/test_backward.py, tests/test_contract.py). NaN bounds mean no information (nothing is removed).
+ * (tests/test_backward.py, tests/test_contract.py). NaN bounds mean no information: nothing is removed,
+ * nothing is proved (a backward operator meeting one changes nothing, an inner region with one counts as
+ * the whole box, and emptiness is only ever ivb_is_empty, false on NaN: never a comparison that a NaN
+ * would pass).
  */
 #include <stdlib.h>
 #include <string.h>
@@ -255,6 +258,10 @@ static int cg_narrow(const ct_tape *t, const cg_work *g, size_t j, iv *B, size_t
     const iv *d = g->GR + j * nv;
     iv tv[IVD_MAX1(nd)], y[IVD_MAX1(nd)], pre[IVD_MAX1(nd) + 1], suf[IVD_MAX1(nd) + 1];
     (void)t;
+    const iv C = g->V[j];
+    if (ivb_isnan(C)) return 1;  /* no information */
+    for (size_t v = 0; v < nd; v++)
+        if (ivb_isnan(d[v])) return 1;
     pre[0] = iv_make(0.0, 0.0);
     for (size_t v = 0; v < nd; v++) {
         tv[v] = iv_sub(B[v], g->m[v]);
@@ -263,7 +270,6 @@ static int cg_narrow(const ct_tape *t, const cg_work *g, size_t j, iv *B, size_t
     }
     suf[nd] = iv_make(0.0, 0.0);
     for (size_t v = nd; v-- > 0;) suf[v] = iv_add(suf[v + 1], y[v]);
-    const iv C = g->V[j];
     iv total = iv_add(C, pre[nd]);
     if (ivb_isnan(total)) return 1;
     if (!ivb_meet(&total, T)) return 0;
@@ -273,6 +279,7 @@ static int cg_narrow(const ct_tape *t, const cg_work *g, size_t j, iv *B, size_t
         const iv z = ivb_inter(y[v], iv_sub(room, iv_add(pre[v], suf[v + 1])));
         if (ivb_is_empty(z)) return 0;
         const iv nt = ivb_divrel(z, d[v], tv[v]);
+        if (ivb_isnan(nt)) continue;  /* (z NaN too): nothing known of p_v */
         if (ivb_is_empty(nt)) return 0;
         if (!ivb_meet(&B[v], iv_add(nt, g->m[v]))) return 0;
     }
@@ -367,15 +374,11 @@ static int cg_mono(const cg_work *g, size_t j, iv *B, size_t nd, const iv *Q, si
             if (!(L > 0.0)) break;
             const double q = -((-L) / c);  /* L / c rounded down (the rounding is upward) */
             if (!(q > 0.0)) break;
-            if (up) {
-                const double r = at - q;  /* rounded up: what is removed lies above the exact bound */
-                if (!(r >= B[v].lo)) return 0;
-                B[v].hi = r;
-            } else {
-                const double r = -((-at) - q);  /* at + q rounded down */
-                if (!(r <= B[v].hi)) return 0;
-                B[v].lo = r;
-            }
+            /* at - q rounded up, or at + q rounded down: what is removed lies beyond the exact bound */
+            const double r = up ? at - q : -((-at) - q);
+            if (ivb_nan(r)) break;                         /* no information, not "nothing left" */
+            if (up ? r < B[v].lo : r > B[v].hi) return 0;  /* all of B removed */
+            if (up) B[v].hi = r; else B[v].lo = r;
         }
     }
     return 1;
@@ -417,7 +420,7 @@ static int ct_outer(const ct_tape *t, const uint64_t *mask, ct_list L, iv *P, si
 }
 
 /* The hull of the inner regions N_k of the constraints of mask over P x Q (see the file's comment), in
- * *H (nd intervals): H is empty (lo > hi) when every constraint of mask holds at every point of P x Q. */
+ * *H (nd intervals): H is empty (ivb_empty) when every constraint of mask holds at every point of P x Q. */
 static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *own, const iv *P, size_t nd,
                        const iv *S, iv *W, const unsigned *F, const cg_work *g, iv *H);
 
@@ -430,12 +433,24 @@ static void ct_inner(const ct_tape *t, const uint64_t *mask, ct_list L, const ct
     ct_regions(t, mask, own, P, nd, S, W, F, g, H);
 }
 
-/* Whether H (nd intervals) contains P. */
+/* Whether H (nd intervals) contains P (not when a bound is NaN). */
 static inline int ct_covers(const iv *H, const iv *P, size_t nd)
 {
     for (size_t k = 0; k < nd; k++)
         if (!(H[k].lo <= P[k].lo && H[k].hi >= P[k].hi)) return 0;
     return 1;
+}
+
+/* H := the hull of H and R (nd intervals each, within the box B): a region R with a NaN bound says
+ * nothing of where the constraints may fail, so H becomes B. */
+static inline void ct_join(iv *H, const iv *R, const iv *B, size_t nd)
+{
+    for (size_t k = 0; k < nd; k++)
+        if (ivb_isnan(R[k])) {
+            for (size_t v = 0; v < nd; v++) H[v] = B[v];
+            return;
+        }
+    for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], R[k]);
 }
 
 /* ct_inner's hull from the forward values S and flags F over a box containing P, and the linear
@@ -456,7 +471,7 @@ static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *ow
             for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
             if (!(g && g->s && g->ok[j] && (!cg_narrow(t, g, j, R, nd, iv_make(0.0, INFINITY)) ||
                                             !cg_mono(g, j, R, nd, S + nd, t->n_in - nd, -1, H))))
-                for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], R[k]);
+                ct_join(H, R, P, nd);
         }
         if (dom == 0u) {
             if (ct_covers(H, P, nd)) return;  /* the other constraints cannot narrow the hull */
@@ -468,8 +483,12 @@ static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *ow
             if (!F[t->guard_flag[g]]) continue;  /* defined on the whole box */
             const ct_list G = own[t->nc + (size_t)g];
             ct_restore(t, G, S, W);
-            if (ivb_meet(&W[t->root[t->nc + g]], iv_make(t->guard_lo[g], t->guard_hi[g])) && ct_backward(t, G, W, S, F))
-                for (size_t k = 0; k < nd; k++) H[k] = ivb_hull(H[k], ivb_inter(W[k], P[k]));
+            const iv outside = iv_make(t->guard_lo[g], t->guard_hi[g]);
+            if (ivb_meet(&W[t->root[t->nc + g]], outside) && ct_backward(t, G, W, S, F)) {
+                iv R[IVD_MAX1(nd)];
+                for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
+                ct_join(H, R, P, nd);
+            }
         }
         if (ct_covers(H, P, nd)) return;  /* the other constraints cannot narrow the hull */
     }
@@ -558,7 +577,7 @@ static void ct_shave(const ct_tape *t, const ct_items *it, size_t a, size_t b, c
                 if (!meets) continue;  /* the item holds on all of T */
                 const ct_list L = ct_item(t, it, i, nd, S);
                 ct_inner(t, it->item_mask, L, own, U, nd, S, W, F, g, R);
-                for (size_t v = 0; v < nd; v++) N[v] = ivb_hull(N[v], R[v]);
+                ct_join(N, R, T, nd);
                 if (N[k].lo <= T[k].lo && N[k].hi >= T[k].hi) break;  /* nothing of T left to prove */
             }
             if (ivb_is_empty(N[k])) {  /* all of T is feasible */
@@ -778,10 +797,9 @@ static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd
             } else {
                 ct_inner(t, item_mask, L, own, P, nd, S, W, F, &G, Hi);
             }
-            for (size_t k = 0; k < nd; k++) {
-                if (R) R[(i - a) * nd + k] = Hi[k];
-                H[k] = ivb_hull(H[k], Hi[k]);
-            }
+            if (R)
+                for (size_t k = 0; k < nd; k++) R[(i - a) * nd + k] = Hi[k];
+            ct_join(H, Hi, P, nd);
             if (ct_covers(H, P, nd)) break;  /* the region is the whole box already */
         }
         const int shave = alive && shave_below && R && ct_narrow(H, shave_below, nd);

@@ -17,9 +17,11 @@
  *  - Unions. Where the preimage has several pieces (products and quotients by an interval containing 0,
  *    even powers, abs, the branches of the periodic functions), the result is the hull of the pieces'
  *    intersections with the argument.
- *  - NaN means no information: when a bound of z or of an argument is NaN, the operator returns 1 and
- *    changes nothing. Infinite bounds are legal everywhere (z = [-inf, 0] for a constraint g <= 0); no
- *    NaN is produced from valid intervals (0 * inf counts as 0, as in the runtime).
+ *  - NaN means no information, wherever it appears: when a bound of z or of an argument is NaN, or when a
+ *    forward operation called inside the operator gives one, the operator returns 1 and changes nothing
+ *    (tests/test_backward.py makes each forward call of each operator return NaN in turn). Infinite
+ *    bounds are legal everywhere (z = [-inf, 0] for a constraint g <= 0); no NaN is produced from valid
+ *    intervals today (0 * inf counts as 0, as in the runtime).
  *  - Domains. For the functions defined on part of the line (div, inv, powr, sqrt, log, tan, asin, acos,
  *    atan2) the relation is "z = f(x) and x in the domain": points outside the domain are removed. Both
  *    contractions of contract.c want that: the outer one, where undefined counts as violated, and the
@@ -30,8 +32,11 @@
  *    enclosure [IV_PI_LO, IV_PI_HI]; they leave the argument unchanged when it spans 2 pi (pi for tan)
  *    or more, or when a bound lies beyond +-IV_TRIG_LIMIT.
  *
- * An empty interval is represented inside this file only, as [+inf, -inf] (ivb_empty): it is the unit
- * of ivb_hull and absorbs ivb_inter. It never reaches a forward operation nor the caller.
+ * Three kinds of interval meet inside this file: valid ones (lo <= hi, lo < +inf, hi > -inf); the empty
+ * set, always the canonical [+inf, -inf] (ivb_empty), which only a proof makes (an exact intersection
+ * without a common point, a case without solution), the unit of ivb_hull; and "no information", an
+ * interval with a NaN bound (ivb_unknown), which ivb_inter and ivb_hull keep and ivb_is_empty never takes
+ * for empty. Neither the empty set nor a NaN reaches a forward operation or the caller.
  */
 #ifndef IVCONTRACT_H
 #define IVCONTRACT_H
@@ -47,29 +52,54 @@
 #define IVB_3QUARTER_PI_LO 0x1.2d97c7f3321d2p+1
 #define IVB_3QUARTER_PI_HI 0x1.2d97c7f3321d3p+1
 
-/* ---- sets: empty, intersection, hull --------------------------------------------------------- */
+/* ---- sets: empty, no information, intersection, hull ------------------------------------------ */
 IVB_INLINE iv ivb_empty(void) { return iv_make(INFINITY, -INFINITY); }
+IVB_INLINE iv ivb_unknown(void) { return iv_make(NAN, NAN); }
 
-/* No real point: lo > hi, or a bound at the infinity on the wrong side. */
-IVB_INLINE int ivb_is_empty(iv a) { return !(a.lo <= a.hi && a.lo < INFINITY && a.hi > -INFINITY); }
+IVB_INLINE int ivb_nan(double a) { return a != a; }
+IVB_INLINE int ivb_isnan(iv a) { return ivb_nan(a.lo) || ivb_nan(a.hi); }
 
-/* Exact intersection; an empty result is always the canonical [+inf, -inf], so that a hull with it
- * changes nothing. */
+/* Whether a is the empty set: no real point (lo > hi, or a bound at the infinity on the wrong side). Each
+ * comparison is false on NaN: an interval with a NaN bound is never taken for empty. */
+IVB_INLINE int ivb_is_empty(iv a) { return a.lo > a.hi || a.lo == INFINITY || a.hi == -INFINITY; }
+
+/* Exact intersection: the canonical [+inf, -inf] when nothing is common (so that a hull with it changes
+ * nothing), no information when a bound of either is NaN. */
 IVB_INLINE iv ivb_inter(iv a, iv b)
 {
+    if (ivb_isnan(a) || ivb_isnan(b)) return ivb_unknown();
     const iv r = iv_make(iv_fmax(a.lo, b.lo), iv_fmin(a.hi, b.hi));
     return ivb_is_empty(r) ? ivb_empty() : r;
 }
 
-IVB_INLINE iv ivb_hull(iv a, iv b) { return iv_make(iv_fmin(a.lo, b.lo), iv_fmax(a.hi, b.hi)); }
+/* Hull (the empty set its unit): no information when a bound of either is NaN. */
+IVB_INLINE iv ivb_hull(iv a, iv b)
+{
+    if (ivb_isnan(a) || ivb_isnan(b)) return ivb_unknown();
+    return iv_make(iv_fmin(a.lo, b.lo), iv_fmax(a.hi, b.hi));
+}
 
-IVB_INLINE int ivb_isnan(iv a) { return a.lo != a.lo || a.hi != a.hi; }
+/* max(a, b) and min(a, b) that keep a NaN a (iv_fmax and iv_fmin return b then). */
+IVB_INLINE double ivb_fmax(double a, double b) { return ivb_nan(a) ? a : iv_fmax(a, b); }
+IVB_INLINE double ivb_fmin(double a, double b) { return ivb_nan(a) ? a : iv_fmin(a, b); }
 
-/* Stores r in *x and returns 1, or returns 0 when r is empty. */
+/* An operator's end with one argument: r stored in *x and 1; 0 when r is empty (proved); 1 and *x
+ * unchanged when r has a NaN bound. */
 IVB_INLINE int ivb_store(iv *x, iv r)
 {
+    if (ivb_isnan(r)) return 1;
     if (ivb_is_empty(r)) return 0;
     *x = r;
+    return 1;
+}
+
+/* The same with two: both stored, or neither (and 1) when either has a NaN bound. */
+IVB_INLINE int ivb_store2(iv *x, iv rx, iv *y, iv ry)
+{
+    if (ivb_isnan(rx) || ivb_isnan(ry)) return 1;
+    if (ivb_is_empty(rx) || ivb_is_empty(ry)) return 0;
+    *x = rx;
+    *y = ry;
     return 1;
 }
 
@@ -85,9 +115,11 @@ IVB_INLINE int ivb_contains_zero(iv a) { return a.lo <= 0.0 && a.hi >= 0.0; }
 /* ---- relational division ------------------------------------------------------------------- */
 /* x intersected with { t : t y in z for some y in Y }: the projection on t of t y = z (the preimage of
  * a product). With 0 in Y that set is the whole line when 0 is in Z (t 0 = 0), and otherwise the two
- * half lines z / y over y < 0 and over y > 0 (none when Y = [0, 0]). Empty when nothing remains. */
+ * half lines z / y over y < 0 and over y > 0 (none when Y = [0, 0]). Empty when nothing remains; no
+ * information (NaN) when a bound of z, y or x is NaN, or a quotient is. */
 IVB_INLINE iv ivb_divrel(iv z, iv y, iv x)
 {
+    if (ivb_isnan(z) || ivb_isnan(y) || ivb_isnan(x)) return ivb_unknown();
     if (y.lo > 0.0 || y.hi < 0.0) {
         unsigned dom = 0u;
         return ivb_inter(x, iv_div(z, y, &dom));
@@ -110,11 +142,9 @@ IVB_INLINE int ivb_add(iv z, iv *x, iv *y)
 {
     if (ivb_isnan(z) || ivb_isnan(*x) || ivb_isnan(*y)) return 1;
     const iv nx = ivb_inter(*x, iv_sub(z, *y));
+    if (ivb_isnan(nx)) return 1;
     if (ivb_is_empty(nx)) return 0;
-    const iv ny = ivb_inter(*y, iv_sub(z, nx));
-    if (ivb_is_empty(ny)) return 0;
-    *x = nx; *y = ny;
-    return 1;
+    return ivb_store2(x, nx, y, ivb_inter(*y, iv_sub(z, nx)));
 }
 
 /* z = x - y: x in z + y, then y in x - z. */
@@ -122,11 +152,9 @@ IVB_INLINE int ivb_sub(iv z, iv *x, iv *y)
 {
     if (ivb_isnan(z) || ivb_isnan(*x) || ivb_isnan(*y)) return 1;
     const iv nx = ivb_inter(*x, iv_add(z, *y));
+    if (ivb_isnan(nx)) return 1;
     if (ivb_is_empty(nx)) return 0;
-    const iv ny = ivb_inter(*y, iv_sub(nx, z));
-    if (ivb_is_empty(ny)) return 0;
-    *x = nx; *y = ny;
-    return 1;
+    return ivb_store2(x, nx, y, ivb_inter(*y, iv_sub(nx, z)));
 }
 
 /* z = -x (exact). */
@@ -141,11 +169,9 @@ IVB_INLINE int ivb_mul(iv z, iv *x, iv *y)
 {
     if (ivb_isnan(z) || ivb_isnan(*x) || ivb_isnan(*y)) return 1;
     const iv nx = ivb_divrel(z, *y, *x);
+    if (ivb_isnan(nx)) return 1;
     if (ivb_is_empty(nx)) return 0;
-    const iv ny = ivb_divrel(z, nx, *y);
-    if (ivb_is_empty(ny)) return 0;
-    *x = nx; *y = ny;
-    return 1;
+    return ivb_store2(x, nx, y, ivb_divrel(z, nx, *y));
 }
 
 /* z = x / y, defined for y != 0: x = z y, and y = x / z relationally (y any when x = z = 0). */
@@ -154,11 +180,11 @@ IVB_INLINE int ivb_div(iv z, iv *x, iv *y)
     if (ivb_isnan(z) || ivb_isnan(*x) || ivb_isnan(*y)) return 1;
     if (y->lo == 0.0 && y->hi == 0.0) return 0;
     const iv nx = ivb_inter(*x, iv_mul(z, *y));
+    if (ivb_isnan(nx)) return 1;
     if (ivb_is_empty(nx)) return 0;
     const iv ny = ivb_divrel(nx, z, *y);
-    if (ivb_is_empty(ny) || (ny.lo == 0.0 && ny.hi == 0.0)) return 0;
-    *x = nx; *y = ny;
-    return 1;
+    if (ny.lo == 0.0 && ny.hi == 0.0) return 0; /* only 0 left, outside the domain */
+    return ivb_store2(x, nx, y, ny);
 }
 
 /* z = 1 / x, defined for x != 0: x = 1 / z relationally. */
@@ -216,12 +242,14 @@ IVB_INLINE int ivb_sqr(iv z, iv *x)
     if (z.hi < 0.0) return 0;
     unsigned dom = 0u;
     const iv r = iv_sqrt(iv_make(iv_fmax(z.lo, 0.0), z.hi), &dom);
+    if (ivb_isnan(r)) return 1;
     return ivb_store(x, ivb_hull(ivb_inter(*x, r), ivb_inter(*x, iv_neg(r))));
 }
 
 /* An approximation of a^(1/n), a > 0 finite: the C library's pow (whose rounded exponent 1/n costs up
  * to |log a| 2^-54 relative), then one Newton step r + (a / r^(n-1) - r) / n, which brings it within a
- * few ulps. Only a starting point: ivb_root_dn and ivb_root_up verify their bounds exactly. */
+ * few ulps. Only a starting point: ivb_root_dn and ivb_root_up verify their bounds exactly. (NaN when pow
+ * gives NaN.) */
 IVB_INLINE double ivb_root_guess(double a, int n)
 {
     const double r = pow(a, 1.0 / n);
@@ -232,21 +260,25 @@ IVB_INLINE double ivb_root_guess(double a, int n)
 }
 
 /* A lower bound of a^(1/n) for 0 <= a < inf: a guess, lowered until lo^n <= a is proved by the product
- * rounded up (iv_pow_up); 0 (always a lower bound) if that fails after six widenings. */
+ * rounded up (iv_pow_up); 0 (always a lower bound) if that fails after six widenings; NaN (no
+ * information) when the guess or a product is NaN. */
 IVB_INLINE double ivb_root_dn(double a, int n)
 {
     if (a <= 0.0) return 0.0;
     double lo = ivb_root_guess(a, n), step = 0x1p-51;
     for (int k = 0; k < 6; k++) {
         lo = lo - lo * step;
-        if (iv_pow_up(lo, n) <= a) return lo;
+        const double p = iv_pow_up(lo, n);
+        if (ivb_nan(p)) return NAN;
+        if (p <= a) return lo;
         step *= 16.0;
     }
     return 0.0;
 }
 
 /* An upper bound of a^(1/n) for a >= 0: a guess, raised until hi^n >= a is proved by the product
- * rounded down (iv_pow_dn); max(a, 1) (always an upper bound) if that fails after six widenings. */
+ * rounded down (iv_pow_dn); max(a, 1) (always an upper bound) if that fails after six widenings; NaN
+ * (no information) when the guess or a product is NaN. */
 IVB_INLINE double ivb_root_up(double a, int n)
 {
     if (a <= 0.0) return 0.0;
@@ -254,7 +286,9 @@ IVB_INLINE double ivb_root_up(double a, int n)
     double hi = ivb_root_guess(a, n), step = 0x1p-51;
     for (int k = 0; k < 6; k++) {
         hi = hi + hi * step;
-        if (iv_pow_dn(hi, n) >= a) return hi;
+        const double p = iv_pow_dn(hi, n);
+        if (ivb_nan(p)) return NAN;
+        if (p >= a) return hi;
         step *= 16.0;
     }
     return iv_fmax(a, 1.0);
@@ -272,6 +306,7 @@ IVB_INLINE int ivb_powi(iv z, iv *x, int n)
     }
     if (z.hi < 0.0) return 0;
     const iv r = iv_make(ivb_root_dn(iv_fmax(z.lo, 0.0), n), ivb_root_up(z.hi, n));
+    if (ivb_isnan(r)) return 1;
     return ivb_store(x, ivb_hull(ivb_inter(*x, r), ivb_inter(*x, iv_neg(r))));
 }
 
@@ -289,6 +324,7 @@ IVB_INLINE int ivb_powr(iv z, iv *x, iv e)
     if (!ivb_is_empty(in)) {
         unsigned dom = 0u;
         const iv inv_e = iv_inv(e, &dom);
+        if (ivb_isnan(inv_e)) return 1;
         in = ivb_inter(in, iv_powr(iv_make(iv_fmax(z.lo, 0.0), z.hi), inv_e, &dom));
     }
     if (open && !ivb_is_empty(in) && in.hi <= 0.0) in = ivb_empty();
@@ -340,8 +376,8 @@ IVB_INLINE int ivb_asin(iv z, iv *x)
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
     iv in = ivb_empty();
     if (z.hi > -IV_HALF_PI_HI && z.lo < IV_HALF_PI_HI) {
-        const double lo = z.lo <= -IVB_HALF_PI_LO ? -1.0 : iv_fmax(ivb_sin_dn(z.lo), -1.0);
-        const double hi = z.hi >= IVB_HALF_PI_LO ? 1.0 : iv_fmin(ivb_sin_up(z.hi), 1.0);
+        const double lo = z.lo <= -IVB_HALF_PI_LO ? -1.0 : ivb_fmax(ivb_sin_dn(z.lo), -1.0);
+        const double hi = z.hi >= IVB_HALF_PI_LO ? 1.0 : ivb_fmin(ivb_sin_up(z.hi), 1.0);
         in = ivb_inter(*x, iv_make(lo, hi));
     }
     return ivb_store(x, in);
@@ -354,8 +390,8 @@ IVB_INLINE int ivb_acos(iv z, iv *x)
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
     iv in = ivb_empty();
     if (z.hi >= 0.0 && z.lo < IV_PI_HI) {
-        const double lo = z.hi >= IV_PI_LO ? -1.0 : iv_fmax(ivb_cos_dn(z.hi), -1.0);
-        const double hi = z.lo <= 0.0 ? 1.0 : iv_fmin(ivb_cos_up(z.lo), 1.0);
+        const double lo = z.hi >= IV_PI_LO ? -1.0 : ivb_fmax(ivb_cos_dn(z.hi), -1.0);
+        const double hi = z.lo <= 0.0 ? 1.0 : ivb_fmin(ivb_cos_up(z.lo), 1.0);
         in = ivb_inter(*x, iv_make(lo, hi));
     }
     return ivb_store(x, in);
@@ -379,52 +415,68 @@ IVB_INLINE int ivb_trig_narrow(iv x, double span) { return !iv_trig_huge(x) && x
 
 /* The integers m whose branch [(m + s0) pi, (m + s1) pi] (s0 < s1) meets x: m from
  * ceil(x.lo / pi - s1) to floor(x.hi / pi - s0), from directed bounds of x / pi, so that the range may
- * hold one more integer at either end, never one less. |x| <= IV_TRIG_LIMIT keeps the conversions exact. */
-IVB_INLINE void ivb_branches(iv x, double s0, double s1, double *m0, double *m1)
+ * hold one more integer at either end, never one less. |x| <= IV_TRIG_LIMIT keeps the conversions exact.
+ * 0 when a bound of x / pi or an end of the range is NaN (no information: no range, which an empty loop
+ * would take for "no branch"). */
+IVB_INLINE int ivb_branches(iv x, double s0, double s1, double *m0, double *m1)
 {
-    *m0 = iv_ceil(-(s1 - iv_over_pi_dn(x.lo)));
-    *m1 = iv_floor(iv_over_pi_up(x.hi) - s0);
+    const double lo = iv_over_pi_dn(x.lo), hi = iv_over_pi_up(x.hi);
+    if (ivb_nan(lo) || ivb_nan(hi)) return 0; /* (a NaN converted to an integer is undefined) */
+    *m0 = iv_ceil(-(s1 - lo));
+    *m1 = iv_floor(hi - s0);
+    return !ivb_nan(*m0) && !ivb_nan(*m1);
 }
 
-/* m pi + a, outward (m pi by directed products with the enclosure of pi). */
+/* m pi + a, outward (m pi by directed products with the enclosure of pi); NaN when a part is. */
 IVB_INLINE iv ivb_shift_pi(double m, iv a)
 {
-    return iv_add(iv_mul(iv_make(m, m), iv_make(IV_PI_LO, IV_PI_HI)), a);
+    const iv mpi = iv_mul(iv_make(m, m), iv_make(IV_PI_LO, IV_PI_HI));
+    if (ivb_isnan(mpi) || ivb_isnan(a)) return ivb_unknown();
+    return iv_add(mpi, a);
 }
 
 IVB_INLINE int ivb_odd(double m) { return ((int64_t)m & 1) != 0; }
 
 /* z = cos(x): on the branch [m pi, (m + 1) pi], cos x = (-1)^m cos(x - m pi), so
- * x in m pi + acos((-1)^m Z'). */
+ * x in m pi + acos((-1)^m Z'). The narrowed x (z, x without NaN), empty, or NaN (no information). */
+IVB_INLINE iv ivb_cos_of(iv z, iv x)
+{
+    if (z.hi < -1.0 || z.lo > 1.0) return ivb_empty();
+    if (!ivb_trig_narrow(x, 2.0 * IV_PI_LO)) return x;
+    unsigned dom = 0u;
+    const iv zc = iv_make(iv_fmax(z.lo, -1.0), iv_fmin(z.hi, 1.0));
+    const iv a_even = iv_acos(zc, &dom), nzc = iv_neg(zc);
+    if (ivb_isnan(a_even) || ivb_isnan(nzc)) return ivb_unknown();
+    const iv a_odd = iv_acos(nzc, &dom);
+    double m0, m1;
+    if (ivb_isnan(a_odd) || !ivb_branches(x, 0.0, 1.0, &m0, &m1)) return ivb_unknown();
+    iv r = ivb_empty();
+    for (double m = m0; m <= m1; m += 1.0)
+        r = ivb_hull(r, ivb_inter(x, ivb_shift_pi(m, ivb_odd(m) ? a_odd : a_even)));
+    return r;
+}
+
 IVB_INLINE int ivb_cos(iv z, iv *x)
 {
     if (ivb_isnan(z) || ivb_isnan(*x)) return 1;
-    if (z.hi < -1.0 || z.lo > 1.0) return 0;
-    if (!ivb_trig_narrow(*x, 2.0 * IV_PI_LO)) return 1;
-    unsigned dom = 0u;
-    const iv zc = iv_make(iv_fmax(z.lo, -1.0), iv_fmin(z.hi, 1.0));
-    const iv a_even = iv_acos(zc, &dom), a_odd = iv_acos(iv_neg(zc), &dom);
-    double m0, m1;
-    ivb_branches(*x, 0.0, 1.0, &m0, &m1);
-    iv r = ivb_empty();
-    for (double m = m0; m <= m1; m += 1.0)
-        r = ivb_hull(r, ivb_inter(*x, ivb_shift_pi(m, ivb_odd(m) ? a_odd : a_even)));
-    return ivb_store(x, r);
+    return ivb_store(x, ivb_cos_of(z, *x));
 }
 
 /* The hull of the pieces of x where sin is in z, before any other constraint: on the branch
  * [(m - 1/2) pi, (m + 1/2) pi], sin x = (-1)^m sin(x - m pi), so x in m pi + (-1)^m asin(Z'). With
- * `c` (when non-NULL), each piece is narrowed by cos x in *c before the hull (ivb_sincos). */
+ * `c` (when non-NULL), each piece is narrowed by cos x in *c before the hull (ivb_sincos). NaN (no
+ * information) when a NaN was met. */
 IVB_INLINE iv ivb_sin_pieces(iv z, iv x, const iv *c)
 {
     unsigned dom = 0u;
     const iv a = iv_asin(iv_make(iv_fmax(z.lo, -1.0), iv_fmin(z.hi, 1.0)), &dom);
     double m0, m1;
-    ivb_branches(x, -0.5, 0.5, &m0, &m1);
+    if (ivb_isnan(a) || !ivb_branches(x, -0.5, 0.5, &m0, &m1)) return ivb_unknown();
     iv r = ivb_empty();
     for (double m = m0; m <= m1; m += 1.0) {
         iv piece = ivb_inter(x, ivb_shift_pi(m, ivb_odd(m) ? iv_neg(a) : a));
-        if (!ivb_is_empty(piece) && (c == NULL || ivb_cos(*c, &piece))) r = ivb_hull(r, piece);
+        if (c != NULL && !ivb_is_empty(piece) && !ivb_isnan(piece)) piece = ivb_cos_of(*c, piece);
+        r = ivb_hull(r, piece);
     }
     return r;
 }
@@ -457,7 +509,7 @@ IVB_INLINE int ivb_tan(iv z, iv *x)
     if (!ivb_trig_narrow(*x, IV_PI_LO)) return 1;
     const iv a = iv_atan(z);
     double m0, m1;
-    ivb_branches(*x, -0.5, 0.5, &m0, &m1);
+    if (ivb_isnan(a) || !ivb_branches(*x, -0.5, 0.5, &m0, &m1)) return 1;
     iv r = ivb_empty();
     for (double m = m0; m <= m1; m += 1.0) r = ivb_hull(r, ivb_inter(*x, ivb_shift_pi(m, a)));
     return ivb_store(x, r);
@@ -484,7 +536,8 @@ IVB_INLINE iv ivb_slope_at(double a, int cot)
 {
     unsigned dom = 0u;
     if (!cot) return iv_tan(iv_make(a, a), &dom);
-    return iv_tan(iv_sub(iv_make(IVB_HALF_PI_LO, IV_HALF_PI_HI), iv_make(a, a)), &dom);
+    const iv d = iv_sub(iv_make(IVB_HALF_PI_LO, IV_HALF_PI_HI), iv_make(a, a));
+    return ivb_isnan(d) ? ivb_unknown() : iv_tan(d, &dom);
 }
 
 /* The slopes t of the angles of Z in the sector [sa, sb] (sa_hi, sb_lo: the inner bounds of the
@@ -501,17 +554,22 @@ IVB_INLINE iv ivb_sector_slopes(iv z, double sa_hi, double sb_lo, double ta, dou
 }
 
 /* The box of one sector: u is the coordinate with the sign condition (u >= 0 when positive, else
- * u <= 0), v = u t. Returns 0 when the sector holds no solution. */
+ * u <= 0), v = u t. Returns 0 when the sector holds no solution; 1 with u and v NaN (no information)
+ * when a NaN was met. */
 IVB_INLINE int ivb_sector_box(iv t, int positive, iv *u, iv *v)
 {
-    if (ivb_is_empty(t)) return 0;
-    const iv nu = ivb_inter(*u, positive ? iv_make(0.0, INFINITY) : iv_make(-INFINITY, 0.0));
-    if (ivb_is_empty(nu)) return 0;
-    const iv nv = ivb_inter(*v, iv_mul(nu, t));
-    if (ivb_is_empty(nv)) return 0;
-    const iv nu2 = ivb_divrel(nv, t, nu);
-    if (ivb_is_empty(nu2)) return 0;
-    *u = nu2; *v = nv;
+    iv nv = ivb_unknown(), nu2 = ivb_unknown();
+    if (!ivb_isnan(t)) {
+        if (ivb_is_empty(t)) return 0;
+        const iv nu = ivb_inter(*u, positive ? iv_make(0.0, INFINITY) : iv_make(-INFINITY, 0.0));
+        if (ivb_is_empty(nu)) return 0;
+        nv = ivb_inter(*v, iv_mul(nu, t));
+        if (ivb_is_empty(nv)) return 0;
+        nu2 = ivb_divrel(nv, t, nu);
+        if (ivb_is_empty(nu2)) return 0;
+    }
+    *u = nu2;
+    *v = nv;
     return 1;
 }
 
@@ -538,9 +596,7 @@ IVB_INLINE int ivb_atan2(iv z, iv *y, iv *x)
         }
     }
     if (rx.lo == 0.0 && rx.hi == 0.0 && ry.lo == 0.0 && ry.hi == 0.0) return 0; /* the origin: outside the domain */
-    if (ivb_is_empty(rx) || ivb_is_empty(ry)) return 0;
-    *x = rx; *y = ry;
-    return 1;
+    return ivb_store2(x, rx, y, ry);
 }
 
 #endif /* IVCONTRACT_H */

@@ -4,8 +4,94 @@
  * Intervals travel as arrays of n (lo, hi) pairs of doubles. Each entry point switches to upward
  * rounding with iv_enter / iv_leave around one batch, as the generated modules do; the work itself is
  * done by a separate non-inlined function that reads its inputs from memory and writes its results to
- * memory (see ivruntime.h). Linked with prims.c, for the out-of-line sine and cosine (bh_cold_sincos). */
+ * memory (see ivruntime.h). Linked with prims.c, for the out-of-line sine and cosine (bh_cold_sincos).
+ *
+ * Built with -DBH_POISON (a second build of the tests), every forward operation that the backward
+ * operators call (an interval one of ivruntime.h, a directed scalar one, the C library's pow) goes through
+ * a counter, and the call numbered bh_poison(at, how) returns NaN in its lower bound (how 1), its upper
+ * bound (2) or both (3): a NaN produced inside an operator, which no valid interval produces today. */
+#include "ivruntime.h"
+
+#ifdef BH_POISON
+static long bh_calls, bh_at = -1;
+static int bh_how;
+
+/* The next forward result: NaN where bh_poison asked for it. */
+static iv bh_pv(iv r)
+{
+    if (bh_calls++ == bh_at) {
+        if (bh_how & 1) r.lo = NAN;
+        if (bh_how & 2) r.hi = NAN;
+    }
+    return r;
+}
+
+static double bh_pd(double r) { return bh_calls++ == bh_at ? NAN : r; }
+
+/* The forward call number `at` of the next operator run returns NaN (at < 0: none); how many calls the
+ * last run made. */
+void bh_poison(long at, int how) { bh_calls = 0; bh_at = at; bh_how = how; }
+long bh_poison_calls(void) { return bh_calls; }
+
+#define iv_add(...) bh_pv(iv_add(__VA_ARGS__))
+#define iv_sub(...) bh_pv(iv_sub(__VA_ARGS__))
+#define iv_neg(...) bh_pv(iv_neg(__VA_ARGS__))
+#define iv_mul(...) bh_pv(iv_mul(__VA_ARGS__))
+#define iv_div(...) bh_pv(iv_div(__VA_ARGS__))
+#define iv_inv(...) bh_pv(iv_inv(__VA_ARGS__))
+#define iv_sqr(...) bh_pv(iv_sqr(__VA_ARGS__))
+#define iv_sqrt(...) bh_pv(iv_sqrt(__VA_ARGS__))
+#define iv_powr(...) bh_pv(iv_powr(__VA_ARGS__))
+#define iv_exp(...) bh_pv(iv_exp(__VA_ARGS__))
+#define iv_log(...) bh_pv(iv_log(__VA_ARGS__))
+#define iv_sin(...) bh_pv(iv_sin(__VA_ARGS__))
+#define iv_cos(...) bh_pv(iv_cos(__VA_ARGS__))
+#define iv_tan(...) bh_pv(iv_tan(__VA_ARGS__))
+#define iv_asin(...) bh_pv(iv_asin(__VA_ARGS__))
+#define iv_acos(...) bh_pv(iv_acos(__VA_ARGS__))
+#define iv_atan(...) bh_pv(iv_atan(__VA_ARGS__))
+#define iv_div_up(...) bh_pd(iv_div_up(__VA_ARGS__))
+#define iv_div_dn(...) bh_pd(iv_div_dn(__VA_ARGS__))
+#define iv_pow_up(...) bh_pd(iv_pow_up(__VA_ARGS__))
+#define iv_pow_dn(...) bh_pd(iv_pow_dn(__VA_ARGS__))
+#define iv_over_pi_up(...) bh_pd(iv_over_pi_up(__VA_ARGS__))
+#define iv_over_pi_dn(...) bh_pd(iv_over_pi_dn(__VA_ARGS__))
+#define iv_ceil(...) bh_pd(iv_ceil(__VA_ARGS__))
+#define iv_floor(...) bh_pd(iv_floor(__VA_ARGS__))
+#define pow(...) bh_pd(pow(__VA_ARGS__))
+#endif
+
 #include "ivcontract.h"
+
+#ifdef BH_POISON /* (the harness's own forward batches are not poisoned) */
+#undef iv_add
+#undef iv_sub
+#undef iv_neg
+#undef iv_mul
+#undef iv_div
+#undef iv_inv
+#undef iv_sqr
+#undef iv_sqrt
+#undef iv_powr
+#undef iv_exp
+#undef iv_log
+#undef iv_sin
+#undef iv_cos
+#undef iv_tan
+#undef iv_asin
+#undef iv_acos
+#undef iv_atan
+#undef iv_div_up
+#undef iv_div_dn
+#undef iv_pow_up
+#undef iv_pow_dn
+#undef iv_over_pi_up
+#undef iv_over_pi_dn
+#undef iv_ceil
+#undef iv_floor
+#undef pow
+#endif
+
 #define IVCOLD_DEFINE /* the declarations of prims.c's copies, without renaming the inline primitives */
 #include "ivcold.h"
 
