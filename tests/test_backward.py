@@ -1328,3 +1328,217 @@ def test_documented_special_cases(harness, name, z, x, want):
     assert ok[0] == 1
     for got, w in zip(res[0], want):
         assert got == w or (math.isfinite(w) and (_ulps(got, w) <= 32 or abs(got - w) <= 2.0**-1000)), (res[0], want)
+
+
+# -- hand-chosen cases: inexact preimages, and the edges of every operator's cases -------------------
+# Each row: operator, Z, the argument boxes (unary X; binary X, Y; atan2 X, Y with Z = atan2(Y, X);
+# sincos C, X with Z = S), and what the row is about. The bounds of the preimage are chosen inexact in
+# binary64 (1/3, sqrt 2, log 3, sin 0.5, ...), so that a bound rounded the wrong way, even by one ulp,
+# drops the exact preimage point; rows marked "unchanged" leave the argument as it is by design.
+H = math.pi / 2  # (the double below pi/2)
+EXPLICIT = [
+    # relational division (ivb_divrel) through mul: 0 inside the divisor, each half line alone
+    ("mul", (1.0, 2.0), [(-10.0, 0.1), (-3.0, 3.0)], "x <= 1 / -3: z.lo / y.lo rounded up"),
+    ("mul", (1.0, 2.0), [(-0.1, 10.0), (-3.0, 3.0)], "x >= 1 / 3: z.lo / y.hi rounded down"),
+    ("mul", (-2.0, -1.0), [(-0.1, 10.0), (-3.0, 3.0)], "x >= -1 / -3: z.hi / y.lo rounded down"),
+    ("mul", (-2.0, -1.0), [(-10.0, 0.1), (-3.0, 3.0)], "x <= -1 / 3: z.hi / y.hi rounded up"),
+    ("mul", (1.0, 2.0), [(-3.0, 3.0), (-10.0, 0.1)], "y from x / z: x meets one half line, y = 1 / x.lo"),
+    ("mul", (1.0, 1.0), [(0.0, 1.0), (3.0, 3.0)], "a divisor without 0: x = 1 / 3"),
+    ("mul", (0.3, 0.7), [(-10.0, 10.0), (3.0, 7.0)], "x in [0.3 / 7, 0.7 / 3]"),
+    ("mul", (1.0, 2.0), [(-10.0, 10.0), (0.0, 3.0)], "0 at the divisor's lower end: x >= 1 / 3"),
+    ("mul", (1.0, 2.0), [(-10.0, 10.0), (-3.0, 0.0)], "0 at its upper end: x <= -1 / 3"),
+    ("mul", (-2.0, -1.0), [(-10.0, 10.0), (0.0, 3.0)], "0 at its lower end, z < 0: x <= -1 / 3"),
+    ("mul", (1.0, 2.0), [(-10.0, 10.0), (0.0, 0.0)], "a divisor [0, 0], 0 not in z: empty"),
+    ("mul", (0.0, 2.0), [(-10.0, 10.0), (-3.0, 3.0)], "unchanged: 0 in z and in the divisor"),
+    ("mul", (1.0, INF), [(-10.0, 0.1), (-3.0, 3.0)], "an infinite z: x <= 1 / -3"),
+    ("mul", (-INF, -1.0), [(-10.0, 0.1), (-3.0, 3.0)], "z up to -inf: x <= -1 / 3"),
+    ("mul", (1.0, 2.0), [(0.1, 10.0), (-INF, 3.0)], "a divisor down to -inf: x >= 1 / 3"),
+    ("mul", (1.0, 2.0), [(-10.0, -0.1), (-3.0, INF)], "a divisor up to +inf: x <= -1 / 3"),
+    ("mul", (-INF, -1.0), [(0.0, INF), (0.0, 1.0)], "x y <= -1 with x, y >= 0: empty"),
+    # division: x = z y, y = x / z (relational)
+    ("div", (3.0, 3.0), [(1.0, 1.0), (-10.0, 10.0)], "y = 1 / 3"),
+    ("div", (2.0, 4.0), [(-1.0, 8.0), (-1.0, 1.0)], "x in z y, y in x / z"),
+    ("div", (-3.0, 3.0), [(-2.0, -1.0), (-10.0, 0.1)], "0 in z: y <= -1 / 3"),
+    ("div", (-3.0, 3.0), [(1.0, 2.0), (-0.1, 10.0)], "0 in z: y >= 1 / 3"),
+    ("div", (-3.0, 3.0), [(1.0, 2.0), (-10.0, 0.1)], "0 in z: y <= -1 / 3"),
+    ("div", (-3.0, 3.0), [(-2.0, -1.0), (-0.1, 10.0)], "0 in z: y >= 1 / 3"),
+    ("div", (0.3, 0.7), [(1.0, 1.0), (-10.0, 10.0)], "y in [1 / 0.7, 1 / 0.3]"),
+    ("div", (1.0, 2.0), [(-1.0, 1.0), (0.0, 0.0)], "a divisor [0, 0]: empty"),
+    ("div", (0.0, 0.0), [(-1.0, 1.0), (0.3, 0.7)], "z = 0: x = 0, y any"),
+    ("div", (1.0, INF), [(1.0, 2.0), (-1.0, 1.0)], "z up to +inf: y in (0, 2]"),
+    # add, sub: inexact differences
+    ("add", (0.7, 0.7), [(0.0, 1.0), (0.1, 0.3)], "x = 0.7 - y"),
+    ("add", (0.1, 0.2), [(-1.0, 1.0), (1e-20, 0.3)], "x in [0.1 - 0.3, 0.2 - 1e-20]"),
+    ("add", (-INF, 0.0), [(-1.0, 10.0), (0.1, 10.0)], "a half line: x <= -0.1"),
+    ("add", (0.1, 0.2), [(-1.0, 1.0), (-0.3, 1e-20)], "x >= 0.1 - 1e-20: rounded down"),
+    ("add", (1e308, INF), [(-INF, INF), (1e308, 1.7e308)], "at the overflow: x >= 1e308 - 1.7e308"),
+    ("sub", (0.7, 0.8), [(0.0, 1.0), (0.1, 0.3)], "x = z + y, y = x - z"),
+    ("sub", (-0.3, -0.1), [(0.1, 0.3), (-1.0, 1.0)], "y = x - z in [0.2, 0.6]"),
+    # min, max (exact)
+    ("min", (0.1, 0.3), [(0.0, 1.0), (0.2, 5.0)], "both >= 0.1, y <= 0.3 unknown"),
+    ("min", (0.1, 0.3), [(0.0, 1.0), (0.5, 5.0)], "y > 0.3: x <= 0.3"),
+    ("min", (1.0, 2.0), [(0.0, 10.0), (2.0, 5.0)], "y's lower end at z.hi: x is not bounded above (min(5, 2) = 2)"),
+    ("max", (0.1, 0.3), [(0.0, 1.0), (-5.0, 0.05)], "y < 0.1: x >= 0.1"),
+    ("max", (5.0, 6.0), [(0.0, 10.0), (1.0, 5.0)], "y's upper end at z.lo: x is not bounded below (max(1, 5) = 5)"),
+    ("max", (-INF, 0.3), [(-INF, INF), (-INF, INF)], "a half line"),
+    # atan2: each sector, its edges, the cut
+    ("atan2", (0.5, 1.0), [(1.0, 1.0), (-10.0, 10.0)], "east and north: y in [tan 0.5, tan 1]"),
+    ("atan2", (0.5, 0.7), [(0.1, 10.0), (1.0, 1.0)], "east: x in [1 / tan 0.7, 1 / tan 0.5]"),
+    ("atan2", (1.0, 1.2), [(-10.0, 10.0), (1.0, 1.0)], "north: x in [cot 1.2, cot 1]"),
+    ("atan2", (2.0, 2.5), [(-1.0, -1.0), (-10.0, 10.0)], "north and west: y = -tan z"),
+    ("atan2", (2.5, 3.0), [(-1.0, -1.0), (-10.0, 10.0)], "west: y in [-tan 2.5, -tan 3]"),
+    ("atan2", (-3.0, -2.5), [(-1.0, -1.0), (-10.0, 10.0)], "west-: y in [tan 3, tan 2.5]"),
+    ("atan2", (-2.0, -1.2), [(-10.0, 10.0), (-1.0, -1.0)], "south: x = -cot z"),
+    ("atan2", (-PI_HI, -3.0), [(-2.0, -1.0), (-1.0, 1.0)], "at -pi: y in x [0, tan 3]"),
+    ("atan2", (PI_LO, PI_HI), [(-2.0, -1.0), (-1.0, 1.0)], "the cut: y = 0"),
+    ("atan2", (math.pi / 4, 0.8), [(1.0, 1.0), (-10.0, 10.0)], "the east-north edge: y from tan(pi/4 rounded)"),
+    ("atan2", (-0.8, -math.pi / 4), [(1.0, 1.0), (-10.0, 10.0)], "the south-east edge"),
+    ("atan2", (3 * math.pi / 4, 2.5), [(-1.0, -1.0), (-10.0, 10.0)], "the north-west edge"),
+    ("atan2", (-0.5, 0.5), [(-3.0, 3.0), (-3.0, 3.0)], "a cone through the origin: x >= 0"),
+    ("atan2", (-INF, INF), [(0.0, 0.0), (0.0, 0.0)], "the origin alone: empty"),
+    # unary
+    ("neg", (0.1, 0.3), [(-1.0, 1.0)], "exact"),
+    ("inv", (0.3, 0.7), [(0.5, 10.0)], "x in [1 / 0.7, 1 / 0.3]"),
+    ("inv", (-3.0, 3.0), [(-10.0, 0.1)], "0 in z: x <= -1 / 3"),
+    ("inv", (-3.0, 3.0), [(-0.1, 10.0)], "0 in z: x >= 1 / 3"),
+    ("inv", (0.0, 3.0), [(-10.0, 10.0)], "0 at z's lower end: x >= 1 / 3"),
+    ("inv", (-3.0, 0.0), [(-10.0, 10.0)], "0 at z's upper end: x <= -1 / 3"),
+    ("inv", (3.0, INF), [(-10.0, 10.0)], "x in [0, 1 / 3]"),
+    ("inv", (-INF, -3.0), [(-10.0, 10.0)], "x in [-1 / 3, 0]"),
+    ("inv", (-INF, INF), [(0.0, 0.0)], "x = 0 alone: outside the domain, empty"),
+    ("sqr", (2.0, 3.0), [(-10.0, 1.5)], "x in [-sqrt 3, -sqrt 2], or x >= sqrt 2 (out of X)"),
+    ("sqr", (2.0, 3.0), [(0.0, 10.0)], "x in [sqrt 2, sqrt 3]"),
+    ("sqr", (-1.0, 2.0), [(0.5, 10.0)], "z below 0 cut: x in [0.5, sqrt 2]"),
+    ("sqr", (0.0, 0.0), [(-1.0, 1.0)], "x = 0"),
+    ("sqr", (-2.0, -1.0), [(-1.0, 1.0)], "z < 0: empty"),
+    ("sqr", (2.0, INF), [(-10.0, 1.0)], "x <= -sqrt 2"),
+    ("pow3", (2.0, 3.0), [(0.0, 10.0)], "x in [cbrt 2, cbrt 3]"),
+    ("pow3", (-3.0, -2.0), [(-10.0, 10.0)], "x in [-cbrt 3, -cbrt 2]"),
+    ("pow3", (-INF, 2.0), [(-10.0, 10.0)], "x <= cbrt 2"),
+    ("pow3", (-2.0, 3.0), [(-10.0, 10.0)], "x in [-cbrt 2, cbrt 3]"),
+    ("pow4", (2.0, 3.0), [(-10.0, 1.0)], "x in [-3^(1/4), -2^(1/4)]"),
+    ("pow4", (2.0, 3.0), [(0.0, 10.0)], "x in [2^(1/4), 3^(1/4)]"),
+    ("pow4", (-INF, 2.0), [(-10.0, 10.0)], "|x| <= 2^(1/4)"),
+    ("pow5", (2.0, 3.0), [(-10.0, 10.0)], "x in [2^(1/5), 3^(1/5)]"),
+    ("pow6", (0.3, 0.7), [(-10.0, 0.0)], "x in [-0.7^(1/6), -0.3^(1/6)]"),
+    ("pow_1_3", (0.3, 0.7), [(-1.0, 10.0)], "x in [0.3^3, 0.7^3]"),
+    ("pow_1_3", (-1.0, 0.7), [(-1.0, 10.0)], "z below 0 cut: x in [0, 0.7^3]"),
+    ("pow_4_3", (2.0, 3.0), [(-1.0, 10.0)], "x in [2^(3/4), 3^(3/4)]"),
+    ("pow_m2_3", (2.0, 3.0), [(-1.0, 10.0)], "x in [3^(-3/2), 2^(-3/2)]"),
+    ("pow_m2_3", (0.5, INF), [(-1.0, 10.0)], "x in (0, 0.5^(-3/2)]"),
+    ("pow_m2_3", (-INF, 0.0), [(-1.0, 10.0)], "z <= 0 and x > 0: empty"),
+    ("pow_pi", (2.0, 3.0), [(0.0, 10.0)], "x in [2^(1/pi), 3^(1/pi)]"),
+    ("pow_pi", (1e300, 1e301), [(0.0, INF)], "a huge z: the exponent 1 / pi's rounding weighs log z"),
+    ("pow_pi", (1e-300, 1e-299), [(0.0, 1.0)], "a tiny z"),
+    ("pow_m2_3", (1e200, 1e201), [(0.0, 1.0)], "a huge z: x tiny"),
+    ("pow_4_3", (1e-250, 1e-249), [(0.0, 1.0)], "a tiny z"),
+    ("pow_m3_2", (2.0, 3.0), [(0.0, 10.0)], "x in [3^(-2/3), 2^(-2/3)]"),
+    ("sqrt", (0.1, 0.3), [(-1.0, 1.0)], "x in [0.01, 0.09]"),
+    ("sqrt", (-1.0, 0.3), [(-1.0, 1.0)], "the domain edge: x in [0, 0.09]"),
+    ("sqrt", (0.0, 0.0), [(-1.0, 1.0)], "x = 0"),
+    ("sqrt", (-2.0, -1.0), [(-1.0, 1.0)], "z < 0: empty"),
+    ("sqrt", (0.5, INF), [(-1.0, 10.0)], "x >= 0.25"),
+    ("exp", (2.0, 3.0), [(-10.0, 10.0)], "x in [log 2, log 3]"),
+    ("exp", (0.0, 2.0), [(-10.0, 10.0)], "x <= log 2"),
+    ("exp", (-1.0, 0.0), [(-10.0, 10.0)], "z <= 0: empty"),
+    ("exp", (0.5, INF), [(-10.0, 10.0)], "x >= log 0.5"),
+    ("exp", (DBL_MAX, INF), [(-INF, INF)], "at the overflow: x >= log DBL_MAX"),
+    ("exp", (5e-324, 1e-300), [(-INF, INF)], "at the underflow"),
+    ("log", (1.0, 2.0), [(-1.0, 100.0)], "x in [e, e^2]"),
+    ("log", (-INF, 0.0), [(-1.0, 100.0)], "the domain edge: x in (0, 1]"),
+    ("log", (-800.0, -700.0), [(-1.0, 1.0)], "x in [e^-800, e^-700] (subnormal)"),
+    ("log", (-INF, -800.0), [(-1.0, 0.0)], "x <= 0 and x > 0: empty"),
+    ("log", (709.0, INF), [(0.0, INF)], "x >= e^709"),
+    ("sin", (0.5, 0.6), [(0.0, 1.5)], "x in [asin 0.5, asin 0.6]"),
+    ("sin", (0.5, 0.6), [(1.5, 3.0)], "the second branch: x in [pi - asin 0.6, pi - asin 0.5]"),
+    ("sin", (0.5, 0.6), [(-1.0, 5.0)], "the hull of the branches"),
+    ("sin", (0.999, 1.0), [(1.0, 2.0)], "around pi/2, the branch edge"),
+    ("sin", (-1.0, -0.999), [(4.0, 5.5)], "around 3 pi/2"),
+    ("sin", (1.0, 1.0), [(1.5, 1.6)], "x = pi/2"),
+    ("sin", (-0.1, 0.1), [(3.0, 3.3)], "around pi"),
+    ("sin", (0.9996, 0.9999), [(1.0, 1.6)], "the branch that begins at pi/2, just begun in X"),
+    ("cos", (-0.9999, -0.9996), [(2.0, 3.16)], "the branch that begins at pi, just begun in X"),
+    ("sin", (0.5, 0.6), [(1e6, 1e6 + 3.0)], "branches around 1e6"),
+    ("sin", (0.5, 0.6), [(0.0, 7.0)], "unchanged: spans 2 pi"),
+    ("cos", (0.5, 0.6), [(0.0, 1.5)], "x in [acos 0.6, acos 0.5]"),
+    ("cos", (0.5, 0.6), [(-1.5, 0.0)], "x in [-acos 0.5, -acos 0.6]"),
+    ("cos", (0.999, 1.0), [(-0.1, 0.1)], "around 0, the branch edge"),
+    ("cos", (-1.0, -0.999), [(3.0, 3.3)], "around pi"),
+    ("cos", (-0.1, 0.1), [(1.5, 1.7)], "around pi/2"),
+    ("cos", (0.5, 0.6), [(-3.0, 3.0)], "both branches"),
+    ("tan", (0.5, 1.0), [(-1.0, 1.5)], "x in [atan 0.5, atan 1]"),
+    ("tan", (0.5, 1.0), [(2.0, 4.5)], "x in pi + [atan 0.5, atan 1]"),
+    ("tan", (100.0, INF), [(1.0, 2.0)], "up to the pole pi/2: x >= atan 100"),
+    ("tan", (-INF, -100.0), [(1.4, 2.0)], "past the pole: x <= pi - atan 100"),
+    ("tan", (-0.1, 0.1), [(3.0, 3.3)], "around pi"),
+    ("tan", (1e16, INF), [(H, 2.0)], "x.lo the double below the pole pi/2, tan(x.lo) = 1.6e16: branch 0's last ulp"),
+    ("tan", (-INF, -1e15), [(1.0, _step(H, 1))], "x.hi the double above the pole: branch 1's first ulp"),
+    ("asin", (0.1, 0.2), [(-2.0, 2.0)], "x in [sin 0.1, sin 0.2]"),
+    ("asin", (1.5, 2.0), [(-2.0, 2.0)], "z past pi/2: x in [sin 1.5, 1]"),
+    ("asin", (-2.0, -1.5), [(-2.0, 2.0)], "x in [-1, sin -1.5]"),
+    ("asin", (H, 2.0), [(-2.0, 2.0)], "z from the double below pi/2"),
+    ("asin", (2.0, 3.0), [(-2.0, 2.0)], "z beyond pi/2: empty"),
+    ("acos", (0.1, 0.2), [(-2.0, 2.0)], "x in [cos 0.2, cos 0.1]"),
+    ("acos", (3.0, 4.0), [(-2.0, 2.0)], "z past pi: x in [-1, cos 3]"),
+    ("acos", (-1.0, 0.1), [(-2.0, 2.0)], "z below 0: x in [cos 0.1, 1]"),
+    ("acos", (PI_LO, 4.0), [(-2.0, 2.0)], "z from the double below pi"),
+    ("acos", (-1.0, -0.5), [(-2.0, 2.0)], "z < 0: empty"),
+    ("atan", (0.5, 1.0), [(-10.0, 10.0)], "x in [tan 0.5, tan 1]"),
+    ("atan", (1.5, 1.6), [(-INF, INF)], "z past pi/2: x >= tan 1.5"),
+    ("atan", (-1.6, -1.5), [(-INF, INF)], "x <= tan -1.5"),
+    ("atan", (H, 2.0), [(-INF, INF)], "unchanged: z from the double below pi/2, which the pole check of tan keeps"),
+    ("atan", (2.0, 3.0), [(-INF, INF)], "z beyond pi/2: empty"),
+    ("abs", (0.1, 0.3), [(-1.0, 0.05)], "x in [-0.3, -0.1]"),
+    ("abs", (-1.0, 0.3), [(-1.0, 1.0)], "x in [-0.3, 0.3]"),
+    ("abs", (-2.0, -1.0), [(-1.0, 1.0)], "z < 0: empty"),
+    # sin and cos together
+    ("sincos", (0.5, 0.6), [(0.7, 0.9), (-1.0, 5.0)], "x in [asin 0.5, acos 0.7]"),
+    ("sincos", (0.5, 0.6), [(-0.9, -0.7), (-1.0, 5.0)], "the second branch"),
+]
+
+
+def _beside(lo: float, hi: float, a: float, b: float) -> tuple[float, ...]:
+    """The bounds of a result [lo, hi] within [a, b], and the doubles just outside it that are still in
+    [a, b]: a solution among those is one the operator dropped."""
+    out = [v for v in (lo, hi) if math.isfinite(v)]
+    if lo > a and math.isfinite(lo):
+        out.append(_step(lo, -1))
+    if hi < b and math.isfinite(hi):
+        out.append(_step(hi, 1))
+    return tuple(out)
+
+
+def _explicit_problems(h: Harness, name: str, z, args, note: str) -> list[str]:
+    res, ok = _run_case(h, name, z, args)
+    boxes_ = args[1:] if name == "sincos" else args
+    # (results of a proof of emptiness are unspecified: only the argument's own points are then sampled)
+    extra = [_beside(*r, *a) if ok == 1 else () for r, a in zip(res, boxes_)]
+    bs = [Box(a[0], a[1], (0.25, 0.5, 0.75), e) for a, e in zip(boxes_, extra)]
+    if name == "sincos":
+        problems = _check_sincos_one(bs[0], tuple(z), tuple(args[0]), res[0][0], res[0][1], ok)
+    elif name == "atan2":
+        problems = _check_atan2_one(bs[0], bs[1], z, (0.5,), res[0], res[1], ok)
+    elif name in UNARY:
+        problems = _check_unary_one(UNARY[name], bs[0], z, (0.5,), res[0][0], res[0][1], ok)
+    else:
+        with mp.workprec(EXACT_PREC):
+            problems = _check_binary_one(name, bs[0], bs[1], z, (0.5,), res[0], res[1], ok)
+    unchanged = ok == 1 and all(tuple(r) == tuple(a) for r, a in zip(res, boxes_))
+    if unchanged != note.startswith("unchanged"):
+        problems.append(f"{name} Z={z} {args}: {'unchanged' if unchanged else 'narrowed'}, unlike the row says "
+                        f"({note}): the case no longer tests what it is about")
+    return [f"{p} [{note}]" for p in problems]
+
+
+def test_hand_chosen_cases_keep_every_solution(harness):
+    """Every operator on hand-chosen cases (EXPLICIT): inexact preimage bounds, 0 inside and at either end of
+    a divisor, infinite bounds, the domain edges of sqrt, log, the powers, asin, acos, atan2, the branch
+    edges of sin, cos, tan. No point that satisfies the relation is removed, checked at 80 digits on the
+    exact preimages of Z's ends and interior, the argument's ends and interior points, and the doubles
+    just outside the result (and 0 is returned only when the sampled points have no solution): a bound
+    rounded inward by one ulp fails. Deterministic: no random draw."""
+    problems = []
+    with mp.workdps(DPS):
+        for name, z, args, note in EXPLICIT:
+            problems += _explicit_problems(harness, name, z, args, note)
+    assert not problems, "\n".join(problems[:12]) + f"\n({len(problems)} in all)"
