@@ -1,0 +1,149 @@
+"""Where a constraint may be undefined, nothing is proved feasible: the guard path of contract.c's inner
+contraction (ct_regions: a constraint undefined somewhere in the pose box, its guard's argument outside the
+function's domain there, keeps those designs in the inner hull), and whole solves with the inner
+contraction on top of it.
+
+Toy constraints undefined on part of the pose box (1 / q, sqrt(q), log(q) with q across 0), or on a part
+that moves with the design (log(q + a), a leg's reach under a square root, asin(q + a), b / (a - q)); the
+values are computed at 40 digits from the sympy expressions (conftest.exact_g, NaN where undefined), at
+the corners of the pose box, random poses, and the poses where the guard's argument reaches the edge of
+its domain (and just beyond it). Seeded: every draw replays.
+"""
+from __future__ import annotations
+
+import zlib
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from conftest import exact_g
+from generator import Architecture
+from kernel.session import Options, solve
+from kernel.solver import Features
+
+a, b, q = sp.symbols("a b q", real=True)
+R = sp.Rational
+
+# name: (constraint, design ranges (a, b), pose range, the poses where the guard's argument is at its
+# domain's edge for a design (a, b))
+TOYS = {
+    "inv_q": (a / q + b <= 10, ((-2, 2), (-1, 1)), (R(-1, 2), R(1, 2)), lambda d: [0.0]),
+    "sqrt_q": (a * sp.sqrt(q) + b <= 2, ((-2, 2), (-1, 1)), (R(-1, 2), R(1, 2)), lambda d: [0.0]),
+    "log_q": (a * sp.log(q) + b <= 1, ((-2, 2), (-1, 1)), (R(-1, 2), R(1, 2)), lambda d: [0.0]),
+    "log_shift": (sp.log(q + a) - b <= 0, ((0, 1), (-1, 2)), (R(-1, 2), R(1, 2)), lambda d: [-d[0]]),
+    "reach": (b - sp.sqrt(1 - (q - a) ** 2) <= 0, ((-1, 2), (-1, 1)), (R(-1, 2), R(1, 2)),
+              lambda d: [d[0] - 1, d[0] + 1]),
+    "asin": (sp.asin(q + a) + b <= 1, ((-1, 1), (-1, 1)), (R(-1, 2), R(1, 2)), lambda d: [-1 - d[0], 1 - d[0]]),
+    "div_shift": (b / (a - q) <= 3, ((-1, 1), (-1, 1)), (R(-1, 2), R(1, 2)), lambda d: [d[0]]),
+}
+
+
+def _toy(name: str) -> Architecture:
+    g, (ra, rb), rq, _ = TOYS[name]
+    return Architecture(name=f"guard_{name}", design={a: ra, b: rb}, epsilon={a: R(1, 32), b: R(1, 32)},
+                        pose={q: rq}, constraints={"c": g}, checkpoints=[{q: rq[0]}, {q: 0}, {q: rq[1]}])
+
+
+def _poses(name: str, design, qlo: float, qhi: float, rng, count: int = 6) -> np.ndarray:
+    """The corners of [qlo, qhi], random poses, and the domain edges for the design and the poses
+    2^-30 beside them, those inside [qlo, qhi]."""
+    edges = [e + s for e in TOYS[name][3](design) for s in (0.0, -2.0**-30, 2.0**-30)]
+    ps = [qlo, qhi, *(qlo + rng.uniform(size=count) * (qhi - qlo)), *edges]
+    return np.unique([p for p in ps if qlo <= p <= qhi])
+
+
+def _designs(lo, hi, rng, count: int) -> np.ndarray:
+    corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+    return np.vstack([corners, lo + rng.uniform(size=(count, 2)) * (hi - lo)])
+
+
+def _holds(exact, design, poses) -> tuple[bool, bool]:
+    """(defined and g <= 0 at every pose, undefined at some pose)."""
+    gs = np.array([exact(np.r_[design, p])[0] for p in poses])
+    return bool(np.all(gs <= 0)), bool(np.any(np.isnan(gs)))
+
+
+@pytest.fixture(scope="module")
+def modules(compile_strict):
+    return {(name, form): compile_strict(_toy(name), form=form) for name in TOYS
+            for form in ("natural", "natural+gradient")}
+
+
+@pytest.mark.parametrize("name", sorted(TOYS))
+def test_the_inner_contraction_proves_nothing_where_a_constraint_is_undefined(name, modules):
+    """Random design boxes and pose boxes across, at and beside the domain's edge, contracted with and
+    without the outer contraction first and the gradient step: every design the inner contraction proves
+    feasible (in the box, outside the inner hull) is defined and satisfies the constraint at every
+    sampled pose of the pose box, the domain edges among them."""
+    arch = _toy(name)
+    exact = exact_g(arch)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    lo0 = np.array([float(p.lo) for p in arch.design])
+    hi0 = np.array([float(p.hi) for p in arch.design])
+    q0, q1 = float(arch.pose[0].lo), float(arch.pose[0].hi)
+    proved = undefined = 0
+    for _ in range(30):
+        w = (hi0 - lo0) * rng.choice([0.5, 0.2, 0.05])
+        lo = lo0 + rng.uniform(size=2) * (hi0 - lo0 - w)
+        hi = lo + w
+        edge = float(np.clip(rng.choice(TOYS[name][3]((lo + hi) / 2)), q0, q1))
+        kind = rng.choice(["across", "from", "to", "at", "any"])
+        qw = rng.choice([0.05, 0.3]) * (q1 - q0)
+        qlo, qhi = {"across": (edge - qw / 2, edge + qw / 2), "from": (edge, edge + qw), "to": (edge - qw, edge),
+                    "at": (edge, edge), "any": (q0 + rng.uniform() * (q1 - q0 - qw),) * 2}[kind]
+        if kind == "any":
+            qhi = qlo + qw
+        qlo, qhi = max(qlo, q0), min(qhi, q1)
+        for outer, gradient in ((False, False), (True, False), (True, True)):
+            module = modules[(name, "natural+gradient" if gradient else "natural")]
+            olo, ohi, ilo, ihi = module.contract(
+                lo[:, None], hi[:, None], np.zeros(1, np.int64), np.array([[qlo]]), np.array([[qhi]]),
+                np.ones((1, 1), np.uint64), np.array([outer]), np.zeros(1, np.uint8), gradient=gradient)
+            if np.any(olo[:, 0] > ohi[:, 0]):
+                continue  # (proved empty: the outer side, not this test's subject)
+            for d in _designs(lo, hi, rng, 8):
+                if np.all((ilo[:, 0] <= d) & (d <= ihi[:, 0])):
+                    continue  # in the inner hull: nothing proved
+                if not np.all((olo[:, 0] <= d) & (d <= ohi[:, 0])):
+                    continue  # removed by the outer contraction
+                ok, nan = _holds(exact, d, _poses(name, d, qlo, qhi, rng))
+                assert ok, (f"{name}: design {d} proved feasible over q in [{qlo}, {qhi}] (outer={outer}, "
+                            f"gradient={gradient}), but " + ("undefined at a pose" if nan else "violated at a pose"))
+                proved += 1
+            undefined += any(_holds(exact, d, _poses(name, d, qlo, qhi, rng))[1] for d in _designs(lo, hi, rng, 4))
+    assert proved > 20 and undefined > 5, (proved, undefined)  # (the test sees both: 36 and 47 at least)
+
+
+SOLVE_TOYS = ["reach", "asin"]  # (undefined on an open set: see test_solves_certify_no_design_on_a_closed_edge)
+CONTRACTS = [("inner",), ("outer", "inner"), ("outer", "inner", "gradient"), ("outer", "inner", "gradient", "shave")]
+
+
+def _check_feasible_boxes(name, arch, out, poses: str, rng) -> int:
+    """Every corner and a random design of every feasible box: defined and satisfied at every pose of the
+    pose set (the check points, or a grid of the pose range and the domain edges)."""
+    exact = exact_g(arch)
+    lo, hi = out.solver.paving.boxes("feasible")
+    q0, q1 = float(arch.pose[0].lo), float(arch.pose[0].hi)
+    for k in range(len(lo)):
+        for d in _designs(lo[k], hi[k], rng, 1):
+            ps = np.array([q0, 0.0, q1]) if poses == "points" else np.union1d(
+                np.linspace(q0, q1, 9), _poses(name, d, q0, q1, rng, 0))
+            ok, nan = _holds(exact, d, ps)
+            assert ok, f"{name} {poses}: feasible box {lo[k]} .. {hi[k]}, design {d}: " + \
+                ("undefined at a pose" if nan else "violated")
+    return len(lo)
+
+
+@pytest.mark.parametrize("contract", CONTRACTS, ids="+".join)
+@pytest.mark.parametrize("name", SOLVE_TOYS)
+def test_solves_with_the_inner_contraction_certify_no_undefined_design(name, contract, modules):
+    """Whole solves on the check points, the check segments and the pose box, with each contractor
+    combination that has the inner contraction: no design of a feasible box is undefined (or violated) at
+    a pose of the pose set (40 digits), and the solve does prove designs feasible."""
+    arch = _toy(name)
+    module = modules[(name, "natural+gradient" if "gradient" in contract else "natural")]
+    rng = np.random.default_rng(zlib.crc32(f"{name} {contract}".encode()))
+    for poses in ("points", "segments", "box"):
+        out = solve(module, Options(poses=poses, features=Features(contract=contract)))
+        assert _check_feasible_boxes(name, arch, out, poses, rng) > 10
