@@ -367,3 +367,92 @@ def test_a_monotone_constraint_is_cut_at_its_root(module_cache):
     assert 1.0 <= ohi[0] < 1.001 and olo[0] == 0.0      # a > 1 violates at the pose (measured 1.00042)
     assert 0.82 < ilo[0] <= inner_root                  # a below the root holds (measured 0.82250, root 0.82288)
     assert loose[1][0, 0] > 1.4 and loose[2][0, 0] < 0.79  # (measured 1.41421 and 0.78361)
+
+
+
+# Constraints monotone in a design parameter over their boxes, the parameter occurring more than once
+# (which propagation and the mean-value form leave loose): increasing and decreasing ones, in a and in b.
+MONOTONE = {
+    "quadratic": (a**2 + a + b * q <= 2, ((0, 2), (0, 0.5))),
+    "cubic": (a**3 + a * b + q - 1 <= 0, ((0, 2), (0, 1))),
+    "root": (sp.sqrt(a + 1) * a + b * q <= 2, ((0, 3), (0, 1))),
+    "trig": (a + sp.sin(a) / 2 + b * q <= 1.5, ((0, 3), (0, 1))),
+    "decreasing": (2 - a**2 - a * b + q <= 0, ((0, 2), (0, 1))),
+    "in_b": (b**3 + 2 * b - a * q <= 1, ((0, 1), (0, 2))),
+}
+
+
+def _beyond(lo, hi, base_lo, base_hi, rng) -> list[np.ndarray]:
+    """Designs of the box `base` outside the box [lo, hi] inside it (nd intervals each; [lo, hi] may be
+    empty: then random designs of base), next to each face of [lo, hi] that base passes: the double
+    beyond the face, and points at fractions 2^-40 to 1/2 of the way to base's face (the other coordinates
+    random in base)."""
+    nd = len(base_lo)
+    if np.any(lo > hi):
+        return [base_lo + rng.uniform(size=nd) * (base_hi - base_lo) for _ in range(20)]
+    fractions = (2.0**-40, 1e-9, 1e-6, 1e-3, 0.05, 0.5)
+    out = []
+    for k in range(nd):
+        for face, far in ((hi[k], base_hi[k]), (lo[k], base_lo[k])):
+            if face == far:
+                continue
+            for x in [np.nextafter(face, far)] + [face + t * (far - face) for t in fractions]:
+                for _ in range(2):
+                    p = base_lo + rng.uniform(size=nd) * (base_hi - base_lo)
+                    p[k] = x
+                    out.append(p)
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(MONOTONE))
+def test_the_monotone_cut_removes_and_proves_only_what_it_should(name, module_cache):
+    """The monotonicity step (contract.c cg_mono), sampled: random design boxes and pose boxes of
+    constraints monotone in a design parameter, contracted with the gradient step, by a build with the
+    step and one without it (-DCG_MONO_ROUNDS=0). The designs the step removes (in the box the build
+    without it keeps, outside the one the step leaves; the double beyond each cut face and points at
+    fractions of the way from it) violate the constraint at every sampled pose of the pose box, and the
+    designs it proves feasible (in the inner hull without it, outside the one with it) satisfy it at
+    every sampled pose, at 40 digits. The step cuts on both sides in many boxes (counted), so that a cut
+    moved past the root fails."""
+    from conftest import STRICT_CFLAGS
+    from generator import compile_architecture
+
+    g, (ra, rb) = MONOTONE[name]
+    arch = Architecture(name=f"mono_{name}", design={a: ra, b: rb}, epsilon={a: 0.1, b: 0.1}, pose={q: (0, 1)},
+                        constraints={"c": g})
+    cut, plain = (compile_architecture(arch, cache_dir=module_cache, extra_cflags=STRICT_CFLAGS + flags,
+                                       form="natural+gradient") for flags in ((), ("-DCG_MONO_ROUNDS=0",)))
+    exact = exact_g(arch)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    lo0 = np.array([float(p.lo) for p in arch.design])
+    hi0 = np.array([float(p.hi) for p in arch.design])
+    m = 40
+    width = (hi0 - lo0)[:, None] * rng.choice([1.0, 0.5, 0.2, 0.05], size=m)
+    lo = lo0[:, None] + rng.uniform(size=(2, m)) * (hi0[:, None] - lo0[:, None] - width)
+    qlo = rng.uniform(size=(1, m)) * 0.9
+    qhi = qlo + rng.choice([0.0, 0.0, 0.01, 0.1], size=(1, m))
+    args = (lo, lo + width, np.arange(m), qlo, qhi, np.ones((1, m), np.uint64), np.ones(m, bool),
+            np.zeros(m, np.uint8))
+    with_step, without = cut.contract(*args, gradient=True), plain.contract(*args, gradient=True)
+    counts = [0, 0]  # boxes where the step removed designs, proved designs feasible
+    checked = [0, 0]
+    for i in range(m):
+        poses = np.unique(np.r_[qlo[0, i], qhi[0, i], qlo[0, i] + rng.uniform(size=3) * (qhi[0, i] - qlo[0, i])])
+        O, H = ((with_step[k][:, i], with_step[k + 1][:, i]) for k in (0, 2))  # the outer box, the inner hull
+        for side in (0, 1):  # the step's outer box against the one without it, then its inner hull
+            step = (with_step[2 * side][:, i], with_step[2 * side + 1][:, i])
+            base = (without[2 * side][:, i], without[2 * side + 1][:, i])
+            if np.any(base[0] > base[1]) or (np.array_equal(step[0], base[0]) and np.array_equal(step[1], base[1])):
+                continue
+            counts[side] += 1
+            for p in _beyond(*step, *base, rng):
+                removed = not np.all((O[0] <= p) & (p <= O[1]))
+                if not removed and np.all((H[0] <= p) & (p <= H[1])):
+                    continue  # undecided
+                gs = np.array([exact(np.r_[p, s])[0] for s in poses])
+                checked[removed] += 1
+                if removed:
+                    assert np.all(gs > 0), f"{name}: design {p} removed by the monotone step, satisfied at a pose: {gs}"
+                else:
+                    assert np.all(gs <= 0), f"{name}: design {p} proved feasible by the monotone step, violated: {gs}"
+    assert min(counts) >= 10 and min(checked) >= 50, (counts, checked)  # (measured: 17 boxes, 84 designs at least)
