@@ -5,19 +5,20 @@ contraction on top of it.
 
 Toy constraints undefined on part of the pose box (1 / q, sqrt(q), log(q) with q across 0), or on a part
 that moves with the design (log(q + a), a leg's reach under a square root, asin(q + a), b / (a - q)); the
-values are computed at 40 digits from the sympy expressions (conftest.exact_g, NaN where undefined), at
-the corners of the pose box, random poses, and the poses where the guard's argument reaches the edge of
-its domain (and just beyond it). Seeded: every draw replays.
+values are computed from the sympy expressions with mpmath at 400 digits (undefined outside the real
+domains; 40 digits would not tell a design 2^-1074 beyond a face from the face), at the corners of the
+pose box, random poses, and the poses where the guard's argument reaches the edge of its domain (and just
+beyond it). Seeded: every draw replays.
 """
 from __future__ import annotations
 
 import zlib
 
+import mpmath
 import numpy as np
 import pytest
 import sympy as sp
 
-from conftest import exact_g
 from generator import Architecture
 from kernel.session import Options, solve
 from kernel.solver import Features
@@ -37,6 +38,31 @@ TOYS = {
     "asin": (sp.asin(q + a) + b <= 1, ((-1, 1), (-1, 1)), (R(-1, 2), R(1, 2)), lambda d: [-1 - d[0], 1 - d[0]]),
     "div_shift": (b / (a - q) <= 3, ((-1, 1), (-1, 1)), (R(-1, 2), R(1, 2)), lambda d: [d[0]]),
 }
+
+
+def _real(f, ok):
+    def g(x):
+        if not ok(x):
+            raise ValueError("outside the domain")
+        return f(x)
+    return g
+
+
+REAL = {"log": _real(mpmath.log, lambda x: x > 0), "sqrt": _real(mpmath.sqrt, lambda x: x >= 0),
+        "asin": _real(mpmath.asin, lambda x: abs(x) <= 1)}
+
+
+def exact_g(arch):
+    """values(point) -> the constraint's g at (a, b, q), an mpf at 400 digits, or None where undefined."""
+    f = sp.lambdify([a, b, q], arch.constraints[0].g, modules=[REAL, "mpmath"])
+
+    def values(point):
+        with mpmath.workdps(400):
+            try:
+                return [f(*(mpmath.mpf(float(x)) for x in point))]
+            except (ValueError, ZeroDivisionError):
+                return [None]
+    return values
 
 
 def _toy(name: str) -> Architecture:
@@ -60,8 +86,8 @@ def _designs(lo, hi, rng, count: int) -> np.ndarray:
 
 def _holds(exact, design, poses) -> tuple[bool, bool]:
     """(defined and g <= 0 at every pose, undefined at some pose)."""
-    gs = np.array([exact(np.r_[design, p])[0] for p in poses])
-    return bool(np.all(gs <= 0)), bool(np.any(np.isnan(gs)))
+    gs = [exact(np.r_[design, p])[0] for p in poses]
+    return all(g is not None and g <= 0 for g in gs), any(g is None for g in gs)
 
 
 @pytest.fixture(scope="module")
@@ -140,10 +166,74 @@ def _check_feasible_boxes(name, arch, out, poses: str, rng) -> int:
 def test_solves_with_the_inner_contraction_certify_no_undefined_design(name, contract, modules):
     """Whole solves on the check points, the check segments and the pose box, with each contractor
     combination that has the inner contraction: no design of a feasible box is undefined (or violated) at
-    a pose of the pose set (40 digits), and the solve does prove designs feasible."""
+    a pose of the pose set, and the solve does prove designs feasible."""
     arch = _toy(name)
     module = modules[(name, "natural+gradient" if "gradient" in contract else "natural")]
     rng = np.random.default_rng(zlib.crc32(f"{name} {contract}".encode()))
     for poses in ("points", "segments", "box"):
         out = solve(module, Options(poses=poses, features=Features(contract=contract)))
         assert _check_feasible_boxes(name, arch, out, poses, rng) > 10
+
+
+# Toys whose boundary is met exactly in binary64 (the sums and products are exact): a logarithm whose
+# argument reaches 0 at a design, a quotient whose divisor does, and a linear constraint.
+FACE_TOYS = {
+    "log_shift": (TOYS["log_shift"][0], TOYS["log_shift"][1], TOYS["log_shift"][2]),
+    "div_shift": (TOYS["div_shift"][0], TOYS["div_shift"][1], TOYS["div_shift"][2]),
+    "linear": (a + b * q <= 1, ((0, 2), (0, 1)), (0, 1)),
+}
+FACE_CONTRACTS = [(), ("outer",), ("inner",), ("outer", "inner"), ("outer", "inner", "gradient", "shave")]
+
+
+def _face_toy(name: str) -> Architecture:
+    g, (ra, rb), rq = FACE_TOYS[name]
+    return Architecture(name=f"face_{name}", design={a: ra, b: rb}, epsilon={a: R(1, 16), b: R(1, 16)},
+                        pose={q: rq}, constraints={"c": g}, checkpoints=[{q: rq[0]}, {q: rq[1]}])
+
+
+def _corners(lo, hi) -> list[np.ndarray]:
+    return [np.array([lo[0], lo[1]]), np.array([lo[0], hi[1]]), np.array([hi[0], lo[1]]), np.array([hi[0], hi[1]])]
+
+
+def _face_solve(name, contract, poses, compile_strict):
+    arch = _face_toy(name)
+    module = compile_strict(arch, form="natural+gradient" if "gradient" in contract else "natural")
+    return arch, solve(module, Options(poses=poses, features=Features(contract=contract)))
+
+
+@pytest.mark.parametrize("contract", FACE_CONTRACTS, ids=lambda c: "+".join(c) or "none")
+@pytest.mark.parametrize("name", sorted(FACE_TOYS))
+def test_feasible_boxes_hold_on_the_faces_they_share(name, contract, compile_strict):
+    """The kernel records the part of the outer box outside the inner hull as closed boxes (proved
+    feasible, kernel/contraction.py difference) that share a face with the hull. Where the edge of a
+    function's domain is met exactly (log(q + a) at a = 1/2 and q = -1/2, b / (a - q) at a = q), the face
+    itself may be undefined: every corner of every feasible box is defined and satisfied at every pose
+    of the pose set (the check points, or a grid of the pose box)."""
+    for poses in ("points", "box"):
+        arch, out = _face_solve(name, contract, poses, compile_strict)
+        exact = exact_g(arch)
+        q0, q1 = float(arch.pose[0].lo), float(arch.pose[0].hi)
+        grid = np.array([q0, q1]) if poses == "points" else np.linspace(q0, q1, 9)
+        lo, hi = out.solver.paving.boxes("feasible")
+        for k in range(len(lo)):
+            for d in _corners(lo[k], hi[k]):
+                ok, nan = _holds(exact, d, grid)
+                assert ok, f"{name} {poses}: feasible box {lo[k]} .. {hi[k]}, corner {d}: " + \
+                    ("undefined at a pose" if nan else "violated")
+
+
+@pytest.mark.xfail(strict=True, reason="the outer contraction's bound is a face of the infeasible piece the kernel "
+                   "records (kernel/contraction.py difference), and a design on it may satisfy with g = 0")
+def test_infeasible_boxes_violate_on_the_faces_they_share(compile_strict):
+    """The same on the outer side (what a design of an infeasible box must do is violate at its witness):
+    a + b q <= 1, contracted on the check points q = 0 and 1, gives infeasible boxes such as
+    [1/2, 1] x [1/2, 1] with the witness q = 1, whose corner (1/2, 1/2) has g = 0 there. A measure-zero
+    set of designs (those where the constraint holds with equality, met exactly), left to the kernel."""
+    arch, out = _face_solve("linear", ("outer",), "points", compile_strict)
+    exact = exact_g(arch)
+    xlo, xhi = out.solver.paving.boxes("infeasible")
+    wlo, whi = out.solver.paving.witnesses()
+    for k in np.flatnonzero(~np.isnan(wlo[:, 0])):
+        for d in _corners(xlo[k], xhi[k]):
+            gs = [exact(np.r_[d, s])[0] for s in (wlo[k, 0], whi[k, 0])]
+            assert all(g is None or g > 0 for g in gs), f"infeasible box {xlo[k]} .. {xhi[k]}, corner {d}: {gs}"

@@ -441,6 +441,36 @@ static inline int ct_covers(const iv *H, const iv *P, size_t nd)
     return 1;
 }
 
+/* Whether the function that guard g watches (the operation of the constraint's list L with the guard's flag)
+ * is undefined on a closed set: log and the powers with an exponent that may be negative (at 0 and below),
+ * 1 / 0, atan2 at the origin, the poles of tan; not sqrt, asin, acos and the positive powers (x < 0,
+ * |x| > 1: open sets). S: the forward values (the exponent's enclosure). */
+static int ct_closed_guard(const ct_tape *t, ct_list L, int32_t g, const iv *S)
+{
+    for (size_t i = 0; i < L.n; i++) {
+        const int32_t *op = t->ops + (size_t)L.idx[i] * T_FIELDS;
+        if (op[4] != t->guard_flag[g]) continue;
+        switch (op[0]) {
+        case T_SQRT: case T_ASIN: case T_ACOS: return 0;
+        case T_POWR: return !(S[op[3]].lo > 0.0);
+        default: return 1;
+        }
+    }
+    return 1;  /* (not found: as if closed, which only widens) */
+}
+
+/* w widened by one ulp at each end, within the box p: a region where a constraint may be undefined on a
+ * closed set, as the kernel needs it. The kernel records the part of the outer box outside the inner hull
+ * as closed boxes (proved feasible) that share a face with the hull, and the argument of such a function
+ * may reach the domain's edge exactly on that face (log(q + a) at a = -q, b / (a - q) at a = q, in exact
+ * arithmetic): one ulp beyond, the face is defined. (Where the undefined set is open, or for the region
+ * from g_j >= 0, whose violations g_j > 0 are an open set, the faces hold already.) */
+static inline iv ct_beyond(iv w, iv p)
+{
+    if (ivb_isnan(w)) return w;
+    return ivb_inter(iv_make(nextafter(w.lo, -INFINITY), nextafter(w.hi, INFINITY)), p);
+}
+
 /* H := the hull of H and R (nd intervals each, within the box B): a region R with a NaN bound says
  * nothing of where the constraints may fail, so H becomes B. */
 static inline void ct_join(iv *H, const iv *R, const iv *B, size_t nd)
@@ -486,7 +516,8 @@ static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *ow
             const iv outside = iv_make(t->guard_lo[g], t->guard_hi[g]);
             if (ivb_meet(&W[t->root[t->nc + g]], outside) && ct_backward(t, G, W, S, F)) {
                 iv R[IVD_MAX1(nd)];
-                for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
+                const int closed = ct_closed_guard(t, own[j], g, S);
+                for (size_t k = 0; k < nd; k++) R[k] = closed ? ct_beyond(W[k], P[k]) : ivb_inter(W[k], P[k]);
                 ct_join(H, R, P, nd);
             }
         }
