@@ -81,3 +81,37 @@ def test_every_property_test_runs_with_the_profile():
             assert used.derandomize, f"{name}.{attr} is not derandomized"
             assert used.database is None, f"{name}.{attr} reads an example database"
     assert seen >= 15, seen  # (18 in test_backward.py and test_primitives.py)
+
+
+# Runs test_contract.py's sampled test on every toy and mode with its _check replaced by a recorder (no
+# module is built), and prints a digest of the boxes it draws.
+DRAWS = """
+import hashlib, sys
+sys.path.insert(0, {tests!r})
+import conftest  # noqa
+import test_contract as tc
+seen = []
+def record(arch, module, lo, hi, qlo, qhi, rng, **kw):
+    seen.append(repr((arch.name, lo.tolist(), hi.tolist(), qlo.tolist(), qhi.tolist(), sorted(kw), rng.random())))
+    return 1, 0
+tc._check = record
+for name in sorted(tc.TOYS):
+    for mode in sorted(tc.MODES):
+        tc.test_contraction_removes_no_design_it_should_keep(name, mode, lambda arch, form="natural": None)
+print(len(seen), hashlib.sha256(chr(10).join(seen).encode()).hexdigest())
+"""
+
+
+def test_the_toys_boxes_do_not_depend_on_the_hash_salt(tmp_path):
+    """test_contract.py's random boxes are the same in two processes with different hash salts (they
+    were seeded with hash(name), which Python salts anew in every process)."""
+    script = tmp_path / "draws.py"
+    script.write_text(DRAWS.format(tests=str(TESTS)))
+    out = []
+    for salt in ("1", "2"):
+        proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=300,
+                              env={**os.environ, "PYTHONHASHSEED": salt}, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+        out.append(proc.stdout.split())
+    assert int(out[0][0]) == 18 * 25
+    assert out[0] == out[1], "the boxes drawn depend on the hash salt"
