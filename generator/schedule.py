@@ -140,7 +140,8 @@ def contract_tape(arch: Architecture, selection: Selection):
     inputs = inputs_of(arch)
     program, roots = lower_all([[g, *guards] for g, guards in zip(selection.gs, selection.guards)],
                                inputs.symbols, set(inputs.taken), "", constraint_labels(arch))
-    return contract_tape_of(program, inputs.design_c + inputs.pose_c, len(inputs.design), roots)
+    return contract_tape_of(program, inputs.design_c + inputs.pose_c, len(inputs.design), roots,
+                            [c.strict for c in arch.constraints])
 
 
 def constraint_labels(arch: Architecture) -> list[str]:

@@ -86,7 +86,8 @@ class ContractTape:
     """A constraints tape with owners, for contraction (templates/runtime/contract.c): `tape` (its outputs
     the constraints' g), per operation the owners it is computed for (owners (n_ops, words) uint64:
     constraints 0..nc-1, then the guards), per guard its root slot, the interval where its argument
-    leaves the domain (guard_lo, guard_hi) and the flag of its operation, per constraint its guards."""
+    leaves the domain (guard_lo, guard_hi) and the flag of its operation, per constraint its guards and
+    whether it is strict (g < 0: the inner contraction must prove g < 0 on the faces it shares too)."""
 
     tape: Tape
     n_design: int
@@ -97,15 +98,18 @@ class ContractTape:
     guard_flag: np.ndarray
     cguard_start: np.ndarray
     cguard_index: np.ndarray
+    strict: np.ndarray
 
     @property
     def n_constraints(self) -> int:
         return self.tape.n_outputs
 
 
-def contract_tape_of(program: Program, inputs: list[str], n_design: int, owner_roots: list[list[str]]) -> ContractTape:
+def contract_tape_of(program: Program, inputs: list[str], n_design: int, owner_roots: list[list[str]],
+                     strict: list[bool] | None = None) -> ContractTape:
     """The contraction tape of `program`: constraint k's value is owner_roots[k][0], the others of its
-    roots (the domain guards a rewritten form keeps evaluating) are part of its relation too."""
+    roots (the domain guards a rewritten form keeps evaluating) are part of its relation too; `strict[k]`:
+    constraint k is g < 0 (default: none is)."""
     from .program import closure, producers
 
     ops = program.ops
@@ -133,7 +137,8 @@ def contract_tape_of(program: Program, inputs: list[str], n_design: int, owner_r
         np.array([hi for _, _, _, hi in guards], dtype=np.float64),
         np.array([flag[ops[i].flag] for i, _, _, _ in guards], dtype=np.int32),
         np.cumsum([0] + [len(g) for g in of]).astype(np.int32),
-        np.array([g for gs in of for g in gs], dtype=np.int32))
+        np.array([g for gs in of for g in gs], dtype=np.int32),
+        np.array([bool(x) for x in (strict or [False] * nc)], dtype=np.int32))
 
 
 _C_ARRAYS = (  # (ivd_ctape's field, the ContractTape's (or its tape's) attribute, C type), in ivd_ctape's order
@@ -141,7 +146,7 @@ _C_ARRAYS = (  # (ivd_ctape's field, the ContractTape's (or its tape's) attribut
     ("root", "root", "int32_t"), ("guard_lo", "guard_lo", "double"), ("guard_hi", "guard_hi", "double"),
     ("guard_flag", "guard_flag", "int32_t"), ("cflag_start", "flag_start", "int32_t"),
     ("cflag_index", "flag_index", "int32_t"), ("cguard_start", "cguard_start", "int32_t"),
-    ("cguard_index", "cguard_index", "int32_t"))
+    ("cguard_index", "cguard_index", "int32_t"), ("strict", "strict", "int32_t"))
 
 
 def c_arrays_of(ct: ContractTape) -> tuple[list[int], list[tuple[str, str, np.ndarray]]]:

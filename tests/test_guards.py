@@ -84,10 +84,10 @@ def _designs(lo, hi, rng, count: int) -> np.ndarray:
     return np.vstack([corners, lo + rng.uniform(size=(count, 2)) * (hi - lo)])
 
 
-def _holds(exact, design, poses) -> tuple[bool, bool]:
-    """(defined and g <= 0 at every pose, undefined at some pose)."""
+def _holds(exact, design, poses, strict: bool = False) -> tuple[bool, bool]:
+    """(defined and g <= 0 (g < 0 when strict) at every pose, undefined at some pose)."""
     gs = [exact(np.r_[design, p])[0] for p in poses]
-    return all(g is not None and g <= 0 for g in gs), any(g is None for g in gs)
+    return all(g is not None and (g < 0 if strict else g <= 0) for g in gs), any(g is None for g in gs)
 
 
 @pytest.fixture(scope="module")
@@ -181,6 +181,8 @@ FACE_TOYS = {
     "log_shift": (TOYS["log_shift"][0], TOYS["log_shift"][1], TOYS["log_shift"][2]),
     "div_shift": (TOYS["div_shift"][0], TOYS["div_shift"][1], TOYS["div_shift"][2]),
     "linear": (a + b * q <= 1, ((0, 2), (0, 1)), (0, 1)),
+    # strict: g = 0 on a face the inner hull shares with a feasible box fails it
+    "linear_strict": (a + b * q < 1, ((0, 2), (0, 1)), (0, 1)),
 }
 FACE_CONTRACTS = [(), ("outer",), ("inner",), ("outer", "inner"), ("outer", "inner", "gradient", "shave")]
 
@@ -215,25 +217,32 @@ def test_feasible_boxes_hold_on_the_faces_they_share(name, contract, compile_str
         q0, q1 = float(arch.pose[0].lo), float(arch.pose[0].hi)
         grid = np.array([q0, q1]) if poses == "points" else np.linspace(q0, q1, 9)
         lo, hi = out.solver.paving.boxes("feasible")
+        strict = arch.constraints[0].strict
         for k in range(len(lo)):
             for d in _corners(lo[k], hi[k]):
-                ok, nan = _holds(exact, d, grid)
+                ok, nan = _holds(exact, d, grid, strict)
                 assert ok, f"{name} {poses}: feasible box {lo[k]} .. {hi[k]}, corner {d}: " + \
                     ("undefined at a pose" if nan else "violated")
 
 
-@pytest.mark.xfail(strict=True, reason="the outer contraction's bound is a face of the infeasible piece the kernel "
-                   "records (kernel/contraction.py difference), and a design on it may satisfy with g = 0")
-def test_infeasible_boxes_violate_on_the_faces_they_share(compile_strict):
-    """The same on the outer side (what a design of an infeasible box must do is violate at its witness):
-    a + b q <= 1, contracted on the check points q = 0 and 1, gives infeasible boxes such as
-    [1/2, 1] x [1/2, 1] with the witness q = 1, whose corner (1/2, 1/2) has g = 0 there. A measure-zero
-    set of designs (those where the constraint holds with equality, met exactly), left to the kernel."""
-    arch, out = _face_solve("linear", ("outer",), "points", compile_strict)
-    exact = exact_g(arch)
-    xlo, xhi = out.solver.paving.boxes("infeasible")
-    wlo, whi = out.solver.paving.witnesses()
-    for k in np.flatnonzero(~np.isnan(wlo[:, 0])):
-        for d in _corners(xlo[k], xhi[k]):
-            gs = [exact(np.r_[d, s])[0] for s in (wlo[k, 0], whi[k, 0])]
-            assert all(g is None or g > 0 for g in gs), f"infeasible box {xlo[k]} .. {xhi[k]}, corner {d}: {gs}"
+@pytest.mark.parametrize("contract", [("outer",), ("outer", "inner", "gradient", "shave")], ids="+".join)
+def test_infeasible_boxes_violate_inside(contract, compile_strict):
+    """What the outer contraction proves on the outer side: every design strictly outside the outer box
+    violates at the witness. The kernel records that part as closed boxes sharing the outer box's face,
+    so a design on such a face may hold (a + b q <= 1 on the check points q = 0 and 1 gives infeasible
+    boxes such as [1/2, 1] x [1/2, 1] whose corner (1/2, 1/2) has g = 0 at q = 1: README, "what certified
+    means"); the corners of each infeasible box moved inside by 2^-30 of its widths violate at its witness
+    (400 digits)."""
+    for name in ("linear", "linear_strict"):
+        arch, out = _face_solve(name, contract, "points", compile_strict)
+        exact = exact_g(arch)
+        xlo, xhi = out.solver.paving.boxes("infeasible")
+        wlo, whi = out.solver.paving.witnesses()
+        have = np.flatnonzero(~np.isnan(wlo[:, 0]))
+        assert len(have) > 10
+        for k in have:
+            inward = (xhi[k] - xlo[k]) * 2.0**-30
+            for d in _corners(xlo[k] + inward, xhi[k] - inward):
+                gs = [exact(np.r_[d, s])[0] for s in (wlo[k, 0], whi[k, 0])]
+                assert all(g is None or g >= 0 if arch.constraints[0].strict else g is None or g > 0 for g in gs), \
+                    f"{name}: infeasible box {xlo[k]} .. {xhi[k]}, design {d}: {gs}"

@@ -500,8 +500,13 @@ static void ct_regions(const ct_tape *t, const uint64_t *mask, const ct_list *ow
             iv R[IVD_MAX1(nd)];
             for (size_t k = 0; k < nd; k++) R[k] = ivb_inter(W[k], P[k]);
             if (!(g && g->s && g->ok[j] && (!cg_narrow(t, g, j, R, nd, iv_make(0.0, INFINITY)) ||
-                                            !cg_mono(g, j, R, nd, S + nd, t->n_in - nd, -1, H))))
+                                            !cg_mono(g, j, R, nd, S + nd, t->n_in - nd, -1, H)))) {
+                /* a strict constraint fails where g_j = 0, which the face R shares with a feasible box
+                 * may hold: one ulp beyond R, g_j < 0 (outside R, g_j < 0; continuity on the face) */
+                if (t->strict[j])
+                    for (size_t k = 0; k < nd; k++) R[k] = ct_beyond(R[k], P[k]);
                 ct_join(H, R, P, nd);
+            }
         }
         if (dom == 0u) {
             if (ct_covers(H, P, nd)) return;  /* the other constraints cannot narrow the hull */

@@ -126,6 +126,7 @@ typedef struct {
     const int32_t *guard_flag;   /* ng: the domain flag of the guard's operation */
     const int32_t *cflag_start, *cflag_index;   /* constraint j's domain flags (CSR) */
     const int32_t *cguard_start, *cguard_index; /* constraint j's guards (CSR) */
+    const int32_t *strict;       /* nc: 1 where constraint j is g < 0 */
 } ivd_ctape;
 IVD_EXPORT const ivd_ctape *ivd_contract_tape(void);
 IVD_EXPORT void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
