@@ -67,9 +67,9 @@ def test_bad_solve_options(tmp_path):
     assert_clean_error(ivdesign("solve", "nopoints.py", "--varpi", "0", cwd=tmp_path), "--varpi")
     assert_clean_error(ivdesign("solve", "nopoints.py", "--resume", "nothere.npz", cwd=tmp_path),
                        "nothere.npz", "not found")
-    assert_clean_error(ivdesign("solve", "planar_3rpr", "--poses", "segments", "--contract", "outer+inner+vertex",
-                                cwd=tmp_path), "--contract ...+vertex", "--poses box")
-    assert not (tmp_path / "results" / "planar_3rpr-segments.npz").exists()
+    assert_clean_error(ivdesign("solve", "planar_3rpr", "--poses", "segments", "--contract", "outer+shave",
+                                cwd=tmp_path), "--contract", "add inner")
+    assert not (tmp_path / "results").exists() or not any((tmp_path / "results").iterdir())
     unknown = ivdesign("solve", "nopoints.py", "--poses", "cube", cwd=tmp_path)
     assert unknown.returncode == 2 and "invalid choice: 'cube'" in unknown.stderr
 
