@@ -270,12 +270,13 @@ def _a_pose_of_the_set(kind, arch, wlo, whi):
     return None
 
 
-WITNESS_RUNS = [("points", ("outer", "inner")), ("points", ("outer", "inner", "witness")),
+# (the check points have no witness poses of their own: each piece is a point; on the box the centre
+# goes through the same rule, Workspace.members, as the searched point and the corners)
+WITNESS_RUNS = [("points", ("outer", "inner")),
                 ("segments", ("outer", "inner")), ("segments", ("outer", "inner", "witness")),
                 ("segments", ("outer", "inner", "counterexample")), ("segments", ("outer", "inner", "vertex")),
                 ("segments", ("outer", "inner", "gradient", "shave")),
-                ("box", ("outer", "inner", "witness")), ("box", ("outer", "inner", "counterexample")),
-                ("box", ("outer", "inner", "vertex"))]
+                ("box", ("outer", "inner", "counterexample")), ("box", ("outer", "inner", "vertex"))]
 
 
 @pytest.fixture(scope="module")
