@@ -31,7 +31,7 @@ from .errors import SolveError
 from .files import CHECKPOINT_KIND, RESULTS_KIND, checkpoint_arrays, restore
 from .paving import CLASSIFIED, read_npz, write_npz
 from .poses import POSE_SETS, PoseSet
-from .solver import Features, Problem, Solver, Stats, Work
+from .solver import Features, Problem, Solver, Stats
 
 VOLUME_TOLERANCE = 1e-9
 
