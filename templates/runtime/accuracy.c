@@ -22,6 +22,16 @@ static inline double acc_mig(iv x) { return x.lo > 0.0 ? x.lo : (x.hi < 0.0 ? -x
 /* a + b rounded down (the batch rounds upward). */
 static inline double acc_add_dn(double a, double b) { return -((-a) - b); }
 static inline iv acc_meet(iv a, iv b) { return iv_make(iv_fmax(a.lo, b.lo), iv_fmin(a.hi, b.hi)); }
+/* c x, a double times an interval: iv_mul(iv_make(c, c), x) bit for bit (the same products, rounded up,
+ * chosen the same way), without its duplicate products and its call (this file's iv_mul is the cold one,
+ * ivcold.h): the preconditioned products C A, C G_j and (C G_j) C were a fifth of an accuracy solve. */
+static inline iv acc_scale(double c, iv x)
+{
+    const double ac = c * x.lo, ad = c * x.hi, nac = (-c) * x.lo, nad = (-c) * x.hi;
+    const double s1 = ac + ad, s2 = nac + nad;
+    if (s1 + s2 != s1 + s2) return iv_mul(iv_make(c, c), x);  /* 0 * inf, or infinite bounds: its cases */
+    return iv_make(-iv_fmax(nac, nad), iv_fmax(ac, ad));
+}
 
 /* ---- interval linear algebra (n x n, row-major) ----------------------------------------------------- */
 
@@ -70,7 +80,7 @@ static void acc_precondition(int n, const double *C, const iv *A, iv *M)
     for (int i = 0; i < n; i++)
         for (int k = 0; k < n; k++) {
             iv s = iv_make(0.0, 0.0);
-            for (int j = 0; j < n; j++) s = iv_add(s, iv_mul(iv_make(C[i * n + j], C[i * n + j]), A[j * n + k]));
+            for (int j = 0; j < n; j++) s = iv_add(s, acc_scale(C[i * n + j], A[j * n + k]));
             M[i * n + k] = s;
         }
 }
@@ -312,7 +322,7 @@ static int acc_add_slopes(int n, const double *C, const iv *Gj, iv dx, iv *M, iv
     for (int i = 0; i < n; i++)
         for (int k = 0; k < n; k++) {
             iv s = iv_make(0.0, 0.0);
-            for (int l = 0; l < n; l++) s = iv_add(s, iv_mul(iv_make(C[i * n + l], C[i * n + l]), Gj[l * n + k]));
+            for (int l = 0; l < n; l++) s = iv_add(s, acc_scale(C[i * n + l], Gj[l * n + k]));
             S[i * n + k] = s;
             M[i * n + k] = iv_add(M[i * n + k], iv_mul(s, dx));
             Dj[i * n + k] = acc_mag(iv_mul(s, dx));
@@ -320,7 +330,7 @@ static int acc_add_slopes(int n, const double *C, const iv *Gj, iv dx, iv *M, iv
     for (int i = 0; i < n; i++)
         for (int k = 0; k < n; k++) {
             iv s = iv_make(0.0, 0.0);
-            for (int l = 0; l < n; l++) s = iv_add(s, iv_mul(S[i * n + l], iv_make(C[l * n + k], C[l * n + k])));
+            for (int l = 0; l < n; l++) s = iv_add(s, acc_scale(C[l * n + k], S[i * n + l]));
             Z[i * n + k] = iv_sub(Z[i * n + k], iv_mul(s, dx));
         }
     for (int k = 0; k < n * n; k++) Dsum[k] += Dj[k];
@@ -357,7 +367,7 @@ static int acc_centred(const acc_ctx *c, const iv *P, const iv *Q, const acc_sid
         for (int i = 0; i < n; i++)
             for (int k = 0; k < n; k++) {
                 iv t = iv_make(i == k ? 1.0 : 0.0, i == k ? 1.0 : 0.0);
-                for (int l = 0; l < n; l++) t = iv_sub(t, iv_mul(Am[i * n + l], iv_make(C[l * n + k], C[l * n + k])));
+                for (int l = 0; l < n; l++) t = iv_sub(t, acc_scale(C[l * n + k], Am[i * n + l]));
                 R[i * n + k] = t;
             }
         acc_precondition(n, C, R, Z);
