@@ -224,7 +224,9 @@ def test_singular_configurations_are_never_certified_regular(compile_strict, wri
     around = m.accuracy(lo, hi, [0.5], [1.5])                # every design is singular somewhere
     regular = m.accuracy(lo, hi, [0.0], [0.5])
     assert at_point.regular[0] == 0 and at_point.certified[0] == 0
-    assert around.regular[0] == -1 and around.certified[0] == 0
+    # ... and violates the bound everywhere (the worst error is at least 1.85 > DeltaX = 1 on the whole pair,
+    # singular or not): proved by a pose error the sensors allow, without J
+    assert around.regular[0] == -1 and around.certified[0] == -1
     assert regular.regular[0] == 1
     # not every design of [0.9, 1.1] x q in [0.9, 1.0] is singular (a = 1.1 is not): never -1
     assert m.accuracy(lo, hi, [0.9], [1.0]).regular[0] == 0
@@ -485,3 +487,39 @@ def test_results_do_not_depend_on_parameters_jinv_does_not_read(wrist, wrist_arc
         assert np.array_equal(a, b)
         assert np.array_equal(a[:150], a[150:300]) and np.array_equal(a[:150], a[300:])
     assert set(full.certified.tolist()) >= {-1, 0, 1}
+
+
+# -- violations proved without J, near singularities -----------------------------------------------------
+@pytest.mark.parametrize("pose_width", [None, np.array([2, 2, 5, 5e-3, 5e-3, 5e-3])])
+def test_violations_proved_without_regularity_hold_at_40_digits(wrist, wrist_arch, exact_jinv, point_jinv,
+                                                                pose_width):
+    """Near a singularity the certified test cannot enclose J, but a pose error the sensors allow (every
+    |J^-1 y|_i <= Delta rho over the pair) with y_k > DeltaX_k proves the requirement violated
+    (accuracy.c, acc_witness_directions). Epsilon-sized pairs at check points (and on small pose boxes):
+    some are proved violated without J^-1 being proved regular, and at sampled points of each, corners
+    among them, the worst pose error exceeds DeltaX in some coordinate: numpy at every sample, mpmath (40
+    digits) at two points of each pair, or J^-1 is singular there."""
+    rng = np.random.default_rng(47)
+    dlo, dhi, qlo, qhi = _eps_pairs(wrist_arch, 3000, rng, 1.0, pose_width)
+    res = wrist.accuracy(dlo, dhi, qlo, qhi, matrices=True)
+    defined = np.all(np.isfinite(res.a_lo), axis=(1, 2))
+    new = np.flatnonzero((res.certified == -1) & (res.regular != 1) & defined)
+    assert len(new) >= 15, len(new)
+    dlo, dhi, qlo, qhi = dlo[new], dhi[new], qlo[new], qhi[new]
+    for k in range(16):
+        t = rng.random(dlo.shape)
+        if k < 2:
+            t[:] = k
+        d, q = dlo + (dhi - dlo) * t, qlo + (qhi - qlo) * rng.random(qlo.shape)
+        err = _worst_error(point_jinv(d, q), DRHO)
+        assert np.all(np.any(err > DX * (1 + 1e-6), axis=1)), "a violation proved without J holds at points"
+    dxs = [mpmath.mpf(1)] * 3 + [mpmath.mpf(1) / 250] * 3
+    for j in range(len(new)):
+        for d, q in zip(_inside(rng, dlo[j], dhi[j], 2), _inside(rng, qlo[j], qhi[j], 2)):
+            with mpmath.workdps(40):
+                a = exact_jinv(d, q)
+                if mpmath.det(a) == 0:
+                    continue
+                jm = a ** -1
+                errs = [sum(abs(jm[r, i]) for i in range(6)) * mpmath.mpf(DRHO) for r in range(6)]
+                assert any(e > x for e, x in zip(errs, dxs)), (j, d, q)

@@ -305,6 +305,87 @@ static const acc_side *acc_pose_lookup(acc_ctx *c, const iv *Q)
     return S;
 }
 
+/* ---- violations proved without J: pose errors the sensors allow ---------------------------------------- */
+
+/* A violation of the requirement that needs no enclosure of J: a pose error y (a vector of doubles) with
+ * y_k > DeltaX_k for some error coordinate k and |(J^-1(p, q) y)_i| <= Delta rho^m_i for every actuator i and
+ * every (p, q) of the pair. At a design p and pose q where J^-1 is regular, y = J w for the sensor error
+ * w = J^-1 y, which is admissible, so e_k = sum_i |J_ki| Delta rho^m_i >= |y_k| > DeltaX_k: the requirement
+ * is violated; where J^-1 is singular no pose error is bounded by the sensors' and it fails too. So it
+ * proves violations where J^-1 is not proved regular on the pair (near a singularity, where the error
+ * grows without bound and the certified test gives up). The candidates come from the centre: with C ~ J
+ * there, y = t C (s o Delta rho^m), s the signs of row k of C, scaled by t so that y_k is just above
+ * DeltaX_k (which leaves the sensor bounds a margin of 1 - t at the centre). Y (n x n): one candidate per
+ * row, for the coordinates in ks; returns how many. */
+static int acc_witness_directions(const acc_ctx *c, const double *C, double *Y, int *ks)
+{
+    const int n = c->na;
+    int count = 0;
+    double w[n];
+    for (int k = 0; k < n; k++) {
+        if (!(c->dx_hi[k] < INFINITY)) continue;
+        double e = 0.0;
+        for (int i = 0; i < n; i++) {
+            w[i] = C[k * n + i] < 0.0 ? -c->dr_lo[i] : c->dr_lo[i];
+            e += fabs(C[k * n + i]) * c->dr_lo[i];
+        }
+        const double goal = c->dx_hi[k] * (1.0 + 0x1p-20);
+        if (!(e > goal)) continue;  /* (below the bound at the centre: no violation to prove) */
+        const double t = goal / e;
+        double *y = Y + count * n;
+        for (int r = 0; r < n; r++) {
+            double v = 0.0;
+            for (int i = 0; i < n; i++) v += C[r * n + i] * w[i];
+            y[r] = t * v;
+        }
+        if (!(y[k] > c->dx_hi[k] && isfinite(y[k]))) continue;  /* the check that counts: exact */
+        ks[count++] = k;
+    }
+    return count;
+}
+
+/* F (n) encloses J^-1(p, q) y over the pair: within the sensors' bounds? (their lower bounds: hardest) */
+static int acc_witness_holds(const acc_ctx *c, const iv *F)
+{
+    for (int i = 0; i < c->na; i++)
+        if (!(F[i].lo >= -c->dr_lo[i] && F[i].hi <= c->dr_lo[i])) return 0;
+    return 1;
+}
+
+/* F = A y, A an n x n enclosure. */
+static void acc_times(int n, const iv *A, const double *y, iv *F)
+{
+    for (int i = 0; i < n; i++) {
+        iv u = iv_make(0.0, 0.0);
+        for (int j = 0; j < n; j++) u = iv_add(u, acc_scale(y[j], A[i * n + j]));
+        F[i] = u;
+    }
+}
+
+/* The violation above from the enclosure A of J^-1 over the pair (dom == 0), with candidates from J^-1 at
+ * the centre (m, mid Q). 1 when proved. */
+static int acc_error_witness(const acc_ctx *c, const iv *P, const iv *Q, const iv *A)
+{
+    const ivd_accuracy_spec *s = c->s;
+    const int n = c->na, np = c->np, nq = c->nq;
+    iv M[IVD_MAX1(np)], N[IVD_MAX1(nq)], DT[IVD_MAX1(s->jinv.ndt)], PT[IVD_MAX1(s->jinv.npt)], Am[n * n], F[n];
+    unsigned DF[IVD_MAX1(s->jinv.ndf)], PF[IVD_MAX1(s->jinv.npf)], dom = 0u;
+    double C[n * n], Y[n * n];
+    int ks[n];
+    for (int k = 0; k < np; k++) { const double m = 0.5 * P[k].lo + 0.5 * P[k].hi; M[k] = iv_make(m, m); }
+    for (int k = 0; k < nq; k++) { const double m = 0.5 * Q[k].lo + 0.5 * Q[k].hi; N[k] = iv_make(m, m); }
+    s->jinv.design(M, DT, DF);
+    s->jinv.pose(N, PT, PF);
+    s->jinv.pair(M, N, DT, DF, PT, PF, Am, &dom);
+    if (dom != 0u || !acc_approx_inverse(n, Am, C)) return 0;
+    const int count = acc_witness_directions(c, C, Y, ks);
+    for (int r = 0; r < count; r++) {
+        acc_times(n, A, Y + r * n, F);
+        if (acc_witness_holds(c, F)) return 1;
+    }
+    return 0;
+}
+
 /* ---- the mean-value form of J^-1 ---------------------------------------------------------------------- */
 
 /* M += (C G_j) dx_j, B += G_j dx_j and Z -= ((C G_j) C) dx_j for one parameter j (G_j: na x na, the
@@ -349,7 +430,7 @@ static int acc_add_slopes(int n, const double *C, const iv *Gj, iv dx, iv *M, iv
  * Returns 1 with C = mid(J^-1(m))^-1 (approximate), Mc, Z, and A intersected with J^-1(m) + sum_j G_j dx_j;
  * 0 (A unchanged) when the form is not available. score[j] += the split score of design parameter j. */
 static int acc_centred(const acc_ctx *c, const iv *P, const iv *Q, const acc_side *SD, const acc_side *SQ, iv *A,
-                       double *C, iv *Mc, iv *Z, double *score, double *delta)
+                       double *C, iv *Mc, iv *Z, double *score, double *delta, int *witness)
 {
     const ivd_accuracy_spec *s = c->s;
     const int n = c->na;
@@ -360,6 +441,13 @@ static int acc_centred(const acc_ctx *c, const iv *P, const iv *Q, const acc_sid
     if (!SD->wide && !SQ->wide) return 0;
     s->jinv.pair(SD->m, SQ->m, SD->T, SD->F, SQ->T, SQ->F, Am, &dom);
     if (dom != 0u || !acc_approx_inverse(n, Am, C)) return 0;
+    /* the candidates of acc_witness_directions, J^-1 y in J^-1(m) y + sum_j (G_j y) dx_j (one parameter at
+     * a time, as for Mc: tighter than A y) */
+    double Y[n * n];
+    int ks[n];
+    const int count = witness ? acc_witness_directions(c, C, Y, ks) : 0;
+    iv F[IVD_MAX1(count) * n];
+    for (int r = 0; r < count; r++) acc_times(n, Am, Y + r * n, F + r * n);
     acc_precondition(n, C, Am, Mc);
     for (int k = 0; k < n * n; k++) B[k] = Am[k];
     {   /* Z = C (I - J^-1(m) C), then minus the slopes */
@@ -383,6 +471,11 @@ static int acc_centred(const acc_ctx *c, const iv *P, const iv *Q, const acc_sid
             if (dom != 0u || !acc_add_slopes(n, C, G, dx, Mc, B, Z, gr->side == 0 ? score + gr->index : &pose_score,
                                              Dsum))
                 return 0;
+            for (int r = 0; r < count; r++) {
+                iv GY[n];
+                acc_times(n, G, Y + r * n, GY);
+                for (int i = 0; i < n; i++) F[r * n + i] = iv_add(F[r * n + i], iv_mul(GY[i], dx));
+            }
         }
     }
     for (int k = 0; k < n * n; k++) {
@@ -390,6 +483,10 @@ static int acc_centred(const acc_ctx *c, const iv *P, const iv *Q, const acc_sid
         if (!(t.lo <= t.hi)) return 0; /* not expected (both enclose J^-1_ik): keep the natural form */
     }
     for (int k = 0; k < n * n; k++) A[k] = acc_meet(A[k], B[k]);
+    if (witness) {
+        *witness = 0;
+        for (int r = 0; r < count && !*witness; r++) *witness = acc_witness_holds(c, F + r * n);
+    }
     (void)pose_score;
     *delta = acc_radius(n, Dsum);
     return 1;
@@ -541,7 +638,11 @@ static void acc_test(acc_ctx *c, const iv *P, const iv *DT, const unsigned *DF, 
         *sd_ready = 1;
     }
     const acc_side *SQ = acc_pose_lookup(c, Q);
-    if (!acc_centred(c, P, Q, SD, SQ, A, C, Mc, Z, score, delta)) return;
+    int witness = 0;
+    if (!acc_centred(c, P, Q, SD, SQ, A, C, Mc, Z, score, delta, &witness)) {
+        if (acc_error_witness(c, P, Q, A)) *ce = IV_VIOLATED;
+        return;
+    }
     const int re2 = accuracy_pair(c, A, *dom, C, Mc, Z, &pa2, &ce2, E2, U2, J2);
     if (re2 || *re != IV_SATISFIED) { /* keep one consistent set of results */
         *re = re2 ? IV_SATISFIED : IV_UNDECIDED;
@@ -551,6 +652,7 @@ static void acc_test(acc_ctx *c, const iv *P, const iv *DT, const unsigned *DF, 
         for (int k = 0; k < n; k++) U[k] = U2[k];
         for (int k = 0; k < n * n; k++) J[k] = J2[k];
     }
+    if (*ce == IV_UNDECIDED && witness) *ce = IV_VIOLATED;
 }
 
 /* The certified test at the midpoint of the design box P (a point, with the pose box Q): 1 when the midpoint
