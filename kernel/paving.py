@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
+import secrets
 from pathlib import Path
 
 import numpy as np
@@ -109,11 +109,23 @@ class Paving:
         return self._counts[category]
 
 
+def _new_temporary(path: Path) -> tuple[int, str]:
+    """(descriptor, name) of a new file beside `path`, created with mode 0666 less the umask."""
+    for _ in range(100):
+        tmp = str(path.with_name(f".{path.name}.{secrets.token_hex(6)}.tmp"))
+        try:
+            return os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_BINARY", 0), 0o666), tmp
+        except FileExistsError:
+            continue
+    raise FileExistsError(f"{path.parent}: no free temporary file name for {path.name}")
+
+
 def write_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict) -> Path:
-    """Write arrays and a JSON `meta` to `path` atomically."""
+    """Write arrays and a JSON `meta` to `path` atomically, with the mode of any file the user creates
+    (0666 less the umask: the temporary file is opened with it, not mkstemp's private 0600)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = _new_temporary(path)
     try:
         with os.fdopen(fd, "wb") as handle:
             np.savez(handle, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
