@@ -25,6 +25,16 @@ def _line_in(tb, filename: str) -> int | None:
     return line
 
 
+def _refuse_binary(data: bytes, shown: str) -> None:
+    """An ArchitectureError naming the kind of a binary file given as an architecture file (a results
+    file, a checkpoint: .npz archives), rather than Python's complaint about its bytes."""
+    if data.startswith(b"PK\x03\x04"):
+        raise ArchitectureError("is a zip archive (such as a results file or checkpoint of ivdesign solve, an .npz), "
+                                "not an architecture file (Python)", file=shown)
+    if b"\0" in data:
+        raise ArchitectureError("is a binary file, not an architecture file (Python)", file=shown)
+
+
 def load_architecture(path_or_name: str | os.PathLike) -> Architecture:
     """Run an architecture file and return its validated `architecture` object."""
     path = resolve(path_or_name)
@@ -33,6 +43,7 @@ def load_architecture(path_or_name: str | os.PathLike) -> Architecture:
         data = path.read_bytes()
     except OSError as exc:
         raise ArchitectureError(f"cannot be read ({exc.strerror})", file=shown) from None
+    _refuse_binary(data, shown)
     filename = os.path.abspath(path)
     try:
         code = compile(data, filename, "exec")

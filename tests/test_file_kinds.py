@@ -1,5 +1,6 @@
-"""Files of ivdesign: the results files and checkpoints are written with the user's umask, like the CSV
-and HTML files (issue 27).
+"""A file of the wrong kind is refused in one line that names the file, what it
+is and what was wanted, before anything is written (issue 27); the results files and checkpoints are
+written with the user's umask, like the CSV and HTML files.
 
 Calls the command line's `main` in-process on a tiny architecture (one module build for the whole file:
 the natural form on the check points)."""
@@ -7,11 +8,15 @@ from __future__ import annotations
 
 import os
 import textwrap
+from pathlib import Path
 
+import numpy as np
 import pytest
 
+from generator import load_architecture
+from generator.errors import ArchitectureError
 from ivdesign.cli import main
-from kernel.paving import read_npz
+from kernel.paving import read_npz, write_npz
 
 TOY = textwrap.dedent("""\
     import sympy as sp
@@ -39,6 +44,91 @@ def files(tmp_path_factory):
     finally:
         os.chdir(cwd)
     return folder
+
+
+def snapshot(folder: Path) -> dict:
+    return {p.relative_to(folder): (p.stat().st_size, p.stat().st_mtime_ns) for p in folder.rglob("*")}
+
+
+def refused(folder, capsys, monkeypatch, args, *parts):
+    """Run `args` in `folder`: exit status 2, one line on stderr with every part in it, no file written,
+    changed or removed."""
+    monkeypatch.chdir(folder)
+    before = snapshot(folder)
+    capsys.readouterr()
+    status = main(args)
+    err = capsys.readouterr().err
+    assert status == 2, (args, err)
+    assert err.count("\n") == 1 and err.startswith("ivdesign: error: "), (args, err)
+    for part in parts:
+        assert part in err, (args, part, err)
+    assert snapshot(folder) == before, (args, "wrote something")
+    return err
+
+
+IS_RESULTS = "r.npz: is a results file of ivdesign solve (toy_kinds on the check points at epsilon x 1)"
+NOT_ARCH = "not an architecture file (Python"
+IS_ARCH = "toy.py: is an architecture file (Python, name='toy_kinds'), not a results file"
+
+
+@pytest.mark.parametrize("command", [["gen"], ["eval"], ["forms"], ["solve"],
+                                     ["verify", "--design", "a=0.1,b=0.1"]])
+def test_a_results_file_given_as_the_architecture(files, capsys, monkeypatch, command):
+    err = refused(files, capsys, monkeypatch, [command[0], "r.npz", *command[1:]], IS_RESULTS, NOT_ARCH,
+                  "its architecture file: toy.py")
+    assert "null bytes" not in err and "syntax error" not in err
+
+
+def test_a_checkpoint_given_as_the_architecture(files, capsys, monkeypatch):
+    refused(files, capsys, monkeypatch, ["solve", "s.checkpoint.npz"],
+            "s.checkpoint.npz: is a checkpoint of an interrupted ivdesign solve (toy_kinds on the check points at epsilon x 1)",
+            NOT_ARCH)
+
+
+def test_the_loader_names_a_binary_file(tmp_path):
+    """Without the command line's check (a Python caller of load_architecture): no 'null bytes'."""
+    write_npz(tmp_path / "x.npz", {"a": np.zeros(2)}, {"kind": "ivdesign results"})
+    with pytest.raises(ArchitectureError, match=r"x\.npz: is a zip archive .*not an architecture file \(Python\)"):
+        load_architecture(tmp_path / "x.npz")
+    (tmp_path / "x.bin").write_bytes(b"x = 1\0\1")
+    with pytest.raises(ArchitectureError, match=r"x\.bin: is a binary file, not an architecture file"):
+        load_architecture(tmp_path / "x.bin")
+
+
+@pytest.mark.parametrize("command", [["sample"], ["select"], ["report"]])
+def test_an_architecture_file_given_as_the_results(files, capsys, monkeypatch, command):
+    err = refused(files, capsys, monkeypatch, [*command, "toy.py"], IS_ARCH, "(the .npz of ivdesign solve)",
+                  "solve it first: ivdesign solve toy.py")
+    assert "allow_pickle" not in err
+
+
+def test_an_architecture_file_given_to_refine_or_resume(files, capsys, monkeypatch):
+    refused(files, capsys, monkeypatch, ["solve", "toy.py", *FAST, "--refine", "toy.py", "--eps-scale", "0.5"],
+            "--refine " + IS_ARCH)
+    refused(files, capsys, monkeypatch, ["solve", "toy.py", *FAST, "--resume", "toy.py"],
+            "--resume toy.py: is an architecture file (Python, name='toy_kinds'), not a checkpoint")
+
+
+def test_a_checkpoint_or_a_table_given_as_the_results(files, capsys, monkeypatch):
+    refused(files, capsys, monkeypatch, ["report", "s.checkpoint.npz"],
+            "s.checkpoint.npz: is a checkpoint of an interrupted ivdesign solve (toy_kinds", "not a results file",
+            "continue its run: ivdesign solve toy.py --resume s.checkpoint.npz")
+    refused(files, capsys, monkeypatch, ["sample", "r-samples.csv", "--out", "x.csv"],
+            "r-samples.csv: is a design table (CSV) of ivdesign sample of r.npz, not a results file")
+
+
+def test_a_results_file_given_as_the_checkpoint(files, capsys, monkeypatch):
+    refused(files, capsys, monkeypatch, ["solve", "toy.py", "--resume", "s.npz"],
+            "--resume s.npz: is a results file of ivdesign solve (toy_kinds", "not a checkpoint",
+            "its run's checkpoint: s.checkpoint.npz")
+    refused(files, capsys, monkeypatch, ["solve", "toy.py", "--resume", "r.npz"],
+            "--resume " + IS_RESULTS, "its run is complete: nothing to resume")
+
+
+def test_a_results_file_given_as_the_designs(files, capsys, monkeypatch):
+    for args in (["verify", "toy.py", "--designs", "r.npz"], ["select", "r.npz", "--samples", "r.npz"]):
+        refused(files, capsys, monkeypatch, args, f"{args[-2]} " + IS_RESULTS, "not a design file (a CSV",
+                "draw designs from it: ivdesign sample r.npz")
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o027])

@@ -11,7 +11,7 @@ from generator.formnames import DEFAULT_FORM
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
 from .common import (add_file_arguments, add_results_arguments, check_writable, compiled_module, parse_box,
-                     results_architecture, shown)
+                     refuse_other_kind, results_architecture, shown)
 from .outputs import check_new, file_sha256, refuse_existing, results_record, samples_mismatch, stale_samples
 
 HOW = ["centres", "random", "grid"]
@@ -88,6 +88,7 @@ def run_sample(args: argparse.Namespace) -> int:
     from kernel.sample import sample
 
     results = Path(args.results)
+    refuse_other_kind(results, "results")
     out = Path(args.out) if args.out else results.with_name(results.stem + "-samples.csv")
     if results.is_file():  # (else sample() says so; the default folder of `out` is then missing too)
         check_new(out, "samples", args.force)
@@ -112,6 +113,8 @@ def run_verify(args: argparse.Namespace) -> int:
 
     if bool(args.design) == bool(args.designs):
         raise UsageError("give the designs to verify: --design NAME=V,... or --designs CSV")
+    if args.designs:
+        refuse_other_kind(args.designs, "designs", "--designs")
     _, module, _ = compiled_module(args)
     names = module.design_names
     if args.design:
@@ -155,6 +158,9 @@ def run_select(args: argparse.Namespace) -> int:
     from kernel.sample import sample
 
     results = Path(args.results)
+    refuse_other_kind(results, "results")
+    if args.samples:
+        refuse_other_kind(args.samples, "designs", "--samples")
     _, meta = read_npz(results, "results file")
     out = Path(args.out) if args.out else results.with_name(results.stem + "-select.csv")
     check_writable(out, "table")

@@ -169,6 +169,7 @@ def obtained(args: argparse.Namespace, form: str | None = None, regenerate: bool
     from generator.pipeline import obtain_module
 
     form = form or getattr(args, "form", None) or DEFAULT_FORM
+    refuse_other_kind(args.file, "architecture")
     return obtain_module(args.file, form, extra_cflags=cflags(args), cache_dir=args.cache_dir, regenerate=regenerate)
 
 
@@ -176,6 +177,56 @@ def compiled_module(args: argparse.Namespace, form: str | None = None):
     """(architecture path, compiled module, how it was obtained) for FILE (see `obtained`)."""
     got = obtained(args, form)
     return got.file, got.module, got.how
+
+
+WANTED = {"architecture": "an architecture file (Python, or a bundled name: see ivdesign list)",
+          "results": "a results file (the .npz of ivdesign solve)",
+          "checkpoint": "a checkpoint (the .checkpoint.npz of an interrupted ivdesign solve)",
+          "designs": "a design file (a CSV of parameter values, e.g. from ivdesign sample)"}
+ACCEPTED = {"architecture": ("architecture", "text"), "results": ("results",), "checkpoint": ("checkpoint",),
+            "designs": ("designs", "text")}  # (text: the reader says what is wrong in it)
+
+
+def refuse_other_kind(given: str | os.PathLike, wanted: str, option: str | None = None) -> None:
+    """Before any work: UsageError, in one line naming the file, what it is and what was wanted, when an
+    existing file `given` (for `option`, e.g. --arch; None for the positional one) is another kind of file
+    than `wanted` (a key of WANTED): a results file given as an architecture, an architecture file given
+    as a results file, a checkpoint given as results... A missing file is left to the reader to report."""
+    from .outputs import kind_of
+
+    path = Path(given)
+    if not path.exists() or (wanted == "architecture" and path.is_dir()):  # (resolve says so, or finds a name)
+        return
+    kind, what = kind_of(path)
+    if kind in ACCEPTED[wanted]:
+        return
+    where = f"{option} {given}" if option else str(given)
+    raise UsageError(f"{where}: is {what}, not {WANTED[wanted]}{_hint(path, kind, wanted)}")
+
+
+def _hint(path: Path, kind: str, wanted: str) -> str:
+    """What to do instead, after refuse_other_kind's message ('' when nothing useful can be said)."""
+    from kernel.paving import read_meta
+
+    meta = read_meta(path) if kind in ("results", "checkpoint") else None
+    recorded = ((meta or {}).get("source") or {}).get("file")
+    arch = shown(Path(recorded)) if recorded else "ARCH"
+    if wanted == "architecture" and recorded:
+        return f"; its architecture file: {arch}"
+    if wanted == "results" and kind == "architecture":
+        return f"; solve it first: ivdesign solve {path}"
+    if wanted == "results" and kind == "checkpoint":
+        return f"; continue its run: ivdesign solve {arch} --resume {path}"
+    if wanted == "checkpoint" and kind == "results":
+        if meta.get("complete"):
+            return "; its run is complete: nothing to resume"
+        from .outputs import checkpoint_beside
+
+        beside = checkpoint_beside(path)
+        return f"; its run's checkpoint: {shown(beside)}" if beside.is_file() else ""
+    if wanted == "designs" and kind == "results":
+        return f"; draw designs from it: ivdesign sample {path}"
+    return ""
 
 
 def results_architecture(results: Path, meta: dict, arch_option: str | None):
@@ -192,6 +243,8 @@ def results_architecture(results: Path, meta: dict, arch_option: str | None):
         path = resolve(where)
     except IvdesignError:
         raise UsageError(f"{results}: its architecture file {where} is not there (moved?); give it with --arch FILE") from None
+    if arch_option:
+        refuse_other_kind(arch_option, "architecture", "--arch")
     if source_digest(path) == meta.get("source_sha256"):
         return load_architecture(str(path))
     arch = load_architecture(str(path))

@@ -5,7 +5,7 @@ import argparse
 import sys
 
 from ..errors import UsageError
-from .common import add_file_arguments, cut_text, shown
+from .common import add_file_arguments, cut_text, refuse_other_kind, shown
 
 
 def add_parser(subparsers) -> None:
@@ -34,6 +34,7 @@ def run(args: argparse.Namespace) -> int:
     from generator.forms import over_budget_rewrites
     from generator.tightness import SIZES, form_names, measure, plot, render_table
 
+    refuse_other_kind(args.file, "architecture")
     arch = load_architecture(args.file)
     names = args.constraint or None
     for n in names or []:

@@ -77,6 +77,49 @@ def holds(path: Path, source: Path | None = None) -> str:
     return f"holds {text}" if text else "is not a file of ivdesign"
 
 
+def kind_of(path: Path) -> tuple[str, str]:
+    """(kind, what it is in a few words) of an existing file, read without running or loading it whole:
+    kind is one of results, checkpoint, npz, npy, designs, report, architecture, binary, text, folder.
+    For the errors of a command given one kind of file where it wants another (common.refuse_other_kind)."""
+    from kernel.paving import read_meta
+
+    if path.is_dir():
+        return "folder", "a folder"
+    try:
+        with open(path, "rb") as f:
+            head = f.read(1 << 16)
+    except OSError as exc:
+        return "binary", f"a file that cannot be read ({exc.strerror or exc})"
+    if head.startswith(b"PK\x03\x04"):  # a zip archive: an .npz
+        meta = read_meta(path)
+        kind = (meta or {}).get("kind")
+        if kind in (RESULTS_KIND, CHECKPOINT_KIND):
+            poses = (meta.get("poses") or {}).get("kind")
+            eps = meta.get("eps_scale")
+            facts = (f"{meta.get('architecture')} on {POSE_TEXT.get(poses, poses)}"
+                     + (f" at epsilon x {eps:g}" if isinstance(eps, (int, float)) else ""))
+            if kind == RESULTS_KIND:
+                return "results", f"a results file of ivdesign solve ({facts})"
+            return "checkpoint", f"a checkpoint of an interrupted ivdesign solve ({facts})"
+        return "npz", "a zip archive (an .npz?) that ivdesign did not write"
+    if head.startswith(b"\x93NUMPY"):
+        return "npy", "a numpy array file (.npy) that ivdesign did not write"
+    info = derived_info(path)
+    if info is not None:
+        command, data = info
+        of = f" of {data['results']}" if data.get("results") else ""
+        if command == "report":
+            return "report", f"an HTML report of ivdesign{of}"
+        return "designs", f"a design table (CSV) of ivdesign {command}{of}"
+    if b"\0" in head:
+        return "binary", "a binary file"
+    text = head.decode("utf-8", "replace")
+    if path.suffix == ".py" or "Architecture(" in text:
+        name = architecture_name(str(path))
+        return "architecture", "an architecture file (Python" + (f", name={name!r})" if name else ")")
+    return "text", "a text file"
+
+
 def derived_origin(path: Path) -> str | None:
     """'the ivdesign sample of r.npz' for a CSV or HTML file that ivdesign wrote (None otherwise)."""
     info = derived_info(path)

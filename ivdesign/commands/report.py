@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import add_results_arguments, check_writable, parse_box, results_architecture, shown
+from .common import add_results_arguments, check_writable, parse_box, refuse_other_kind, results_architecture, shown
 from .outputs import refuse_existing, results_record
 
 
@@ -37,6 +37,7 @@ def run(args: argparse.Namespace) -> int:
     from ..report import figures, parse_pairs, write_report
 
     results = Path(args.results)
+    refuse_other_kind(results, "results")
     arrays, meta = read_npz(results, "results file")
     if meta.get("kind") != "ivdesign results":
         raise UsageError(f"{results}: not an ivdesign results file")

@@ -117,6 +117,9 @@ def read_checkpoint(checkpoint: Path) -> dict:
     from kernel.paving import read_meta, read_npz
     from kernel.files import CHECKPOINT_KIND
 
+    from .common import refuse_other_kind
+
+    refuse_other_kind(checkpoint, "checkpoint", "--resume")
     meta = read_meta(checkpoint)
     if meta is None:
         read_npz(checkpoint, "checkpoint")  # (says why: not found, not readable, no meta)

@@ -11,8 +11,8 @@ from generator.locate import resolve
 from generator.processes import usable_cpus
 
 from ..errors import UsageError
-from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown,
-                     warn_check_points)
+from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module,
+                     refuse_other_kind, shown, warn_check_points)
 from .outputs import architecture_name, check_solve_paths, checkpoint_beside, default_results_path
 from .resume import DEFAULTS, given_problem, read_checkpoint, recorded_results, resumed_problem
 
@@ -130,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if args.dask and args.scheduler:
         raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
+    refuse_other_kind(args.file, "architecture")
     problem = given_problem(args)
     refine = Path(args.refine) if args.refine else None
     resume = Path(args.resume) if args.resume else None
@@ -211,6 +212,7 @@ def _previous(refine: Path, eps_scale: float | None) -> dict:
     from kernel.paving import read_meta, read_npz
     from kernel.session import check_refinement
 
+    refuse_other_kind(refine, "results", "--refine")
     meta = read_meta(refine)
     if meta is None:
         read_npz(refine, "results file")  # (says why: not found, not readable, no meta)
