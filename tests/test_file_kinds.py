@@ -1,9 +1,9 @@
-"""A file of the wrong kind is refused in one line that names the file, what it
+"""A file of the wrong kind, or of another architecture, is refused in one line that names the file, what it
 is and what was wanted, before anything is written (issue 27); the results files and checkpoints are
 written with the user's umask, like the CSV and HTML files.
 
 Calls the command line's `main` in-process on a tiny architecture (one module build for the whole file:
-the natural form on the check points)."""
+the natural form on the check points) and a second one that is loaded, never compiled."""
 from __future__ import annotations
 
 import os
@@ -26,15 +26,17 @@ TOY = textwrap.dedent("""\
         pose={q: (0, sp.Rational(1, 5))}, constraints={"inside": a**2 + b**2 + q <= 1, "shape": q <= 0.15},
         criteria={"big": (a + b, "max")}, checkpoints=[{q: 0}, {q: sp.Rational(1, 10)}])
     """)
+OTHER = TOY.replace("toy_kinds", "other_kinds").replace("a**2 + b**2", "a + b")
 FAST = ["--poses", "points", "--form", "natural", "-q"]
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
-    """A folder with toy.py, r.npz (toy's complete results), s.npz and s.checkpoint.npz (a run of
+    """A folder with toy.py, other.py, r.npz (toy's complete results), s.npz and s.checkpoint.npz (a run of
     toy stopped after one box) and r-samples.csv."""
     folder = tmp_path_factory.mktemp("kinds")
     (folder / "toy.py").write_text(TOY.replace("EPS", "0.125"))
+    (folder / "other.py").write_text(OTHER.replace("EPS", "0.125"))
     cwd = os.getcwd()
     os.chdir(folder)
     try:
@@ -129,6 +131,22 @@ def test_a_results_file_given_as_the_designs(files, capsys, monkeypatch):
     for args in (["verify", "toy.py", "--designs", "r.npz"], ["select", "r.npz", "--samples", "r.npz"]):
         refused(files, capsys, monkeypatch, args, f"{args[-2]} " + IS_RESULTS, "not a design file (a CSV",
                 "draw designs from it: ivdesign sample r.npz")
+
+
+@pytest.mark.parametrize("command", ["select", "report"])
+def test_the_results_of_another_architecture(files, capsys, monkeypatch, command):
+    refused(files, capsys, monkeypatch, [command, "r.npz", "--arch", "other.py"],
+            "r.npz: is a results file of the architecture toy_kinds, but --arch other.py is the architecture "
+            "other_kinds; give the file of toy_kinds with --arch FILE (the run's was toy.py)")
+
+
+def test_a_checkpoint_or_results_of_another_architecture_in_solve(files, capsys, monkeypatch):
+    refused(files, capsys, monkeypatch, ["solve", "other.py", "--resume", "s.checkpoint.npz"],
+            "--resume s.checkpoint.npz: is a checkpoint of the architecture toy_kinds (toy.py), not of other_kinds "
+            "(other.py)")
+    refused(files, capsys, monkeypatch, ["solve", "other.py", *FAST, "--refine", "r.npz", "--eps-scale", "0.5"],
+            "--refine r.npz: is a results file of the architecture toy_kinds (toy.py), not of other_kinds "
+            "(other.py)")
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o027])

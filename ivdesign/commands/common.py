@@ -229,6 +229,19 @@ def _hint(path: Path, kind: str, wanted: str) -> str:
     return ""
 
 
+def refuse_other_architecture(path: Path, meta: dict, name: str | None, source: Path | str, what: str,
+                              option: str) -> None:
+    """UsageError when the results file or checkpoint `path` (its `meta`, given with `option`) was solved
+    for another architecture than `name` (that of `source`); nothing when `name` is None (not known yet)."""
+    recorded = meta.get("architecture")
+    if name is None or recorded is None or recorded == name:
+        return
+    file = (meta.get("source") or {}).get("file")
+    was = f" ({shown(Path(file))})" if file else ""
+    raise UsageError(f"{option} {path}: is {what} of the architecture {recorded}{was}, not of {name} "
+                     f"({shown(Path(source))}); give the architecture file it was solved with")
+
+
 def results_architecture(results: Path, meta: dict, arch_option: str | None):
     """The architecture a results file was made from: the file its meta records (or --arch), checked
     against the recorded source hash."""
@@ -248,6 +261,12 @@ def results_architecture(results: Path, meta: dict, arch_option: str | None):
     if source_digest(path) == meta.get("source_sha256"):
         return load_architecture(str(path))
     arch = load_architecture(str(path))
+    if meta.get("architecture") not in (None, arch.name):
+        given = f"--arch {arch_option}" if arch_option else f"its architecture file {shown(path)}"
+        was = f" (the run's was {shown(Path(recorded))})" if recorded and arch_option else ""
+        raise UsageError(f"{results}: is a results file of the architecture {meta['architecture']}, but {given} "
+                         f"is the architecture {arch.name}; give the file of {meta['architecture']} with --arch FILE"
+                         + was)
     if not _same_problem(arch, meta):
         raise UsageError(f"{results}: the architecture file {path} changed since the run (its constraints or "
                          "numbers differ); solve again, or give the original with --arch FILE")

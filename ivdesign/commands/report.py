@@ -55,6 +55,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         arch = results_architecture(results, meta, args.arch)
     except UsageError as exc:
+        if args.arch:  # (an architecture the user names must fit: refused, not a report without its figures)
+            raise
         notes.append(f"No criteria figure: {exc}")
     if arch is not None and not arch.criteria:
         notes.append("No criteria figure: the architecture declares no criteria.")

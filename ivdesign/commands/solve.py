@@ -12,7 +12,7 @@ from generator.processes import usable_cpus
 
 from ..errors import UsageError
 from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module,
-                     refuse_other_kind, shown, warn_check_points)
+                     refuse_other_architecture, refuse_other_kind, shown, warn_check_points)
 from .outputs import architecture_name, check_solve_paths, checkpoint_beside, default_results_path
 from .resume import DEFAULTS, given_problem, read_checkpoint, recorded_results, resumed_problem
 
@@ -153,10 +153,12 @@ def run(args: argparse.Namespace) -> int:
     if refine:
         previous = _previous(refine, args.eps_scale)
     source = resolve(args.file)
+    _same_architecture(saved, previous, resume, refine, architecture_name(args.file), source)
     # before compiling when the name is known (a resume, --out, or the file's name= literal), and again after
     _paths(args, problem, saved, previous, source, saved["architecture"] if saved else architecture_name(args.file))
     path, module, how = compiled_module(args, module_form(problem["form"], contractors))
     name = module.meta["name"]
+    _same_architecture(saved, previous, resume, refine, name, source)
     out, checkpoint = _paths(args, problem, saved, previous, source, name)
     warn_check_points(module, "solve")
     options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
@@ -204,6 +206,16 @@ def _paths(args: argparse.Namespace, problem: dict, saved: dict | None, previous
     check_solve_paths(out, checkpoint if args.vpb == "simultaneous" else None, force=args.force, source=source,
                       resumed=resume, chain=(saved or {}).get("run_id"), refine=refine)
     return out, checkpoint
+
+
+def _same_architecture(saved: dict | None, previous: dict | None, resume: Path | None, refine: Path | None,
+                       name: str | None, source: Path) -> None:
+    """The checkpoint resumed and the results file refined were solved for the architecture `name` (of
+    `source`; None: not known yet), else a UsageError naming both architectures."""
+    if saved is not None:
+        refuse_other_architecture(resume, saved, name, source, "a checkpoint", "--resume")
+    if previous is not None:
+        refuse_other_architecture(refine, previous, name, source, "a results file", "--refine")
 
 
 def _previous(refine: Path, eps_scale: float | None) -> dict:
