@@ -1,6 +1,7 @@
 """A file of the wrong kind, or of another architecture, is refused in one line that names the file, what it
-is and what was wanted, before anything is written (issue 27); the results files and checkpoints are
-written with the user's umask, like the CSV and HTML files.
+is and what was wanted, before anything is written (issue 27); an epsilon larger than its parameter's range
+and an `eval` pose box outside the workspace are accepted with one warning line; the results files and
+checkpoints are written with the user's umask, like the CSV and HTML files.
 
 Calls the command line's `main` in-process on a tiny architecture (one module build for the whole file:
 the natural form on the check points) and a second one that is loaded, never compiled."""
@@ -147,6 +148,36 @@ def test_a_checkpoint_or_results_of_another_architecture_in_solve(files, capsys,
     refused(files, capsys, monkeypatch, ["solve", "other.py", *FAST, "--refine", "r.npz", "--eps-scale", "0.5"],
             "--refine r.npz: is a results file of the architecture toy_kinds (toy.py), not of other_kinds "
             "(other.py)")
+
+
+def test_an_epsilon_larger_than_its_range_is_warned_of(files, capsys, monkeypatch, tmp_path):
+    (tmp_path / "wide.py").write_text(TOY.replace("EPS", "2.5"))
+    monkeypatch.chdir(tmp_path)
+    capsys.readouterr()
+    assert main(["gen", "wide.py", "--form", "natural", "-q"]) == 0
+    err = capsys.readouterr().err
+    assert err == ("ivdesign gen: warning: epsilon larger than the parameter's allowed range: a 2.5 > 1 (range "
+                   "[0, 1]); this parameter is never bisected and the neglected share grows (give an epsilon "
+                   "below the range's width)\n"), err
+    monkeypatch.chdir(files)
+    assert main(["solve", "toy.py", *FAST, "--eps-scale", "10", "--out", str(tmp_path / "e.npz")]) == 0
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("ivdesign solve: warning: epsilon (x 10 of the file's) larger "
+                                                   "than the parameter's allowed range: a 1.25 > 1 (range [0, 1]), "
+                                                   "b 1.25 > 1"), err
+    assert (tmp_path / "e.npz").is_file(), "the run goes on"
+
+
+def test_an_eval_pose_box_outside_the_workspace_is_warned_of(files, capsys, monkeypatch):
+    monkeypatch.chdir(files)
+    capsys.readouterr()
+    assert main(["eval", "toy.py", "--form", "natural", "--pose", "q=0.1"]) == 0
+    assert capsys.readouterr().err == ""
+    assert main(["eval", "toy.py", "--form", "natural", "--pose", "q=0.17:0.3"]) == 0
+    out, err = capsys.readouterr()
+    assert err == ("ivdesign eval: warning: the pose box lies outside the workspace (q [0.17, 0.3] beyond [0, 0.2]; "
+                   "shape fails at every pose of the box): evaluated there all the same\n"), err
+    assert "pair:" in out
 
 
 @pytest.mark.parametrize("umask", [0o022, 0o027])

@@ -8,7 +8,7 @@ from pathlib import Path
 from generator.formnames import BOX_FORM, DEFAULT_FORM
 
 from .common import (FORM_HELP, add_file_arguments, compiled_module, cut_text, obtained, parse_box, say, shown,
-                     warn_check_points)
+                     warn_check_points, warn_pose_outside, warn_wide_epsilon)
 
 
 def add_parser(subparsers) -> None:
@@ -94,6 +94,7 @@ def run_gen(args: argparse.Namespace) -> int:
         say(q, f"  box module     form {BOX_FORM} (solve's default on the whole workspace box): {box.how}")
     say(q, f"  total          {time.perf_counter() - start:.2f} s")
     warn_check_points(module, "gen")
+    warn_wide_epsilon(module, "gen")
     return 0
 
 
@@ -106,6 +107,7 @@ def run_eval(args: argparse.Namespace) -> int:
     dlo, dhi = parse_box(args.design, module.meta["design"], "--design")
     qlo, qhi = parse_box(args.pose, module.meta["pose"], "--pose")
     ev = module.evaluate(np.array(dlo), np.array(dhi), np.array(qlo), np.array(qhi))
+    warn_pose_outside(module, qlo, qhi, ev.status[0], "eval")
     words = {VIOLATED: "violated", UNDECIDED: "undecided", SATISFIED: "satisfied"}
     form = "" if module.meta["form"] == "natural" else f", form {module.meta['form']}"
     print(f"ivdesign eval: {module.meta['name']}, one (design box, pose box) pair "

@@ -146,6 +146,43 @@ def warn_check_points(module, command: str) -> None:
         print(f"ivdesign {command}: warning: {line}", file=sys.stderr)
 
 
+def warn_wide_epsilon(module, command: str, epsilon=None, scale: float = 1.0) -> None:
+    """One warning line (stderr, even with -q) when an epsilon exceeds the width of its parameter's allowed
+    range: that parameter is never bisected (a box is cut along the side widest relative to its epsilon, and
+    neglected once every side is narrower than its epsilon), so the neglected share grows. `epsilon`: the
+    run's (default: the file's, times `scale`)."""
+    import sys
+
+    params = module.meta["design"]
+    eps = [p["epsilon"] * scale for p in params] if epsilon is None else list(epsilon)
+    wide = [(p, e) for p, e in zip(params, eps) if e > p["hi"] - p["lo"]]
+    if not wide:
+        return
+    times = f" (x {scale:g} of the file's)" if scale != 1.0 else ""
+    items = ", ".join(f"{p['name']} {e:g} > {p['hi'] - p['lo']:g} (range [{p['lo']:g}, {p['hi']:g}])" for p, e in wide)
+    print(f"ivdesign {command}: warning: epsilon{times} larger than the parameter's allowed range: {items}; "
+          f"{'this parameter is' if len(wide) == 1 else 'these parameters are'} never bisected and the neglected "
+          "share grows (give an epsilon below the range's width)", file=sys.stderr)
+
+
+def warn_pose_outside(module, qlo, qhi, status, command: str) -> None:
+    """One warning line (stderr) when a pose box leaves the workspace: beyond a pose parameter's range, or
+    where a constraint on pose parameters alone (the workspace shape) fails over the whole box (`status`:
+    the evaluation's status per constraint)."""
+    import sys
+
+    from generator.module import VIOLATED
+
+    out = [f"{p['name']} [{a:g}, {b:g}] beyond [{p['lo']:g}, {p['hi']:g}]"
+           for p, a, b in zip(module.meta["pose"], qlo, qhi) if a < p["lo"] or b > p["hi"]]
+    shape = [c["name"] for c, s in zip(module.meta["constraints"], status) if c["kind"] == "pose" and s == VIOLATED]
+    if shape:
+        out.append(f"{', '.join(shape)} {'fails' if len(shape) == 1 else 'fail'} at every pose of the box")
+    if out:
+        print(f"ivdesign {command}: warning: the pose box lies outside the workspace ({'; '.join(out)}): "
+              "evaluated there all the same", file=sys.stderr)
+
+
 def shown(path: Path) -> str:
     """A path relative to the current folder when it lies below it, else absolute."""
     try:

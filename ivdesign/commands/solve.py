@@ -12,7 +12,7 @@ from generator.processes import usable_cpus
 
 from ..errors import UsageError
 from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module,
-                     refuse_other_architecture, refuse_other_kind, shown, warn_check_points)
+                     refuse_other_architecture, refuse_other_kind, shown, warn_check_points, warn_wide_epsilon)
 from .outputs import architecture_name, check_solve_paths, checkpoint_beside, default_results_path
 from .resume import DEFAULTS, given_problem, read_checkpoint, recorded_results, resumed_problem
 
@@ -161,6 +161,13 @@ def run(args: argparse.Namespace) -> int:
     _same_architecture(saved, previous, resume, refine, name, source)
     out, checkpoint = _paths(args, problem, saved, previous, source, name)
     warn_check_points(module, "solve")
+    if saved is not None:  # (the run's epsilon: a checkpoint's own, a refinement's from the previous run's)
+        warn_wide_epsilon(module, "solve", saved.get("epsilon"), scale=problem["eps_scale"])
+    elif previous is not None:
+        warn_wide_epsilon(module, "solve", [e * problem["eps_scale"] for e in previous["epsilon"]],
+                          scale=previous["eps_scale"] * problem["eps_scale"])
+    else:
+        warn_wide_epsilon(module, "solve", scale=problem["eps_scale"])
     options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
                       time_limit=args.time_limit,
                       jobs=args.jobs if args.jobs is not None else (
