@@ -146,6 +146,43 @@ def warn_check_points(module, command: str) -> None:
         print(f"ivdesign {command}: warning: {line}", file=sys.stderr)
 
 
+def warn_wide_epsilon(module, command: str, epsilon=None, scale: float = 1.0) -> None:
+    """One warning line (stderr, even with -q) when an epsilon exceeds the width of its parameter's allowed
+    range: that parameter is never bisected (a box is cut along the side widest relative to its epsilon, and
+    neglected once every side is narrower than its epsilon), so the neglected share grows. `epsilon`: the
+    run's (default: the file's, times `scale`)."""
+    import sys
+
+    params = module.meta["design"]
+    eps = [p["epsilon"] * scale for p in params] if epsilon is None else list(epsilon)
+    wide = [(p, e) for p, e in zip(params, eps) if e > p["hi"] - p["lo"]]
+    if not wide:
+        return
+    times = f" (x {scale:g} of the file's)" if scale != 1.0 else ""
+    items = ", ".join(f"{p['name']} {e:g} > {p['hi'] - p['lo']:g} (range [{p['lo']:g}, {p['hi']:g}])" for p, e in wide)
+    print(f"ivdesign {command}: warning: epsilon{times} larger than the parameter's allowed range: {items}; "
+          f"{'this parameter is' if len(wide) == 1 else 'these parameters are'} never bisected and the neglected "
+          "share grows (give an epsilon below the range's width)", file=sys.stderr)
+
+
+def warn_pose_outside(module, qlo, qhi, status, command: str) -> None:
+    """One warning line (stderr) when a pose box leaves the workspace: beyond a pose parameter's range, or
+    where a constraint on pose parameters alone (the workspace shape) fails over the whole box (`status`:
+    the evaluation's status per constraint)."""
+    import sys
+
+    from generator.module import VIOLATED
+
+    out = [f"{p['name']} [{a:g}, {b:g}] beyond [{p['lo']:g}, {p['hi']:g}]"
+           for p, a, b in zip(module.meta["pose"], qlo, qhi) if a < p["lo"] or b > p["hi"]]
+    shape = [c["name"] for c, s in zip(module.meta["constraints"], status) if c["kind"] == "pose" and s == VIOLATED]
+    if shape:
+        out.append(f"{', '.join(shape)} {'fails' if len(shape) == 1 else 'fail'} at every pose of the box")
+    if out:
+        print(f"ivdesign {command}: warning: the pose box lies outside the workspace ({'; '.join(out)}): "
+              "evaluated there all the same", file=sys.stderr)
+
+
 def shown(path: Path) -> str:
     """A path relative to the current folder when it lies below it, else absolute."""
     try:
@@ -169,6 +206,7 @@ def obtained(args: argparse.Namespace, form: str | None = None, regenerate: bool
     from generator.pipeline import obtain_module
 
     form = form or getattr(args, "form", None) or DEFAULT_FORM
+    refuse_other_kind(args.file, "architecture")
     return obtain_module(args.file, form, extra_cflags=cflags(args), cache_dir=args.cache_dir, regenerate=regenerate)
 
 
@@ -176,6 +214,69 @@ def compiled_module(args: argparse.Namespace, form: str | None = None):
     """(architecture path, compiled module, how it was obtained) for FILE (see `obtained`)."""
     got = obtained(args, form)
     return got.file, got.module, got.how
+
+
+WANTED = {"architecture": "an architecture file (Python, or a bundled name: see ivdesign list)",
+          "results": "a results file (the .npz of ivdesign solve)",
+          "checkpoint": "a checkpoint (the .checkpoint.npz of an interrupted ivdesign solve)",
+          "designs": "a design file (a CSV of parameter values, e.g. from ivdesign sample)"}
+ACCEPTED = {"architecture": ("architecture", "text"), "results": ("results",), "checkpoint": ("checkpoint",),
+            "designs": ("designs", "text")}  # (text: the reader says what is wrong in it)
+
+
+def refuse_other_kind(given: str | os.PathLike, wanted: str, option: str | None = None) -> None:
+    """Before any work: UsageError, in one line naming the file, what it is and what was wanted, when an
+    existing file `given` (for `option`, e.g. --arch; None for the positional one) is another kind of file
+    than `wanted` (a key of WANTED): a results file given as an architecture, an architecture file given
+    as a results file, a checkpoint given as results... A missing file is left to the reader to report."""
+    from .outputs import kind_of
+
+    path = Path(given)
+    if not path.exists() or (wanted == "architecture" and path.is_dir()):  # (resolve says so, or finds a name)
+        return
+    kind, what = kind_of(path)
+    if kind in ACCEPTED[wanted]:
+        return
+    where = f"{option} {given}" if option else str(given)
+    raise UsageError(f"{where}: is {what}, not {WANTED[wanted]}{_hint(path, kind, wanted)}")
+
+
+def _hint(path: Path, kind: str, wanted: str) -> str:
+    """What to do instead, after refuse_other_kind's message ('' when nothing useful can be said)."""
+    from kernel.paving import read_meta
+
+    meta = read_meta(path) if kind in ("results", "checkpoint") else None
+    recorded = ((meta or {}).get("source") or {}).get("file")
+    arch = shown(Path(recorded)) if recorded else "ARCH"
+    if wanted == "architecture" and recorded:
+        return f"; its architecture file: {arch}"
+    if wanted == "results" and kind == "architecture":
+        return f"; solve it first: ivdesign solve {path}"
+    if wanted == "results" and kind == "checkpoint":
+        return f"; continue its run: ivdesign solve {arch} --resume {path}"
+    if wanted == "checkpoint" and kind == "results":
+        if meta.get("complete"):
+            return "; its run is complete: nothing to resume"
+        from .outputs import checkpoint_beside
+
+        beside = checkpoint_beside(path)
+        return f"; its run's checkpoint: {shown(beside)}" if beside.is_file() else ""
+    if wanted == "designs" and kind == "results":
+        return f"; draw designs from it: ivdesign sample {path}"
+    return ""
+
+
+def refuse_other_architecture(path: Path, meta: dict, name: str | None, source: Path | str, what: str,
+                              option: str) -> None:
+    """UsageError when the results file or checkpoint `path` (its `meta`, given with `option`) was solved
+    for another architecture than `name` (that of `source`); nothing when `name` is None (not known yet)."""
+    recorded = meta.get("architecture")
+    if name is None or recorded is None or recorded == name:
+        return
+    file = (meta.get("source") or {}).get("file")
+    was = f" ({shown(Path(file))})" if file else ""
+    raise UsageError(f"{option} {path}: is {what} of the architecture {recorded}{was}, not of {name} "
+                     f"({shown(Path(source))}); give the architecture file it was solved with")
 
 
 def results_architecture(results: Path, meta: dict, arch_option: str | None):
@@ -192,9 +293,17 @@ def results_architecture(results: Path, meta: dict, arch_option: str | None):
         path = resolve(where)
     except IvdesignError:
         raise UsageError(f"{results}: its architecture file {where} is not there (moved?); give it with --arch FILE") from None
+    if arch_option:
+        refuse_other_kind(arch_option, "architecture", "--arch")
     if source_digest(path) == meta.get("source_sha256"):
         return load_architecture(str(path))
     arch = load_architecture(str(path))
+    if meta.get("architecture") not in (None, arch.name):
+        given = f"--arch {arch_option}" if arch_option else f"its architecture file {shown(path)}"
+        was = f" (the run's was {shown(Path(recorded))})" if recorded and arch_option else ""
+        raise UsageError(f"{results}: is a results file of the architecture {meta['architecture']}, but {given} "
+                         f"is the architecture {arch.name}; give the file of {meta['architecture']} with --arch FILE"
+                         + was)
     if not _same_problem(arch, meta):
         raise UsageError(f"{results}: the architecture file {path} changed since the run (its constraints or "
                          "numbers differ); solve again, or give the original with --arch FILE")

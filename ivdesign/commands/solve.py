@@ -11,8 +11,8 @@ from generator.locate import resolve
 from generator.processes import usable_cpus
 
 from ..errors import UsageError
-from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown,
-                     warn_check_points)
+from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module,
+                     refuse_other_architecture, refuse_other_kind, shown, warn_check_points, warn_wide_epsilon)
 from .outputs import architecture_name, check_solve_paths, checkpoint_beside, default_results_path
 from .resume import DEFAULTS, given_problem, read_checkpoint, recorded_results, resumed_problem
 
@@ -130,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     if args.dask and args.scheduler:
         raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
+    refuse_other_kind(args.file, "architecture")
     problem = given_problem(args)
     refine = Path(args.refine) if args.refine else None
     resume = Path(args.resume) if args.resume else None
@@ -152,12 +153,21 @@ def run(args: argparse.Namespace) -> int:
     if refine:
         previous = _previous(refine, args.eps_scale)
     source = resolve(args.file)
+    _same_architecture(saved, previous, resume, refine, architecture_name(args.file), source)
     # before compiling when the name is known (a resume, --out, or the file's name= literal), and again after
     _paths(args, problem, saved, previous, source, saved["architecture"] if saved else architecture_name(args.file))
     path, module, how = compiled_module(args, module_form(problem["form"], contractors))
     name = module.meta["name"]
+    _same_architecture(saved, previous, resume, refine, name, source)
     out, checkpoint = _paths(args, problem, saved, previous, source, name)
     warn_check_points(module, "solve")
+    if saved is not None:  # (the run's epsilon: a checkpoint's own, a refinement's from the previous run's)
+        warn_wide_epsilon(module, "solve", saved.get("epsilon"), scale=problem["eps_scale"])
+    elif previous is not None:
+        warn_wide_epsilon(module, "solve", [e * problem["eps_scale"] for e in previous["epsilon"]],
+                          scale=previous["eps_scale"] * problem["eps_scale"])
+    else:
+        warn_wide_epsilon(module, "solve", scale=problem["eps_scale"])
     options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
                       time_limit=args.time_limit,
                       jobs=args.jobs if args.jobs is not None else (
@@ -205,12 +215,23 @@ def _paths(args: argparse.Namespace, problem: dict, saved: dict | None, previous
     return out, checkpoint
 
 
+def _same_architecture(saved: dict | None, previous: dict | None, resume: Path | None, refine: Path | None,
+                       name: str | None, source: Path) -> None:
+    """The checkpoint resumed and the results file refined were solved for the architecture `name` (of
+    `source`; None: not known yet), else a UsageError naming both architectures."""
+    if saved is not None:
+        refuse_other_architecture(resume, saved, name, source, "a checkpoint", "--resume")
+    if previous is not None:
+        refuse_other_architecture(refine, previous, name, source, "a results file", "--refine")
+
+
 def _previous(refine: Path, eps_scale: float | None) -> dict:
     """The meta of the results file to refine, checked: an ivdesign results file, and a refinement that
     can gain (kernel.session.check_refinement; `eps_scale` None: --eps-scale not given)."""
     from kernel.paving import read_meta, read_npz
     from kernel.session import check_refinement
 
+    refuse_other_kind(refine, "results", "--refine")
     meta = read_meta(refine)
     if meta is None:
         read_npz(refine, "results file")  # (says why: not found, not readable, no meta)
