@@ -128,12 +128,14 @@ def refuse_existing(path: Path, what: str, force: bool, option: str = "--out") -
                          f"for the {what}")
 
 
-def check_solve_paths(out: Path, checkpoint: Path | None, *, force: bool, source: Path | None,
+def check_solve_paths(out: Path | None, checkpoint: Path | None, *, force: bool, source: Path | None,
                       resumed: Path | None = None, chain: str | None = None, refine: Path | None = None) -> None:
     """Before any work, the results file and checkpoint of a solve: writable, and holding nothing of
     someone else's. `resumed`: the checkpoint being resumed (replaced by this run); `chain`: its run_id
-    (files that hold it are this run chain's, replaced too); `checkpoint` None: the way writes none."""
-    check_writable(out, "results file")
+    (files that hold it are this run chain's, replaced too); `checkpoint` None: the way writes none;
+    `out` None: no results file (a solve from Python without out=)."""
+    if out is not None:
+        check_writable(out, "results file")
     if checkpoint is not None:
         check_writable(checkpoint, "checkpoint")
     if force:
@@ -154,7 +156,7 @@ def check_solve_paths(out: Path, checkpoint: Path | None, *, force: bool, source
                              "--force to start again (replacing it)")
         raise UsageError(f"{shown(checkpoint)}: exists and {text}; give --checkpoint NEW to keep it, or --force to "
                          "replace it")
-    if not out.exists() or ours(out):
+    if out is None or not out.exists() or ours(out):
         return
     if refine is not None and out.resolve() == refine.resolve():
         raise UsageError(f"{shown(out)}: is the file --refine reads ({contents(out, source)}); give --out NEW for "
