@@ -10,9 +10,8 @@ from generator.formnames import DEFAULT_FORM
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
-from .common import (add_file_arguments, add_results_arguments, check_writable, compiled_module, parse_box,
-                     results_architecture, shown)
-from .outputs import check_new, file_sha256, refuse_existing, results_record, samples_mismatch, stale_samples
+from .common import add_file_arguments, add_results_arguments, check_writable, results_architecture, shown
+from .outputs import check_new, refuse_existing, results_record, samples_mismatch
 
 HOW = ["centres", "random", "grid"]
 
@@ -106,53 +105,18 @@ def run_sample(args: argparse.Namespace) -> int:
 
 
 def run_verify(args: argparse.Namespace) -> int:
-    import numpy as np
+    from ..api import run_verify as verify
 
-    from kernel.verify import verify
-
-    if bool(args.design) == bool(args.designs):
-        raise UsageError("give the designs to verify: --design NAME=V,... or --designs CSV")
-    _, module, _ = compiled_module(args)
-    names = module.design_names
-    if args.design:
-        lo, hi = parse_box(args.design, module.meta["design"], "--design")
-        missing = [n for n, a, b in zip(names, lo, hi) if a != b]
-        if missing:
-            raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
-        designs = np.array([lo])
-    else:
-        designs = read_designs(args.designs, names)
-        stale = stale_samples(Path(args.designs))
-        if stale:  # (the designs are what verify needs: they are verified as they are)
-            print(f"ivdesign verify: warning: {stale}; verifying its designs as they are", file=sys.stderr)
-        if len(designs) == 0:
-            raise UsageError(f"{args.designs}: no designs under its header")
-        if args.limit is not None:
-            designs = designs[:args.limit]
-    verdicts = verify(module, designs, varpi=args.varpi, require=args.require)
-    pose_names = module.pose_names
-    print(f"ivdesign verify: {module.meta['name']}, {len(verdicts)} design(s) over the whole workspace box")
-    for v in verdicts:
-        text = ", ".join(f"{n}={x:.6g}" for n, x in zip(names, v.design))
-        line = f"  {v.status:9s} {text}"
-        if v.status == "violated" and v.pose_lo is None:
-            line += "\n            " + v.reason
-        elif v.status == "violated":
-            line += "\n            at every pose of " + ", ".join(
-                f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(pose_names, v.pose_lo, v.pose_hi))
-        print(line)
-    counts = {s: sum(v.status == s for v in verdicts) for s in ("certified", "violated", "undecided")}
-    print("  " + ", ".join(f"{c} {n}" for c, n in counts.items()))
-    return 0 if counts["violated"] == 0 and counts["undecided"] == 0 else 1
+    verification = verify(args)  # (the API's verify: the same module, designs and verdicts)
+    print("\n".join(verification.lines()))
+    return 0 if verification.certified else 1
 
 
 def run_select(args: argparse.Namespace) -> int:
-    import numpy as np
-
-    from generator.criteria import evaluate
-    from kernel import ranking
     from kernel.paving import read_npz
     from kernel.sample import sample
+
+    from ..api import rank
 
     results = Path(args.results)
     _, meta = read_npz(results, "results file")
@@ -170,52 +134,9 @@ def run_select(args: argparse.Namespace) -> int:
             print(f"ivdesign select: warning: {mismatch}; ranking its designs anyway (--force)", file=sys.stderr)
     else:
         designs, _, _ = sample(results, how=args.how, per_box=args.per_box, seed=args.seed, tolerance=args.tolerance)
-    if len(designs) == 0:
-        raise UsageError(f"{results}: no designs to choose from")
-    crit = evaluate(arch, designs)
-    if not crit:
-        raise UsageError(f"{arch.name}: declares no criteria (criteria={{name: (expression, 'min' or 'max')}} in "
-                         "the architecture file)")
-    cnames = list(crit)
-    values = np.column_stack([crit[c][0] for c in cnames])
-    dirs = [crit[c][1] for c in cnames]
-    if not 0 < args.fraction <= 1:
-        raise UsageError(f"--fraction must be in (0, 1], not {args.fraction}")
-    top = ranking.top_intersection(values, dirs, args.fraction)
-    f_min, best = ranking.smallest_fraction(values, dirs)
-    front = ranking.pareto(values, dirs)
-    rk = ranking.ranks(values, dirs)
-
-    def row(i):
-        return ", ".join(f"{n}={x:.5g}" for n, x in zip(names, designs[i])) + " | " + ", ".join(
-            f"{c}={v:.5g}" for c, v in zip(cnames, values[i]))
-
-    print(f"ivdesign select: {len(designs):,} designs of {results.name}, criteria "
-          + ", ".join(f"{c} ({d})" for c, d in zip(cnames, dirs)))
-    for k, c in enumerate(cnames):
-        order = np.argsort(rk[:, k])[:args.show]
-        print(f"  best by {c}:")
-        for i in order:
-            print(f"    {row(i)}")
-    print(f"  in the top {args.fraction:.0%} of every list: {len(top):,} designs")
-    for i in top[:args.show]:
-        print(f"    {row(i)}")
-    print(f"  smallest fraction with a design in every list's top: {f_min:.2%} ({len(best)} design(s))")
-    for i in best[:args.show]:
-        print(f"    {row(i)}")
-    print(f"  Pareto-optimal: {len(front):,} designs")
-    for i in front[:args.show]:
-        print(f"    {row(i)}")
-    info = {**results_record(results), "architecture": arch.name, "criteria": dict(zip(cnames, dirs)),
-            "fraction": args.fraction, "smallest_fraction": f_min, "ivdesign": __version__,
-            "samples": args.samples, "samples_sha256": file_sha256(Path(args.samples)) if args.samples else None,
-            "seed": None if args.samples else args.seed}
-    in_top = np.zeros(len(designs), dtype=bool)
-    in_top[top] = True
-    on_front = np.zeros(len(designs), dtype=bool)
-    on_front[front] = True
-    header = names + cnames + [f"rank_{c}" for c in cnames] + ["in_top", "pareto"]
-    rows = ([*designs[i], *values[i], *rk[i], in_top[i], on_front[i]] for i in range(len(designs)))
-    write_csv(out, info, header, rows, command="select")
+    selection = rank(arch, designs, args.fraction, label=str(results), source=results.name)  # (the API's select)
+    print(selection.text(args.show))
+    selection.save(out, record=results_record(results), samples=args.samples,
+                   seed=None if args.samples else args.seed, overwrite=True)
     print(f"  table  {shown(out)}")
     return 0

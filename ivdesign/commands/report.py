@@ -34,40 +34,52 @@ def add_parser(subparsers) -> None:
 def run(args: argparse.Namespace) -> int:
     from kernel.paving import read_npz
 
-    from ..report import figures, parse_pairs, write_report
-
     results = Path(args.results)
     arrays, meta = read_npz(results, "results file")
     if meta.get("kind") != "ivdesign results":
         raise UsageError(f"{results}: not an ivdesign results file")
     out = Path(args.out) if args.out else results.with_suffix(".html")
-    check_writable(out, "report")
-    try:
-        pairs = parse_pairs(args.pair, list(meta["design_names"]))
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-    if not 2 <= args.grid <= 500:
-        raise UsageError(f"--grid must be a whole number from 2 to 500, not {args.grid}")
-    refuse_existing(out, "report", args.force)  # (after the options: a bad one says so first)
-    notes = []
-    arch = None
-    try:
-        arch = results_architecture(results, meta, args.arch)
-    except UsageError as exc:
-        notes.append(f"No criteria figure: {exc}")
-    if arch is not None and not arch.criteria:
-        notes.append("No criteria figure: the architecture declares no criteria.")
-    design = None
-    if args.design:
-        if arch is None:
-            raise UsageError("--design needs the architecture file (see --arch)")
-        lo, hi = parse_box(args.design, [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in arch.design], "--design")
-        design = lo
-    if arch is not None and arch.drawing is None:
-        notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
-    figs = figures(arrays, meta, pairs=pairs, grid=args.grid, arch=arch, design=design)
-    write_report(out, arrays, meta, figs, notes, source=results_record(results))
+    figs, notes = make_report(out, arrays, meta, pair=args.pair, grid=args.grid, design=args.design,
+                              force=args.force, architecture=lambda: results_architecture(results, meta, args.arch),
+                              source=lambda: results_record(results))
     print(f"ivdesign report: {len(figs)} figures in {shown(out)}")
     for n in notes:
         print(f"  {n}")
     return 0
+
+
+def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: int, design: str | None,
+                force: bool, architecture, source) -> tuple[list, list[str]]:
+    """Write the report of a results file's `arrays` and `meta` to `out` (the options of `ivdesign report`;
+    `architecture()`: the architecture of the results, a UsageError when it cannot be had; `source()`:
+    what the report records of the results file, or None). Returns (figures, notes). The checks come
+    before any work, a bad option before an existing file."""
+    from ..report import figures, parse_pairs, write_report
+
+    check_writable(out, "report")
+    try:
+        pairs = parse_pairs(pair, list(meta["design_names"]))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    if not 2 <= grid <= 500:
+        raise UsageError(f"--grid must be a whole number from 2 to 500, not {grid}")
+    refuse_existing(out, "report", force)  # (after the options: a bad one says so first)
+    notes = []
+    arch = None
+    try:
+        arch = architecture()
+    except UsageError as exc:
+        notes.append(f"No criteria figure: {exc}")
+    if arch is not None and not arch.criteria:
+        notes.append("No criteria figure: the architecture declares no criteria.")
+    chosen = None
+    if design:
+        if arch is None:
+            raise UsageError("--design needs the architecture file (see --arch)")
+        lo, hi = parse_box(design, [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in arch.design], "--design")
+        chosen = lo
+    if arch is not None and arch.drawing is None:
+        notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
+    figs = figures(arrays, meta, pairs=pairs, grid=grid, arch=arch, design=chosen)
+    write_report(out, arrays, meta, figs, notes, source=source())
+    return figs, notes

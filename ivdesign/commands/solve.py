@@ -6,15 +6,12 @@ import sys
 import time
 from pathlib import Path
 
-from generator.formnames import BOX_FORM, DEFAULT_FORM, default_form
-from generator.locate import resolve
+from generator.formnames import BOX_FORM, DEFAULT_FORM
 from generator.processes import usable_cpus
 
 from ..errors import UsageError
-from .common import (FORM_HELP, add_file_arguments, check_folder, check_writable, compiled_module, shown,
-                     warn_check_points)
-from .outputs import architecture_name, check_solve_paths, checkpoint_beside, default_results_path
-from .resume import DEFAULTS, given_problem, read_checkpoint, recorded_results, resumed_problem
+from .common import FORM_HELP, add_file_arguments, shown
+from .resume import recorded_results
 
 EPILOG = """\
 pose sets:
@@ -120,63 +117,15 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from kernel.progress import Progress
-    from kernel.files import write_results
-    from kernel.contraction import module_form, parse as parse_contract
-    from kernel.session import Options
-    from kernel.solver import Features
-    from kernel.vpb import solve_valid
+    from ..api import run_solve
 
-    start = time.perf_counter()
-    if args.dask and args.scheduler:
-        raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
-    problem = given_problem(args)
-    refine = Path(args.refine) if args.refine else None
-    resume = Path(args.resume) if args.resume else None
-    # the results and checkpoint can be written: checked before the work, not after it
-    if args.out:
-        check_writable(Path(args.out), "results file")
-    elif not resume and not refine:
-        check_folder(Path("results"), "results file")
-    if args.checkpoint and args.vpb == "simultaneous":
-        check_writable(Path(args.checkpoint), "checkpoint")
-    saved = previous = None
-    if resume:
-        saved = read_checkpoint(resume)
-        problem = resumed_problem(problem, saved, resume, refine)
-        refine = None  # the checkpoint carries the refinement it belongs to
-    problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
-    if problem["form"] is None:
-        problem["form"] = default_form(problem["poses"])
-    contractors = parse_contract(problem["contract"])
-    if refine:
-        previous = _previous(refine, args.eps_scale)
-    source = resolve(args.file)
-    # before compiling when the name is known (a resume, --out, or the file's name= literal), and again after
-    _paths(args, problem, saved, previous, source, saved["architecture"] if saved else architecture_name(args.file))
-    path, module, how = compiled_module(args, module_form(problem["form"], contractors))
-    name = module.meta["name"]
-    out, checkpoint = _paths(args, problem, saved, previous, source, name)
-    warn_check_points(module, "solve")
-    options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
-                      time_limit=args.time_limit,
-                      jobs=args.jobs if args.jobs is not None else (
-                          usable_cpus() if args.dask == "local" else 1),
-                      scheduler="local" if args.dask == "local" else args.scheduler,
-                      require=problem["require"], accuracy_test=problem["accuracy_test"],
-                      delta_x=problem["delta_x"], delta_rho=problem["delta_rho"],
-                      max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
-                      resume=resume, refine=refine, out=out,
-                      source={"file": str(Path(path).resolve()), "name": name},
-                      features=Features(contract=contractors))
-    with Progress(enabled=not args.quiet) as bar:
-        outcome = solve_valid(module, options, args.vpb, progress=bar.update)
-    written = write_results(outcome, out)
+    solved = run_solve(args)  # (the API's solve: the same checks, module, session and results file)
+    outcome, checkpoint = solved.outcome, solved.checkpoint
     m = outcome.meta
     if not args.quiet:
-        _summary(m, module, name, how, outcome, written, start)
-        recorded = recorded_results(saved, resume) if saved else None
-        if recorded is not None and recorded.resolve() != written.resolve():
+        _summary(m, solved.module, solved.name, solved.how, outcome, solved.written, solved.start)
+        recorded = recorded_results(solved.saved, solved.resume) if solved.saved else None
+        if recorded is not None and recorded.resolve() != solved.written.resolve():
             print(f"                       (the interrupted run was writing {shown(recorded)}: left as it was)")
     if not outcome.complete:
         print(f"ivdesign solve: stopped ({outcome.reason}); the pending work is in {shown(checkpoint)}: "
@@ -185,27 +134,7 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _paths(args: argparse.Namespace, problem: dict, saved: dict | None, previous: dict | None, source: Path,
-           name: str | None) -> tuple[Path, Path] | None:
-    """The results file and checkpoint of the run, checked (outputs.check_solve_paths); None when they
-    depend on an architecture name not known yet. A resume writes where its checkpoint says (unless
-    --out) and replaces that checkpoint."""
-    resume = Path(args.resume) if args.resume else None
-    refine = None if resume or not args.refine else Path(args.refine)
-    recorded = recorded_results(saved, resume) if saved else None
-    if args.out or recorded:
-        out = Path(args.out) if args.out else recorded
-    elif name is None:
-        return None
-    else:
-        out = default_results_path(name, problem, args.vpb, refine=refine, previous=previous)
-    checkpoint = Path(args.checkpoint) if args.checkpoint else resume or checkpoint_beside(out)
-    check_solve_paths(out, checkpoint if args.vpb == "simultaneous" else None, force=args.force, source=source,
-                      resumed=resume, chain=(saved or {}).get("run_id"), refine=refine)
-    return out, checkpoint
-
-
-def _previous(refine: Path, eps_scale: float | None) -> dict:
+def previous_results(refine: Path, eps_scale: float | None) -> dict:
     """The meta of the results file to refine, checked: an ivdesign results file, and a refinement that
     can gain (kernel.session.check_refinement; `eps_scale` None: --eps-scale not given)."""
     from kernel.paving import read_meta, read_npz

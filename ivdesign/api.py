@@ -1,0 +1,874 @@
+"""ivdesign from Python: the steps of the command line as functions and objects, for notebooks and scripts.
+
+    import ivdesign
+    arch = ivdesign.load("planar_3rpr")                 # a bundled name or a path
+    res = ivdesign.solve(arch, poses="points", eps_scale=2)
+    res.shares                                          # {"feasible": 0.05, ...} of the allowed box
+    lo, hi = res.boxes("feasible")                      # (n, n_design) arrays
+    res.save("planar.npz")                              # the .npz that `ivdesign solve` writes
+    res = ivdesign.open_results("planar.npz")
+    res.sample(), res.select(), res.verify(design=...), res.report("planar.html")
+
+Every option has the name of the command's flag, dashes turned into underscores (`--eps-scale 2` is
+`eps_scale=2`), and the command's default. The command line is built on this module: `ivdesign solve`
+runs `run_solve` (the same module, options and paving), and a mistake gives the command's message as an
+IvdesignError (UsageError, ArchitectureError, SolveError, ...), never a traceback from deep inside.
+The reference, with a worked example: docs/api.md.
+"""
+from __future__ import annotations
+
+import argparse
+import difflib
+import numbers
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from generator.formnames import DEFAULT_FORM
+
+from .errors import UsageError
+
+__all__ = ["load", "solve", "open_results", "verify", "rank", "Results", "Samples", "Selection", "Verification",
+           "CATEGORIES"]
+
+CATEGORIES = ("feasible", "neglected", "infeasible", "pending")
+POSE_SETS = ("box", "points", "segments")
+HOW = ("centres", "random", "grid")
+
+# The options of `ivdesign solve` (flag --eps-scale: eps_scale) with the command's defaults, and
+# cache_dir, cflags (the FILE options every command has).
+SOLVE_OPTIONS = {
+    "poses": None, "eps_scale": None, "form": None, "varpi": None, "out": None, "force": False, "jobs": None,
+    "scheduler": None, "dask": None, "require": None, "vpb": "simultaneous", "accuracy_test": None,
+    "delta_x": None, "delta_rho": None, "contract": None, "time_limit": None, "max_boxes": None,
+    "checkpoint": None, "checkpoint_every": 60.0, "resume": None, "refine": None, "quiet": False,
+    "cache_dir": None, "cflags": None,
+}
+
+
+# -- checking the options given from Python (the command line's argparse does this for the flags) ----
+def _unknown(where: str, given: dict, known) -> None:
+    """UsageError naming the first unknown option (and the closest known name)."""
+    for name in given:
+        close = [k for k in known if k.startswith(name) or name.startswith(k)] or difflib.get_close_matches(
+            name, list(known), n=1)
+        hint = f"; did you mean {close[0]}?" if close else ""
+        raise UsageError(f"{where}: unknown option {name}={given[name]!r}{hint} (options: {', '.join(known)})")
+
+
+def _choice(name: str, value, choices, allow_none: bool = True):
+    if value is None and allow_none:
+        return None
+    if value not in choices:
+        raise UsageError(f"{name}={value!r}: choose from {', '.join(choices)}")
+    return value
+
+
+def _real(name: str, value, allow_none: bool = True) -> float | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise UsageError(f"{name}={value!r}: must be a number")
+    return float(value)
+
+
+def _whole(name: str, value, allow_none: bool = True) -> int | None:
+    if value is None and allow_none:
+        return None
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        raise UsageError(f"{name}={value!r}: must be a whole number")
+    return int(value)
+
+
+def _flag(name: str, value) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise UsageError(f"{name}={value!r}: must be True or False")
+    return bool(value)
+
+
+def _path(name: str, value) -> str | None:
+    if value is None:
+        return None
+    if not isinstance(value, (str, os.PathLike)) or not os.fspath(value):
+        raise UsageError(f"{name}={value!r}: must be a file path")
+    return os.fspath(value)
+
+
+def _text(name: str, value, joiner: str | None = None) -> str | None:
+    """A text option; a list or tuple of texts is joined by `joiner` when it has one."""
+    if value is None:
+        return None
+    if joiner is not None and isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return joiner.join(value)
+    if not isinstance(value, str):
+        raise UsageError(f"{name}={value!r}: must be a text" + (" (or a list of texts)" if joiner else ""))
+    return value
+
+
+def _number_text(v) -> str:
+    return repr(float(v))  # (round-trips exactly through float())
+
+
+def _assignments(name: str, value) -> str | None:
+    """NAME=V,... from a text or a {name: value} dict (values: numbers, or texts such as '15deg')."""
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, dict):
+        parts = []
+        for k, v in value.items():
+            if isinstance(v, str):
+                parts.append(f"{k}={v}")
+            elif isinstance(v, numbers.Real) and not isinstance(v, bool):
+                parts.append(f"{k}={_number_text(v)}")
+            else:
+                raise UsageError(f"{name}: {k}={v!r} is not a number")
+        return ",".join(parts)
+    raise UsageError(f"{name}={value!r}: give NAME=V,... or a dict {{name: value}}")
+
+
+def _numbers_text(name: str, value) -> str | None:
+    """V or V1,V2,... from a text, a number or a list of numbers."""
+    if value is None or isinstance(value, str):
+        return value
+    values = list(value) if isinstance(value, (list, tuple, np.ndarray)) else [value]
+    if not values or any(isinstance(v, bool) or not isinstance(v, numbers.Real) for v in values):
+        raise UsageError(f"{name}={value!r}: give a number or a list of numbers")
+    return ",".join(_number_text(v) for v in values)
+
+
+def _architecture_file(arch) -> str:
+    """The file of `arch`: a loaded Architecture (unchanged since), a path or a bundled name."""
+    from generator.locate import resolve, source_digest
+
+    if isinstance(arch, (str, os.PathLike)):  # (first: a path needs no sympy)
+        resolve(arch)  # (ArchitectureError: not found, with the bundled names)
+        return os.fspath(arch)
+    from generator.architecture import Architecture
+
+    if isinstance(arch, Architecture):
+        if not arch.file:
+            raise UsageError(f"architecture {arch.name!r} was not loaded from a file: write it in an architecture "
+                             "file and give ivdesign.load(PATH) or the path")
+        if arch.source_sha256 and source_digest(Path(arch.file)) != arch.source_sha256:
+            raise UsageError(f"{arch.file}: changed since it was loaded; load it again (ivdesign.load)")
+        return arch.file
+    raise UsageError(f"{arch!r}: give an architecture (ivdesign.load), a path or a bundled name")
+
+
+# -- loading ------------------------------------------------------------------------------------------
+def load(file: str | os.PathLike):
+    """The architecture of a file, or of a bundled name (`ivdesign list`): a generator.Architecture (its
+    name, design and pose parameters, constraints, criteria), which `solve` and `verify` take. The file
+    runs (it is Python: load only files you trust); a mistake in it is an ArchitectureError naming the
+    file, the line and the item, as the command line gives it."""
+    from generator import load_architecture
+
+    return load_architecture(_path("file", file))
+
+
+def open_results(path: str | os.PathLike) -> "Results":
+    """The results file of a solve (`ivdesign solve` or Results.save), loaded with plain numpy (no
+    pickle)."""
+    from kernel.files import CHECKPOINT_KIND, RESULTS_KIND
+    from kernel.paving import read_npz
+
+    path = Path(_path("path", path))
+    if path.suffix == ".py" and path.is_file():
+        raise UsageError(f"{path}: is an architecture file, not a results file (ivdesign.load reads it; "
+                         "ivdesign.solve makes results)")
+    arrays, meta = read_npz(path, "results file")
+    if meta.get("kind") == CHECKPOINT_KIND:
+        raise UsageError(f"{path}: is the checkpoint of an interrupted solve, not a results file; continue it "
+                         f"with ivdesign.solve(ARCH, resume={str(path)!r})")
+    if meta.get("kind") != RESULTS_KIND:
+        raise UsageError(f"{path}: not an ivdesign results file")
+    return Results(arrays, meta, path)
+
+
+# -- solve --------------------------------------------------------------------------------------------
+@dataclass
+class Solved:
+    """A finished solve session (run_solve): the outcome, the module, where the results went."""
+
+    outcome: object           # kernel.session.Outcome
+    module: object
+    name: str
+    how: str                  # how the module was obtained (generator.pipeline.Obtained.how)
+    written: Path | None      # the results file (None: none asked for)
+    checkpoint: Path | None
+    saved: dict | None        # the meta of the checkpoint resumed
+    resume: Path | None
+    start: float
+
+
+def solve_paths(args: argparse.Namespace, problem: dict, saved: dict | None, previous: dict | None, source: Path,
+                name: str | None, *, default_out: bool) -> tuple[Path | None, Path | None] | None:
+    """The results file and checkpoint of a run, checked (outputs.check_solve_paths); None when they depend
+    on an architecture name not known yet. A resume writes where its checkpoint says (unless --out) and
+    replaces that checkpoint. Without --out, the command line writes the default results file
+    (`default_out`); the API writes none, and no checkpoint unless one is given."""
+    from .commands.outputs import check_solve_paths, checkpoint_beside, default_results_path
+    from .commands.resume import recorded_results
+
+    resume = Path(args.resume) if args.resume else None
+    refine = None if resume or not args.refine else Path(args.refine)
+    recorded = recorded_results(saved, resume) if saved else None
+    if args.out or recorded:
+        out = Path(args.out) if args.out else recorded
+    elif not default_out:
+        out = None
+    elif name is None:
+        return None
+    else:
+        out = default_results_path(name, problem, args.vpb, refine=refine, previous=previous)
+    checkpoint = Path(args.checkpoint) if args.checkpoint else resume or (
+        checkpoint_beside(out) if out is not None else None)
+    check_solve_paths(out, checkpoint if args.vpb == "simultaneous" else None, force=args.force, source=source,
+                      resumed=resume, chain=(saved or {}).get("run_id"), refine=refine)
+    return out, checkpoint
+
+
+def run_solve(args: argparse.Namespace, *, default_out: bool = True) -> Solved:
+    """A solve with the options of `ivdesign solve` (an argparse Namespace of its flags): the checks of
+    the paths before any work, the resumed or refined problem, the module (built when the cache lacks
+    it), the session and the results file. `ivdesign solve` and `solve` both run this."""
+    from generator.formnames import default_form
+    from generator.locate import resolve
+    from generator.processes import usable_cpus
+    from kernel.contraction import module_form, parse as parse_contract
+    from kernel.files import write_results
+    from kernel.progress import Progress
+    from kernel.session import Options
+    from kernel.solver import Features
+    from kernel.vpb import solve_valid
+
+    from .commands.common import check_folder, check_writable, compiled_module, warn_check_points
+    from .commands.outputs import architecture_name
+    from .commands.resume import DEFAULTS, given_problem, read_checkpoint, resumed_problem
+    from .commands.solve import previous_results
+
+    start = time.perf_counter()
+    if args.dask and args.scheduler:
+        raise UsageError("--dask local starts a cluster, --scheduler joins one: give one of them")
+    problem = given_problem(args)
+    refine = Path(args.refine) if args.refine else None
+    resume = Path(args.resume) if args.resume else None
+    # the results and checkpoint can be written: checked before the work, not after it
+    if args.out:
+        check_writable(Path(args.out), "results file")
+    elif default_out and not resume and not refine:
+        check_folder(Path("results"), "results file")
+    if args.checkpoint and args.vpb == "simultaneous":
+        check_writable(Path(args.checkpoint), "checkpoint")
+    saved = previous = None
+    if resume:
+        saved = read_checkpoint(resume)
+        problem = resumed_problem(problem, saved, resume, refine)
+        refine = None  # the checkpoint carries the refinement it belongs to
+    problem = {k: DEFAULTS[k] if v is None else v for k, v in problem.items()}
+    if problem["form"] is None:
+        problem["form"] = default_form(problem["poses"])
+    contractors = parse_contract(problem["contract"])
+    if refine:
+        previous = previous_results(refine, args.eps_scale)
+    source = resolve(args.file)
+    # before compiling when the name is known (a resume, --out, or the file's name= literal), and again after
+    solve_paths(args, problem, saved, previous, source,
+                saved["architecture"] if saved else architecture_name(args.file), default_out=default_out)
+    path, module, how = compiled_module(args, module_form(problem["form"], contractors))
+    name = module.meta["name"]
+    out, checkpoint = solve_paths(args, problem, saved, previous, source, name, default_out=default_out)
+    warn_check_points(module, "solve")
+    options = Options(poses=problem["poses"], eps_scale=problem["eps_scale"], varpi=problem["varpi"],
+                      time_limit=args.time_limit,
+                      jobs=args.jobs if args.jobs is not None else (
+                          usable_cpus() if args.dask == "local" else 1),
+                      scheduler="local" if args.dask == "local" else args.scheduler,
+                      require=problem["require"], accuracy_test=problem["accuracy_test"],
+                      delta_x=problem["delta_x"], delta_rho=problem["delta_rho"],
+                      max_boxes=args.max_boxes, checkpoint=checkpoint, checkpoint_every=args.checkpoint_every,
+                      resume=resume, refine=refine, out=out,
+                      source={"file": str(Path(path).resolve()), "name": name},
+                      features=Features(contract=contractors))
+    with Progress(enabled=not args.quiet) as bar:
+        outcome = solve_valid(module, options, args.vpb, progress=bar.update)
+    written = write_results(outcome, out) if out is not None else None
+    return Solved(outcome, module, name, how, written, checkpoint, saved, resume, start)
+
+
+def solve(arch, *, poses: str | None = None, eps_scale: float | None = None, form: str | None = None,
+          varpi: float | None = None, out=None, force: bool = False, jobs: int | None = None,
+          scheduler: str | None = None, dask: str | None = None, require=None, vpb: str = "simultaneous",
+          accuracy_test: str | None = None, delta_x=None, delta_rho=None, contract=None,
+          time_limit: float | None = None, max_boxes: int | None = None, checkpoint=None,
+          checkpoint_every: float = 60.0, resume=None, refine=None, quiet: bool = False, cache_dir=None,
+          cflags=None, **unknown) -> "Results":
+    """The feasible design boxes of `arch` (ivdesign.load, a path or a bundled name): `ivdesign solve`
+    with its options under their flags' names (see `ivdesign solve --help`; None: the command's default).
+    Differences: the results are returned, and written to a file only with out=PATH (then, as the command
+    does, a checkpoint beside it); without out, checkpoints only with checkpoint=PATH. A resumed run
+    writes where the interrupted run was writing, as the command does. require: a text 'a,b' or a list;
+    contract: 'outer+inner' or a list; delta_x: 'NAME=V,...' or a dict; delta_rho: a number, a list or
+    a text; cflags: a text or a list. quiet=False: the progress bar on a terminal (nothing is printed
+    otherwise). The module is built when the cache lacks it."""
+    _unknown("solve", unknown, SOLVE_OPTIONS)
+    args = argparse.Namespace(
+        file=_architecture_file(arch),
+        poses=_choice("poses", poses, POSE_SETS), eps_scale=_real("eps_scale", eps_scale),
+        form=_text("form", form), varpi=_real("varpi", varpi), out=_path("out", out), force=_flag("force", force),
+        jobs=_whole("jobs", jobs), scheduler=_text("scheduler", scheduler), dask=_choice("dask", dask, ("local",)),
+        require=_text("require", require, ","), vpb=_choice("vpb", vpb, ("simultaneous", "sequential", "intersection"),
+                                                               allow_none=False),
+        accuracy_test=_choice("accuracy_test", accuracy_test, ("certified", "paper")),
+        delta_x=_assignments("delta_x", delta_x), delta_rho=_numbers_text("delta_rho", delta_rho),
+        contract=_text("contract", contract, "+"), time_limit=_real("time_limit", time_limit),
+        max_boxes=_whole("max_boxes", max_boxes), checkpoint=_path("checkpoint", checkpoint),
+        checkpoint_every=_real("checkpoint_every", checkpoint_every, allow_none=False),
+        resume=_path("resume", resume), refine=_path("refine", refine), quiet=_flag("quiet", quiet),
+        cache_dir=_path("cache_dir", cache_dir), cflags=_text("cflags", cflags, " "))
+    solved = run_solve(args, default_out=False)
+    results = Results.of(solved)
+    if not isinstance(arch, (str, os.PathLike)):
+        results._arch = arch  # (a loaded Architecture, checked unchanged: select and report need not run it again)
+    return results
+
+
+def _results_arrays(outcome) -> dict[str, np.ndarray]:
+    """The arrays of the results file of a session's outcome (kernel.files.write_results writes these)."""
+    solver = outcome.solver
+    arrays = {"design_names": np.array(outcome.meta["design_names"])}
+    arrays.update(solver.paving.arrays())
+    n = solver.module.n_design
+    arrays["pending_lo"] = np.concatenate([w.lo.T for w in solver.stack]) if solver.stack else np.empty((0, n))
+    arrays["pending_hi"] = np.concatenate([w.hi.T for w in solver.stack]) if solver.stack else np.empty((0, n))
+    return arrays
+
+
+# -- the results --------------------------------------------------------------------------------------
+class Results:
+    """The paving of a solve: what its results file holds (`arrays`, `meta`), and the commands that use
+    it as methods. `path`: the file it was opened from or saved to (None: in memory only)."""
+
+    def __init__(self, arrays: dict, meta: dict, path: Path | None = None, outcome=None):
+        self.arrays = arrays
+        self.meta = meta
+        self.path = None if path is None else Path(path)
+        self.outcome = outcome    # kernel.session.Outcome of a solve in this process (None when opened)
+        self.checkpoint: Path | None = None  # a stopped solve's pending work (solve(..., resume=checkpoint))
+        self._arch = None
+
+    @classmethod
+    def of(cls, solved: Solved) -> "Results":
+        results = cls(_results_arrays(solved.outcome), solved.outcome.meta, solved.written, solved.outcome)
+        if not solved.outcome.complete and solved.checkpoint is not None:
+            results.checkpoint = solved.checkpoint
+        return results
+
+    # -- what it holds
+    @property
+    def architecture_name(self) -> str:
+        return self.meta.get("architecture")
+
+    @property
+    def design_names(self) -> list[str]:
+        return list(self.meta["design_names"])
+
+    @property
+    def complete(self) -> bool:
+        """False when the solve stopped (time_limit, max_boxes, Ctrl-C): its pending boxes are undecided."""
+        return bool(self.meta.get("complete"))
+
+    @property
+    def reason(self) -> str:
+        return self.meta.get("reason", "complete")
+
+    @property
+    def volumes(self) -> dict[str, float]:
+        return dict(self.meta["volumes"])
+
+    @property
+    def counts(self) -> dict[str, int]:
+        """The number of boxes of each category."""
+        return dict(self.meta["counts"])
+
+    @property
+    def shares(self) -> dict[str, float]:
+        """{category: fraction of the allowed box's volume} for feasible, neglected, infeasible, pending."""
+        total = self.meta["apb_volume"]
+        return {c: self.meta["volumes"][c] / total for c in CATEGORIES}
+
+    @property
+    def allowed(self) -> tuple[np.ndarray, np.ndarray]:
+        """The allowed design box (lo, hi), in the order of design_names."""
+        return np.array(self.meta["apb_lo"]), np.array(self.meta["apb_hi"])
+
+    @property
+    def epsilon(self) -> np.ndarray:
+        return np.array(self.meta["epsilon"])
+
+    def boxes(self, category: str = "feasible") -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi): the boxes of a category, arrays of shape (n, n_design) in the order of design_names
+        (radians for angles). category: feasible, neglected, infeasible or pending."""
+        _choice("category", category, CATEGORIES, allow_none=False)
+        n = len(self.design_names)
+        return (self.arrays.get(f"{category}_lo", np.empty((0, n))),
+                self.arrays.get(f"{category}_hi", np.empty((0, n))))
+
+    def witnesses(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(lo, hi): for each infeasible box (the rows of boxes("infeasible")), a pose box at every pose of
+        which every design of the box violates a constraint; NaN rows where none is needed or known (a
+        constraint on the design alone). None when the file records none."""
+        if "infeasible_witness_lo" not in self.arrays:
+            return None
+        return self.arrays["infeasible_witness_lo"], self.arrays["infeasible_witness_hi"]
+
+    def __repr__(self) -> str:
+        from .commands.outputs import solve_facts
+
+        state = "complete" if self.complete else f"stopped: {self.reason}"
+        shares = ", ".join(f"{c} {v:.1%}" for c, v in self.shares.items())
+        where = f", {self.path}" if self.path else ""
+        return f"<ivdesign Results of {solve_facts(self.meta)}: {shares} ({state}{where})>"
+
+    # -- the file
+    def save(self, path: str | os.PathLike, *, overwrite: bool = False) -> Path:
+        """Write the results file (the .npz that `ivdesign solve` writes; plain numpy.load, no pickle),
+        atomically. An existing file is refused unless overwrite=True. Returns the path."""
+        from kernel.paving import write_npz
+
+        from .commands.common import check_writable
+        from .commands.outputs import holds, shown
+
+        path = Path(_path("path", path))
+        _flag("overwrite", overwrite)
+        check_writable(path, "results file")
+        if path.exists() and not overwrite:
+            raise UsageError(f"{shown(path)}: exists and {holds(path)}; give overwrite=True to replace it, or "
+                             "another path")
+        self.path = write_npz(path, self.arrays, self.meta)
+        return self.path
+
+    def _label(self) -> str:
+        return str(self.path) if self.path else f"the results of {self.architecture_name}"
+
+    def _record(self) -> dict:
+        """What derived files record of the results file (its path and sha256); none when unsaved."""
+        from .commands.outputs import results_record
+
+        return results_record(self.path) if self.path and self.path.is_file() else {"results": None}
+
+    def architecture(self, arch=None):
+        """The architecture the results were made from: the file the results record (or `arch`, a path,
+        if it moved), checked against the recorded source hash, as select and report do."""
+        from .commands.common import results_architecture
+
+        if arch is None and self._arch is not None:
+            return self._arch
+        found = results_architecture(self._label(), self.meta, None if arch is None else _architecture_file(arch))
+        if arch is None:
+            self._arch = found
+        return found
+
+    # -- the commands on it
+    def sample(self, *, how: str = "centres", per_box: int = 10, grid: int = 3, seed: int = 0, tolerance=None,
+               category: str = "feasible", out=None, force: bool = False, **unknown) -> "Samples":
+        """Designs drawn from the boxes of a category: `ivdesign sample` (box centres, per_box random
+        points, or a grid of points per parameter; tolerance 'default' or 'NAME=V,...' or a dict keeps the
+        designs whose tolerance box is valid). out=PATH also writes its CSV (refused when it exists,
+        unless force=True)."""
+        from kernel.sample import draw, parse_tolerance, tolerance_inside
+
+        _unknown("sample", unknown, ("how", "per_box", "grid", "seed", "tolerance", "category", "out", "force"))
+        how = _choice("how", how, HOW, allow_none=False)
+        per_box, grid, seed = _whole("per_box", per_box, False), _whole("grid", grid, False), _whole("seed", seed, False)
+        tolerance = "default" if tolerance == "default" else _assignments("tolerance", tolerance)
+        category = _choice("category", category, CATEGORIES[:3], allow_none=False)
+        out = _path("out", out)
+        if out is not None:
+            from .commands.outputs import check_new
+
+            check_new(Path(out), "samples", _flag("force", force))
+        # as kernel.sample.sample does on the file
+        lo, hi = self.boxes(category)
+        names = self.design_names
+        if len(lo) == 0:
+            raise UsageError(f"{self._label()}: no {category} boxes to sample from")
+        designs, box = draw(lo, hi, how, per_box, grid, seed)
+        tol = parse_tolerance(tolerance, names, self.meta["epsilon"])
+        drawn = len(designs)
+        if tol is not None:
+            keep = tolerance_inside(designs, tol, lo, hi)
+            designs, box = designs[keep], box[keep]
+        info = {"results": None if self.path is None else str(self.path), "architecture": self.meta.get("architecture"),
+                "source_sha256": self.meta.get("source_sha256"), "category": category, "how": how,
+                "per_box": per_box if how == "random" else None, "grid": grid if how == "grid" else None,
+                "seed": seed if how == "random" else None,
+                "tolerance": None if tol is None else dict(zip(names, tol.tolist())), "drawn": drawn,
+                "kept": len(designs), "design_names": names}
+        samples = Samples(designs, box, names, info)
+        if out is not None:
+            samples.save(out, results=self, overwrite=True)
+        return samples
+
+    def select(self, samples=None, *, how: str = "centres", per_box: int = 1, seed: int = 0, tolerance=None,
+               fraction: float = 0.1, show: int = 5, out=None, force: bool = False, arch=None,
+               **unknown) -> "Selection":
+        """The designs ranked on the architecture's criteria: `ivdesign select` (section 7 of the paper).
+        samples: a Samples, an (n, n_design) array, or a CSV of `ivdesign sample` (default: sampled now
+        with how, per_box, seed, tolerance). out=PATH also writes its CSV table. show: the rows a table of
+        Selection.text() shows."""
+        _unknown("select", unknown, ("samples", "how", "per_box", "seed", "tolerance", "fraction", "show", "out",
+                                     "force", "arch"))
+        fraction = _real("fraction", fraction, False)
+        show = _whole("show", show, False)
+        force = _flag("force", force)
+        out = _path("out", out)
+        if out is not None:
+            from .commands.common import check_writable
+
+            check_writable(Path(out), "table")
+        architecture = self.architecture(arch)
+        if out is not None:
+            from .commands.outputs import refuse_existing
+
+            refuse_existing(Path(out), "table", force)
+        names = architecture.design_names
+        csv = None
+        if samples is None:
+            designs = self.sample(how=how, per_box=per_box, seed=seed, tolerance=tolerance).designs
+        elif isinstance(samples, Samples):
+            designs = samples.designs
+        elif isinstance(samples, (str, os.PathLike)):
+            from .commands.outputs import samples_mismatch
+            from .designs import read_designs
+
+            csv = os.fspath(samples)
+            designs = read_designs(csv, names)
+            mismatch = samples_mismatch(Path(csv), self.path) if self.path else None
+            if mismatch and not force:
+                raise UsageError(f"{mismatch}: sample {self.path} again, or give force=True to rank these designs "
+                                 "anyway")
+            if mismatch:
+                print(f"ivdesign select: warning: {mismatch}; ranking its designs anyway (force=True)", file=sys.stderr)
+        else:
+            designs = _designs_array("samples", samples, names)
+        selection = rank(architecture, designs, fraction, label=self._label(),
+                         source=self.path.name if self.path else self._label())
+        selection.show = show
+        if out is not None:
+            selection.save(out, record=self._record(), samples=csv, seed=None if samples is not None else seed,
+                           overwrite=True)
+        return selection
+
+    def verify(self, design=None, designs=None, *, limit: int | None = None, varpi: float | None = None,
+               require=None, form: str = DEFAULT_FORM, cache_dir=None, cflags=None, arch=None,
+               **unknown) -> "Verification":
+        """`ivdesign verify` with the architecture of these results (or `arch`, if its file moved): see
+        ivdesign.verify."""
+        _unknown("verify", unknown, ("design", "designs", "limit", "varpi", "require", "form", "cache_dir",
+                                     "cflags", "arch"))
+        architecture = self.architecture(arch)
+        return verify(architecture, design, designs, limit=limit, varpi=varpi, require=require, form=form,
+                      cache_dir=cache_dir, cflags=cflags)
+
+    def report(self, path=None, *, pair=None, grid: int = 40, design=None, force: bool = False, arch=None,
+               **unknown) -> Path:
+        """One self-contained HTML report: `ivdesign report` (default path: the results file's, with .html).
+        pair: 'A:B,...' or a list of (A, B); design: the design to draw ('NAME=V,...' or a dict). An
+        existing file is refused unless force=True. Returns the path."""
+        from .commands.report import make_report
+
+        _unknown("report", unknown, ("path", "pair", "grid", "design", "force", "arch"))
+        path = _path("path", path)
+        if path is None:
+            if self.path is None:
+                raise UsageError("report: give the HTML file's path (these results were not saved)")
+            path = self.path.with_suffix(".html")
+        if isinstance(pair, (list, tuple)):
+            pair = ",".join(p if isinstance(p, str) else ":".join(p) for p in pair)
+        make_report(Path(path), self.arrays, self.meta, pair=_text("pair", pair), grid=_whole("grid", grid, False),
+                    design=_assignments("design", design), force=_flag("force", force),
+                    architecture=lambda: self.architecture(arch),
+                    source=lambda: self._record() if self.path else None)
+        return Path(path)
+
+
+def _designs_array(option: str, value, names: list[str]) -> np.ndarray:
+    """An (n, len(names)) array of designs from an array, a list of rows, or a list of {name: value}."""
+    if isinstance(value, dict):
+        value = [value]
+    if isinstance(value, (list, tuple)) and value and all(isinstance(v, dict) for v in value):
+        rows = []
+        for v in value:
+            missing = [n for n in names if n not in v]
+            extra = [k for k in v if k not in names]
+            if missing or extra:
+                raise UsageError(f"{option}: " + (f"no value for {', '.join(missing)}" if missing else
+                                                  f"{', '.join(extra)} is not a design parameter")
+                                 + f" (parameters: {', '.join(names)})")
+            rows.append([v[n] for n in names])
+        value = rows
+    try:
+        out = np.atleast_2d(np.asarray(value, dtype=np.float64))
+    except (TypeError, ValueError):
+        raise UsageError(f"{option}: give an array of designs, one row of {len(names)} values each "
+                         f"({', '.join(names)})") from None
+    if out.ndim != 2 or out.shape[1] != len(names):
+        raise UsageError(f"{option}: designs of {len(names)} values each ({', '.join(names)}), not shape "
+                         f"{np.shape(value)}")
+    if not np.all(np.isfinite(out)):
+        raise UsageError(f"{option}: a design value is not a finite number")
+    return out
+
+
+# -- samples ------------------------------------------------------------------------------------------
+@dataclass
+class Samples:
+    """Designs sampled from a results file: `designs` (n, n_design) in the order of `names`, the index of
+    the box each comes from (`box`), and what was done (`info`, recorded in the CSV's first line)."""
+
+    designs: np.ndarray
+    box: np.ndarray
+    names: list[str]
+    info: dict = field(default_factory=dict)
+
+    def __len__(self) -> int:
+        return len(self.designs)
+
+    def __array__(self, dtype=None, copy=None):
+        return self.designs if dtype is None else self.designs.astype(dtype)
+
+    def save(self, path, *, results: Results | None = None, overwrite: bool = False) -> Path:
+        """The CSV of `ivdesign sample` (a '#' line with `info`, the header, one design per row)."""
+        from generator import __version__
+
+        from .commands.outputs import check_new
+        from .designs import write_csv
+
+        path = Path(_path("path", path))
+        check_new(path, "samples", _flag("overwrite", overwrite))
+        info = dict(self.info)
+        if results is not None:
+            info.update(results._record())
+        info.update(ivdesign=__version__)
+        return write_csv(path, info, self.names + ["box"], ([*row, int(b)] for row, b in zip(self.designs, self.box)),
+                         command="sample")
+
+
+# -- selection ----------------------------------------------------------------------------------------
+@dataclass
+class Selection:
+    """Designs ranked on the criteria of an architecture (section 7 of the paper), as `ivdesign select`
+    shows them: for criterion k, values[:, k] and ranks[:, k] (0: the best); `top` the designs in the top
+    `fraction` of every sorted list, `smallest_fraction` the smallest fraction for which one exists
+    (`best`: those designs), `pareto` the Pareto-optimal designs (all indices into `designs`)."""
+
+    designs: np.ndarray
+    names: list[str]
+    criteria: list[str]
+    directions: list[str]
+    values: np.ndarray
+    ranks: np.ndarray
+    fraction: float
+    top: np.ndarray
+    smallest_fraction: float
+    best: np.ndarray
+    pareto: np.ndarray
+    architecture: str = ""
+    source: str = ""          # what the designs were chosen from (a results file's name)
+    show: int = 5
+
+    def row(self, i: int) -> str:
+        return ", ".join(f"{n}={x:.5g}" for n, x in zip(self.names, self.designs[i])) + " | " + ", ".join(
+            f"{c}={v:.5g}" for c, v in zip(self.criteria, self.values[i]))
+
+    def lines(self, show: int | None = None) -> list[str]:
+        """The text `ivdesign select` prints (without the table's path), `show` rows a table."""
+        show = self.show if show is None else show
+        out = [f"ivdesign select: {len(self.designs):,} designs of {self.source}, criteria "
+               + ", ".join(f"{c} ({d})" for c, d in zip(self.criteria, self.directions))]
+        for k, c in enumerate(self.criteria):
+            out.append(f"  best by {c}:")
+            out += [f"    {self.row(i)}" for i in np.argsort(self.ranks[:, k])[:show]]
+        out.append(f"  in the top {self.fraction:.0%} of every list: {len(self.top):,} designs")
+        out += [f"    {self.row(i)}" for i in self.top[:show]]
+        out.append(f"  smallest fraction with a design in every list's top: {self.smallest_fraction:.2%} "
+                   f"({len(self.best)} design(s))")
+        out += [f"    {self.row(i)}" for i in self.best[:show]]
+        out.append(f"  Pareto-optimal: {len(self.pareto):,} designs")
+        out += [f"    {self.row(i)}" for i in self.pareto[:show]]
+        return out
+
+    def text(self, show: int | None = None) -> str:
+        return "\n".join(self.lines(show))
+
+    def __str__(self) -> str:
+        return self.text()
+
+    def __repr__(self) -> str:
+        return (f"<ivdesign Selection of {len(self.designs):,} designs on {', '.join(self.criteria)}: "
+                f"{len(self.pareto):,} Pareto-optimal>")
+
+    def save(self, path, *, record: dict | None = None, samples: str | None = None, seed: int | None = 0,
+             overwrite: bool = False) -> Path:
+        """The CSV table of `ivdesign select`: every design, its criteria, ranks, in_top and pareto.
+        `record`: what it records of the results file (outputs.results_record); `samples`: the CSV the
+        designs came from; `seed`: the seed they were sampled with (None for a CSV)."""
+        from generator import __version__
+
+        from .commands.outputs import check_new, file_sha256
+        from .designs import write_csv
+
+        path = Path(_path("path", path))
+        check_new(path, "table", _flag("overwrite", overwrite))
+        info = {**(record or {"results": None}), "architecture": self.architecture,
+                "criteria": dict(zip(self.criteria, self.directions)), "fraction": self.fraction,
+                "smallest_fraction": self.smallest_fraction, "ivdesign": __version__, "samples": samples,
+                "samples_sha256": file_sha256(Path(samples)) if samples else None, "seed": seed}
+        n = len(self.designs)
+        in_top = np.zeros(n, dtype=bool)
+        in_top[self.top] = True
+        on_front = np.zeros(n, dtype=bool)
+        on_front[self.pareto] = True
+        header = self.names + self.criteria + [f"rank_{c}" for c in self.criteria] + ["in_top", "pareto"]
+        rows = ([*self.designs[i], *self.values[i], *self.ranks[i], in_top[i], on_front[i]] for i in range(n))
+        return write_csv(path, info, header, rows, command="select")
+
+
+def rank(arch, designs: np.ndarray, fraction: float = 0.1, *, label: str = "designs", source: str = "") -> Selection:
+    """The designs (rows) ranked on the criteria of `arch` (a loaded Architecture): what `ivdesign select`
+    computes. `label` names the designs' origin in errors, `source` in the text."""
+    from generator.criteria import evaluate
+    from kernel import ranking
+
+    designs = _designs_array("designs", designs, arch.design_names)
+    if len(designs) == 0:
+        raise UsageError(f"{label}: no designs to choose from")
+    crit = evaluate(arch, designs)
+    if not crit:
+        raise UsageError(f"{arch.name}: declares no criteria (criteria={{name: (expression, 'min' or 'max')}} in "
+                         "the architecture file)")
+    cnames = list(crit)
+    values = np.column_stack([crit[c][0] for c in cnames])
+    dirs = [crit[c][1] for c in cnames]
+    if not 0 < fraction <= 1:
+        raise UsageError(f"--fraction must be in (0, 1], not {fraction}")
+    top = ranking.top_intersection(values, dirs, fraction)
+    f_min, best = ranking.smallest_fraction(values, dirs)
+    return Selection(designs, list(arch.design_names), cnames, dirs, values, ranking.ranks(values, dirs), fraction,
+                     np.asarray(top), f_min, np.asarray(best), np.asarray(ranking.pareto(values, dirs)), arch.name,
+                     source)
+
+
+# -- verify -------------------------------------------------------------------------------------------
+@dataclass
+class Verification:
+    """The verdicts of `ivdesign verify`, one per design (kernel.verify.Verdict: status certified,
+    violated (with a pose box where it fails, pose_lo/pose_hi) or undecided)."""
+
+    architecture: str
+    names: list[str]
+    pose_names: list[str]
+    verdicts: list
+
+    @property
+    def counts(self) -> dict[str, int]:
+        return {s: sum(v.status == s for v in self.verdicts) for s in ("certified", "violated", "undecided")}
+
+    @property
+    def certified(self) -> bool:
+        """Whether every design is certified (the command's exit status 0)."""
+        return all(v.status == "certified" for v in self.verdicts)
+
+    @property
+    def statuses(self) -> list[str]:
+        return [v.status for v in self.verdicts]
+
+    def lines(self) -> list[str]:
+        """The text `ivdesign verify` prints."""
+        out = [f"ivdesign verify: {self.architecture}, {len(self.verdicts)} design(s) over the whole workspace box"]
+        for v in self.verdicts:
+            text = ", ".join(f"{n}={x:.6g}" for n, x in zip(self.names, v.design))
+            line = f"  {v.status:9s} {text}"
+            if v.status == "violated" and v.pose_lo is None:
+                line += "\n            " + v.reason
+            elif v.status == "violated":
+                line += "\n            at every pose of " + ", ".join(
+                    f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(self.pose_names, v.pose_lo, v.pose_hi))
+            out.append(line)
+        out.append("  " + ", ".join(f"{c} {n}" for c, n in self.counts.items()))
+        return out
+
+    def __str__(self) -> str:
+        return "\n".join(self.lines())
+
+    def __repr__(self) -> str:
+        return f"<ivdesign Verification of {len(self.verdicts)} design(s): " + ", ".join(
+            f"{c} {n}" for c, n in self.counts.items()) + ">"
+
+
+def run_verify(args: argparse.Namespace) -> Verification:
+    """`ivdesign verify` with the options of the command (an argparse Namespace: file, design 'NAME=V,...',
+    designs a CSV path or an (n, n_design) array, limit, varpi, require, form, cache_dir, cflags)."""
+    from kernel.verify import verify as verify_designs
+
+    from .commands.common import compiled_module, parse_box
+    from .commands.outputs import stale_samples
+    from .designs import read_designs
+
+    def given(x) -> bool:
+        return bool(x) if x is None or isinstance(x, str) else True
+
+    if given(args.design) == given(args.designs):
+        raise UsageError("give the designs to verify: --design NAME=V,... or --designs CSV")
+    _, module, _ = compiled_module(args)
+    names = module.design_names
+    if args.design:
+        lo, hi = parse_box(args.design, module.meta["design"], "--design")
+        missing = [n for n, a, b in zip(names, lo, hi) if a != b]
+        if missing:
+            raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
+        designs = np.array([lo])
+    else:
+        if isinstance(args.designs, (str, os.PathLike)):
+            designs = read_designs(args.designs, names)
+            stale = stale_samples(Path(args.designs))
+            if stale:  # (the designs are what verify needs: they are verified as they are)
+                print(f"ivdesign verify: warning: {stale}; verifying its designs as they are", file=sys.stderr)
+            if len(designs) == 0:
+                raise UsageError(f"{args.designs}: no designs under its header")
+        else:  # (from Python: an array, a Samples, rows or dicts)
+            designs = _designs_array("designs", getattr(args.designs, "designs", args.designs), names)
+            if len(designs) == 0:
+                raise UsageError("designs: no designs to verify")
+        if args.limit is not None:
+            designs = designs[:args.limit]
+    verdicts = verify_designs(module, designs, varpi=args.varpi, require=args.require)
+    return Verification(module.meta["name"], names, module.pose_names, verdicts)
+
+
+def verify(arch, design=None, designs=None, *, limit: int | None = None, varpi: float | None = None, require=None,
+           form: str = DEFAULT_FORM, cache_dir=None, cflags=None, **unknown) -> Verification:
+    """`ivdesign verify`: each design (a design box of zero width) solved on the whole workspace box, the
+    pose box bisected down to varpi: certified, violated or undecided. design: one design ('NAME=V,...',
+    a dict with a value for every design parameter, or a row of values); designs: an (n, n_design) array,
+    a Samples, a list of dicts, or a CSV (e.g. of `ivdesign sample`); limit: only the first N."""
+    _unknown("verify", unknown, ("design", "designs", "limit", "varpi", "require", "form", "cache_dir", "cflags"))
+    if (design is None) == (designs is None):
+        raise UsageError("verify: give the designs to verify: design=NAME=V,... (or a dict) or designs=ARRAY "
+                         "(or a CSV)")
+    file = _architecture_file(arch)
+    if design is not None and not isinstance(design, (str, dict)):  # a row of values
+        if np.ndim(design) > 1 and len(design) != 1:
+            raise UsageError("design: one design; give several with designs=")
+        designs, design = [np.ravel(design)] if np.ndim(design) else design, None
+    args = argparse.Namespace(file=file, design=_assignments("design", design),
+                              designs=_path("designs", designs) if isinstance(designs, (str, os.PathLike)) else designs,
+                              limit=_whole("limit", limit), varpi=_real("varpi", varpi),
+                              require=_text("require", require, ","), form=_text("form", form),
+                              cache_dir=_path("cache_dir", cache_dir), cflags=_text("cflags", cflags, " "))
+    return run_verify(args)
