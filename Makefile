@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 
 # The main job: generate and compile the paper's active wrist, evaluate its constraints on one box pair,
 # then find its feasible design boxes on the 28 check segments at the paper's epsilon, contracting the boxes
-# (the default --contract outer+inner: about 15-30 s solving; --contract none about 2-4 s). --force: the demo
+# (the default --contract outer+inner: 10-12 s solving on 2 shared cores on 2026-12-24). --force: the demo
 # may run again on the same clone, replacing its results/active_wrist-segments.npz (solve refuses to
 # replace an existing results file without it).
 demo: $(STAMP)
@@ -24,7 +24,7 @@ demo: $(STAMP)
 	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
 	$(BIN)/ivdesign solve active_wrist --poses segments --force
 
-# The test suite (about 10 minutes on 2 cores).
+# The test suite (long: many minutes on 2 cores).
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
