@@ -10,7 +10,7 @@ DEFAULT_FORM = "best"
 # solve's default on the whole workspace box (--poses box): best refined by monotonicity. There a pose
 # parameter in which the pending constraints are monotone over a pair is not bisected (the extremes lie on
 # its faces): with solve's default contraction it neglects less of the allowed box than any form alone
-# does, in less time than the tightest of them (README, "Contraction"). On the check points and segments
+# does, in less time than the tightest of them (docs/method.md, "Contraction"). On the check points and segments
 # the derivative forms cost more than they give there, and best is the default.
 BOX_FORM = "best+monotone"
 

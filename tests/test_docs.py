@@ -199,5 +199,4 @@ def test_the_readme_shows_the_example_file_as_it_is():
 def test_every_document_the_readme_links_to_exists():
     text = (REPO / "README.md").read_text()
     for target in re.findall(r"\]\((docs/[^)#]+)", text):
-        if target != "docs/api.md":  # (written beside this work: the Python API)
-            assert (REPO / target).is_file(), target
+        assert (REPO / target).is_file(), target

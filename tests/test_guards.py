@@ -230,8 +230,8 @@ def test_infeasible_boxes_violate_inside(contract, compile_strict):
     """What the outer contraction proves on the outer side: every design strictly outside the outer box
     violates at the witness. The kernel records that part as closed boxes sharing the outer box's face,
     so a design on such a face may hold (a + b q <= 1 on the check points q = 0 and 1 gives infeasible
-    boxes such as [1/2, 1] x [1/2, 1] whose corner (1/2, 1/2) has g = 0 at q = 1: README, "what certified
-    means"); the corners of each infeasible box moved inside by 2^-30 of its widths violate at its witness
+    boxes such as [1/2, 1] x [1/2, 1] whose corner (1/2, 1/2) has g = 0 at q = 1: docs/method.md, "Boxes
+    are closed"); the corners of each infeasible box moved inside by 2^-30 of its widths violate at its witness
     (400 digits)."""
     for name in ("linear", "linear_strict"):
         arch, out = _face_solve(name, contract, "points", compile_strict)

@@ -21,7 +21,7 @@ from ..errors import UsageError
 from .common import positive
 
 # --contract's default: the fastest combination at least as tight as the tightest form without
-# contraction (README, "Contraction"; the kernel's Features default to none)
+# contraction (docs/method.md, "Contraction"; the kernel's Features default to none)
 DEFAULT_CONTRACT = "outer+inner"
 DEFAULTS = {"poses": "box", "eps_scale": 1.0, "varpi": None, "require": None, "accuracy_test": "certified",
             "delta_x": None, "delta_rho": None, "form": None, "contract": DEFAULT_CONTRACT}  # form: per pose set
