@@ -179,12 +179,16 @@ def run_document(path: Path, folder: Path, cache: Path) -> list[str]:
     return problems
 
 
-@pytest.mark.parametrize("path", DOCUMENTS, ids=[p.name for p in DOCUMENTS])
+SHOWN = [p for p in DOCUMENTS if blocks(p.read_text(), "console")]  # (the documents with commands to run)
+
+
+def test_the_readme_and_the_docs_show_commands():
+    assert REPO / "README.md" in SHOWN and len(SHOWN) >= 3, [p.name for p in SHOWN]
+
+
+@pytest.mark.parametrize("path", SHOWN, ids=[p.name for p in SHOWN])
 def test_console_blocks_run_as_shown(path, tmp_path, docs_cache):
-    if not (BIN / "ivdesign").is_file():
-        pytest.skip(f"no ivdesign beside {sys.executable} (install the project into this environment)")
-    if not blocks(path.read_text(), "console"):
-        pytest.skip(f"{path.name} shows no console block")
+    assert (BIN / "ivdesign").is_file(), f"no ivdesign beside {sys.executable} (install the project into it)"
     problems = run_document(path, tmp_path, docs_cache)
     assert not problems, "\n\n".join(problems)
 
