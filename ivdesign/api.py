@@ -817,6 +817,8 @@ class Verification:
             elif v.status == "violated":
                 line += "\n            at every pose of " + ", ".join(
                     f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(self.pose_names, v.pose_lo, v.pose_hi))
+                if v.fails:
+                    line += "\n            fails: " + v.fails
             out.append(line)
         out.append("  " + ", ".join(f"{c} {n}" for c, n in self.counts.items()))
         return out

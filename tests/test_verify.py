@@ -32,6 +32,7 @@ def test_verdicts_on_the_quarter_disc(disc):
     assert [x.status for x in v] == ["certified", "violated", "undecided"]
     pose = v[1].pose
     assert 0.9**2 + 0.3**2 + pose[0] > 1, "the reported pose violates the constraint"
+    assert v[1].fails == "constraint inside" and v[0].fails == ""
     assert np.all(v[1].pose_lo <= pose) and np.all(pose <= v[1].pose_hi)
 
 
@@ -47,6 +48,27 @@ def test_a_violation_without_a_pose_box_says_why(compile_strict):
     assert by_design.status == "violated" and by_design.pose_lo is None and "design alone" in by_design.reason
     # det J^-1 = a - q^2 vanishes at q = 1 for a = 1: singular inside the workspace, at no whole pose box
     assert singular.status == "violated" and singular.pose_lo is None and "singular" in singular.reason
+
+
+def test_a_violated_accuracy_names_its_coordinate_bound_and_sensor_errors(compile_strict):
+    """J^-1 = [[1, a], [a, b]]: J = [[b, -a], [-a, 1]] / (b - a^2), the worst pose errors (b + a) / (b - a^2)
+    in u and (a + 1) / (b - a^2) in v (Delta rho = 1), against Delta X = 3 each. At a = 0.5, b = 1: 2 and 2
+    (met); at a = 0.5, b = 0.5: 4 and 6, both over, from the sensor errors + - (u) and - + (v); at a = 0.9,
+    b = 1: 10 and 10, with signs + - and - + again."""
+    arch = Architecture(name="verify_accuracy", design={a: (sp.Rational(1, 2), 1), b: (sp.Rational(1, 2), 1)},
+                        epsilon={a: 0.1, b: 0.1}, pose={q: (0, 1)}, constraints={"reach": a * q <= 10},
+                        inverse_jacobian=[[1, a], [a, b]], error_coordinates=["u", "v"],
+                        accuracy={"delta_x": [3, 3], "delta_rho": 1})
+    m = compile_strict(arch)
+    v = verify(m, np.array([[0.5, 1.0], [0.5, 0.5], [0.9, 1.0]]), require="reach,accuracy")
+    assert [x.status for x in v] == ["certified", "violated", "violated"]
+    for x, (eu, ev) in zip(v[1:], [(4, 6), (10, 10)]):
+        parts = dict(p.split(" is at least ") for p in x.fails.split("; "))
+        assert set(parts) == {"accuracy: the pose error in u", "accuracy: the pose error in v"}, x.fails
+        lu, su = parts["accuracy: the pose error in u"].split(" > 3 (sensor errors ")
+        lv, sv = parts["accuracy: the pose error in v"].split(" > 3 (sensor errors ")
+        assert 3 < float(lu) <= eu and 3 < float(lv) <= ev
+        assert (su, sv) == ("+- Delta rho)", "-+ Delta rho)")
 
 
 def test_wrist_designs_outside_feasible_boxes_fail_at_a_real_pose(wrist):
