@@ -42,8 +42,9 @@ def test_pip_install_then_gen(tmp_path):
     where = subprocess.run([str(python), "-c", "import generator, templates; print(generator.__file__)"],
                            cwd=work, capture_output=True, text=True, env=env, check=True).stdout
     assert where.startswith(str(purelib)), where
-    gen = subprocess.run([str(venv / "bin" / "ivdesign"), "gen", "active_wrist"], cwd=work,
+    # (a small bundled mechanism: the package data is what is checked, not the wrist's build time)
+    gen = subprocess.run([str(venv / "bin" / "ivdesign"), "gen", "planar_3rpr"], cwd=work,
                          capture_output=True, text=True, env=env)
     assert gen.returncode == 0, gen.stderr
-    assert (work / "build" / "active_wrist" / "active_wrist.c").is_file()
-    assert "constraints    18" in gen.stdout
+    assert (work / "build" / "planar_3rpr" / "planar_3rpr.c").is_file()
+    assert "constraints    8" in gen.stdout
