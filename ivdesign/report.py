@@ -72,7 +72,7 @@ MATRIX_CAPTION = (
     "range) that lie in feasible boxes, from 0 (white) to 100% (dark green). Red lines: where the infeasible "
     "share is 10%, 50% (thick) and 90%; the rest of a cell is neglected (undecided at epsilon) or pending. "
     "Why this and not a projection of the boxes: a projection is green wherever a single feasible box lies "
-    "above a point, which on the active wrist is almost everywhere; the share says how much of the remaining "
+    "above a point ({covered} of the cells of these panels here); the share says how much of the remaining "
     "design space still works at that point, so the dark cells are where to choose the two parameters, and "
     "the red lines mark where choosing them already rules out much of the rest. " + UNITS)
 PAIR_CAPTION = (
@@ -140,6 +140,27 @@ def _pair_figure(sh: dict, a: int, b: int, names, apb_lo, apb_hi, grid: int):
     return fig
 
 
+def equal_axes(ax, points: np.ndarray) -> None:
+    """The same length per unit on the three axes of a 3-D plot: limits of equal width around the points'
+    bounding box, and a cubic box (a mechanism drawn with unequal axes is distorted)."""
+    finite = points[np.all(np.isfinite(points), axis=1)]
+    if not len(finite):
+        return
+    lo, hi = finite.min(axis=0), finite.max(axis=0)
+    centre, half = (lo + hi) / 2, max(float(np.max(hi - lo)) / 2, 1e-9) * 1.05
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_box_aspect((1, 1, 1))
+
+
+def covered_share(sh: dict, pairs) -> float:
+    """The share of the cells of the pairs' planes above which some feasible box lies (where a projection
+    of the feasible boxes would be coloured)."""
+    cells = [sh[p]["feasible"] > 0 for p in pairs]
+    return float(np.mean(np.concatenate([c.ravel() for c in cells]))) if cells else 0.0
+
+
 def drawing_figure(arch, design: np.ndarray, title: str):
     """The architecture's declared points and segments for one design at up to four poses (3-D)."""
     import matplotlib.pyplot as plt
@@ -164,16 +185,27 @@ def drawing_figure(arch, design: np.ndarray, title: str):
         ax.scatter(allp[:, 0], allp[:, 1], allp[:, 2], s=6, color="#333333")
         words = [f"{p.name}={v:.3g}" for p, v in zip(arch.pose, q)]
         ax.set_title(",\n".join(", ".join(words[i:i + 3]) for i in range(0, len(words), 3)), fontsize=7)
-        span = np.nanmax(allp, axis=0) - np.nanmin(allp, axis=0)
-        ax.set_box_aspect(np.where(span > 0, span, 1))
+        equal_axes(ax, allp)
     fig.suptitle(title, fontsize=9)
     return fig
 
 
+def _cells_text(share: float) -> str:
+    if share == 1.0:
+        return "every one"
+    if share == 0.0:
+        return "none"
+    if share < 0.001:
+        return "under 0.1%"
+    return f"{share:.1%}" if share >= 0.995 or share < 0.01 else f"{share:.0%}"
+
+
 def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
-            design=None) -> list[tuple[str, str, str]]:
+            design=None, say=None) -> list[tuple[str, str, str]]:
     """[(title, base64 PNG, caption)]: the figures of the report; `grid` cells per parameter for the
-    shares."""
+    shares; `say(what, boxes)`, when given, is told each step before it begins (with the number of boxes
+    it works on)."""
+    say = say or (lambda what, boxes=0: None)
     import matplotlib
 
     matplotlib.use("Agg")
@@ -198,11 +230,17 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
     out.append(("Shares of the allowed box", _png(fig),
                 "The volume of each category as a share of the allowed design box."))
     d = len(names)
+    n_boxes = sum(len(boxes[c][0]) for c in CATEGORIES)
+    say(f"the shares of {n_boxes:,} boxes on {grid} x {grid} cells of {len(all_pairs(d))} pairs of parameters",
+        n_boxes)
     sh = shares(boxes, apb_lo, apb_hi, all_pairs(d), grid)
     if d >= 2:
+        say("the figure of every pair")
+    if d >= 2:
         out.append(("Where the feasible designs are: every pair", _png(_share_matrix(sh, names, apb_lo, apb_hi, grid)),
-                    MATRIX_CAPTION.format(g=grid)))
+                    MATRIX_CAPTION.format(g=grid, covered=_cells_text(covered_share(sh, all_pairs(d))))))
     for i, j in pairs or []:
+        say(f"the figure of {names[i]}, {names[j]}")
         pair = sh[(i, j)] if i < j else {c: v.T for c, v in sh[(j, i)].items()}
         out.append((f"Shares over {names[i]}, {names[j]}", _png(_pair_figure(pair, i, j, names, apb_lo, apb_hi, grid)),
                     PAIR_CAPTION.format(g=grid, a=names[i], b=names[j])))
@@ -211,6 +249,7 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
         from kernel.ranking import pareto
 
         centres = (boxes["feasible"][0] + boxes["feasible"][1]) / 2
+        say(f"the criteria of {len(centres):,} feasible box centres and their Pareto front", len(centres))
         crit = evaluate(arch, centres)
         cn = list(crit)
         if len(cn) >= 2:
@@ -237,6 +276,7 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
         elif "why" not in locals():
             why = "the design given"
         text = ", ".join(f"{n}={v:.4g}" for n, v in zip(names, design))
+        say("the drawing of a design")
         out.append(("Drawing of a design", _png(drawing_figure(arch, np.asarray(design, dtype=float),
                                                                f"{why}: {text}")),
                     f"The architecture's drawing of {why} ({text}) at up to four of its check points."))

@@ -2,12 +2,31 @@
 from __future__ import annotations
 
 import argparse
+import sys
+import time
 from pathlib import Path
 
 from ..errors import UsageError
 from .common import (add_results_arguments, check_writable, parse_box, refuse_other_kind, results_architecture,
                      shown)
 from .outputs import refuse_existing, results_record
+
+
+class Steps:
+    """What a report is doing, on stderr, one line per step: printed once the report has taken `after`
+    seconds, or before a step on at least `heavy` boxes (the shares, the criteria of the box centres)."""
+
+    after = 2.0
+    heavy = 20_000
+
+    def __init__(self, stream=None):
+        self.stream = sys.stderr if stream is None else stream
+        self.start = time.perf_counter()
+
+    def __call__(self, what: str, boxes: int = 0) -> None:
+        elapsed = time.perf_counter() - self.start
+        if elapsed >= self.after or boxes >= self.heavy:
+            print(f"ivdesign report: {what} ({elapsed:.1f} s so far)", file=self.stream, flush=True)
 
 
 def add_parser(subparsers) -> None:
@@ -43,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out) if args.out else results.with_suffix(".html")
     figs, notes = make_report(out, arrays, meta, pair=args.pair, grid=args.grid, design=args.design,
                               force=args.force, architecture=lambda: results_architecture(results, meta, args.arch),
-                              source=lambda: results_record(results), named=bool(args.arch))
+                              source=lambda: results_record(results), named=bool(args.arch), say=Steps())
     print(f"ivdesign report: {len(figs)} figures in {shown(out)}")
     for n in notes:
         print(f"  {n}")
@@ -51,12 +70,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: int, design: str | None,
-                force: bool, architecture, source, named: bool = False) -> tuple[list, list[str]]:
+                force: bool, architecture, source, named: bool = False, say=None) -> tuple[list, list[str]]:
     """Write the report of a results file's `arrays` and `meta` to `out` (the options of `ivdesign report`;
     `architecture()`: the architecture of the results, a UsageError when it cannot be had; `source()`:
     what the report records of the results file, or None; `named`: the user named the architecture, which
-    must then fit: refused, not a report without its figures). Returns (figures, notes). The checks come
-    before any work, a bad option before an existing file."""
+    must then fit: refused, not a report without its figures; `say(what, boxes)`: told each step, as
+    Steps prints them). Returns (figures, notes). The checks come before any work, a bad option before an
+    existing file."""
     from ..report import figures, parse_pairs, write_report
 
     check_writable(out, "report")
@@ -70,6 +90,8 @@ def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: 
     notes = []
     arch = None
     try:
+        if say is not None:
+            say("loading the architecture file")
         arch = architecture()
     except UsageError as exc:
         if named:
@@ -85,6 +107,8 @@ def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: 
         chosen = lo
     if arch is not None and arch.drawing is None:
         notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
-    figs = figures(arrays, meta, pairs=pairs, grid=grid, arch=arch, design=chosen)
+    figs = figures(arrays, meta, pairs=pairs, grid=grid, arch=arch, design=chosen, say=say)
+    if say is not None:
+        say("writing the HTML file")
     write_report(out, arrays, meta, figs, notes, source=source())
     return figs, notes
