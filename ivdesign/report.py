@@ -231,8 +231,9 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
                 "The volume of each category as a share of the allowed design box."))
     d = len(names)
     n_boxes = sum(len(boxes[c][0]) for c in CATEGORIES)
-    say(f"the shares of {n_boxes:,} boxes on {grid} x {grid} cells of {len(all_pairs(d))} pairs of parameters",
-        n_boxes)
+    n_pairs = len(all_pairs(d))
+    say(f"the shares of {n_boxes:,} boxes on {grid} x {grid} cells of {n_pairs} pair{'s' * (n_pairs != 1)} "
+        "of parameters", n_boxes)
     sh = shares(boxes, apb_lo, apb_hi, all_pairs(d), grid)
     if d >= 2:
         say("the figure of every pair")
