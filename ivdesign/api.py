@@ -331,8 +331,8 @@ def solve(arch, *, poses: str | None = None, eps_scale: float | None = None, for
     does, a checkpoint beside it); without out, checkpoints only with checkpoint=PATH. A resumed run
     writes where the interrupted run was writing, as the command does. require: a text 'a,b' or a list;
     contract: 'outer+inner' or a list; delta_x: 'NAME=V,...' or a dict; delta_rho: a number, a list or
-    a text; cflags: a text or a list. quiet=False: the progress bar on a terminal (nothing is printed
-    otherwise). The module is built when the cache lacks it."""
+    a text; cflags: a text or a list. quiet=False: progress on stderr (a status line on a terminal, a
+    line every 30 s off one). The module is built when the cache lacks it."""
     _unknown("solve", unknown, SOLVE_OPTIONS)
     args = argparse.Namespace(
         file=_architecture_file(arch),

@@ -112,7 +112,7 @@ def add_parser(subparsers) -> None:
                         "run's epsilon multiplied by --eps-scale K < 1 (K scales the previous run's epsilon, not "
                         "the file's: 0.5 after a run at epsilon x 2 solves at x 1); default results file: "
                         "PREVIOUS-refine-eps<the file's scale>.npz beside it")
-    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no summary")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing: no progress (the status line on a terminal, a line every 30 s off one), no summary")
     p.set_defaults(func=run)
 
 
