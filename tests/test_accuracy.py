@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
+from conftest import exact_g
 import architectures.active_wrist as aw
 from generator import Architecture, generate, load_architecture
 from generator.errors import ArchitectureError, IvdesignError
@@ -523,3 +524,51 @@ def test_violations_proved_without_regularity_hold_at_40_digits(wrist, wrist_arc
                 jm = a ** -1
                 errs = [sum(abs(jm[r, i]) for i in range(6)) * mpmath.mpf(DRHO) for r in range(6)]
                 assert any(e > x for e, x in zip(errs, dxs)), (j, d, q)
+
+
+# -- the valid boxes of the solver: contracted and not, against numpy -------------------------------------
+def _category_of(paving, designs: np.ndarray) -> np.ndarray:
+    """Per design (rows), the category of a box holding it ('' where none does)."""
+    out = np.full(len(designs), "", dtype=object)
+    for c in ("feasible", "infeasible", "neglected"):
+        lo, hi = paving.boxes(c)
+        for i, d in enumerate(designs):
+            if out[i] == "" and len(lo) and np.any(np.all((lo <= d) & (d <= hi), axis=1)):
+                out[i] = c
+    return out
+
+
+def test_valid_boxes_hold_and_contracted_runs_agree(wrist, wrist_arch, point_jinv):
+    """The wrist on its check points at epsilon x 2.5, workspace and accuracy: with the default contraction
+    and without any, no sampled design is valid in one run and infeasible in the other; and every sampled
+    design of a valid box meets the error bound at every check point (numpy inverse of the point J^-1,
+    legs assembled: an independent reference), every one of an infeasible box fails some requirement."""
+    from kernel.contraction import parse
+    from kernel.session import Options, solve
+    from kernel.solver import Features
+
+    runs = {c: solve(wrist, Options(poses="points", eps_scale=2.5, require="workspace,accuracy",
+                                    features=Features(contract=parse(c)))).solver.paving
+            for c in ("none", "outer+inner")}
+    rng = np.random.default_rng(53)
+    lo, hi = _apb(wrist_arch)
+    designs = lo + (hi - lo) * rng.random((6000, 6))
+    cats = {c: _category_of(p, designs) for c, p in runs.items()}
+    a, b = cats["none"], cats["outer+inner"]
+    assert not np.any((a == "feasible") & (b == "infeasible")) and not np.any((a == "infeasible") & (b == "feasible"))
+    points = np.array([c.lo for c in wrist_arch.checkpoints])
+    g = exact_g(wrist_arch)
+    for c in ("feasible", "infeasible"):
+        sel = designs[(a == c) | (b == c)][:15]
+        assert len(sel) == 15, (c, len(sel))
+        meets = np.ones(len(sel), dtype=bool)
+        for q in points:
+            values = np.array([[float(v) for v in g(np.concatenate([d, q]))] for d in sel])  # 40 digits
+            holds = np.all(values <= 0, axis=1)  # (NaN: undefined, a violation)
+            err = np.full((len(sel), 6), np.inf)
+            err[holds] = _worst_error(point_jinv(sel[holds], np.tile(q, (holds.sum(), 1))), DRHO)
+            meets &= holds & np.all(err <= DX, axis=1)
+        if c == "feasible":
+            assert np.all(meets), "every design of a valid box meets both requirements at every check point"
+        else:
+            assert not np.any(meets), "every design of an infeasible box fails one at some check point"
