@@ -2,7 +2,10 @@
 
 Every file here loads with plain `numpy.load` (no pickle): box arrays of shape (n, n_design) in the
 architecture's parameter order (radians for angles), parameter names, and `meta`, a JSON string.
-Files are written atomically: a temporary file in the same folder, then one rename.
+The arrays are stored deflated (the zip compression of `numpy.savez_compressed`, which `numpy.load`
+undoes by itself): every bound is kept bit for bit, in about a fifth to a tenth of the bytes. Files of
+older versions (stored, not deflated) load the same way. Files are written atomically: a temporary file
+in the same folder, then one rename.
 """
 from __future__ import annotations
 
@@ -10,6 +13,8 @@ import json
 import math
 import os
 import secrets
+import zipfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import numpy as np
@@ -17,6 +22,11 @@ import numpy as np
 from .errors import SolveError
 
 CLASSIFIED = ("feasible", "neglected", "infeasible")
+# zlib levels: results files are written once and read often (6: zlib's default, as savez_compressed);
+# checkpoints are written every minute of a long run and read at most once (1: about 3 times faster to
+# write, a little bigger). 0 stores the arrays as numpy.savez does.
+RESULTS_LEVEL = 6
+CHECKPOINT_LEVEL = 1
 
 
 def box_volumes(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -120,15 +130,28 @@ def _new_temporary(path: Path) -> tuple[int, str]:
     raise FileExistsError(f"{path.parent}: no free temporary file name for {path.name}")
 
 
-def write_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict) -> Path:
+def _savez(handle, arrays: dict[str, np.ndarray], level: int) -> None:
+    """numpy.savez_compressed at a chosen zlib level (0: stored, as numpy.savez): one `KEY.npy` member per
+    array, which numpy.load reads back (no pickle: an object array is refused)."""
+    method = zipfile.ZIP_DEFLATED if level else zipfile.ZIP_STORED
+    with zipfile.ZipFile(handle, "w", compression=method, compresslevel=level or None, allowZip64=True) as zf:
+        for key, value in arrays.items():
+            with zf.open(key + ".npy", "w", force_zip64=True) as member:  # (force_zip64: numpy's gh-10776)
+                np.lib.format.write_array(member, np.asanyarray(value), allow_pickle=False)
+
+
+def write_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict, level: int | None = None) -> Path:
     """Write arrays and a JSON `meta` to `path` atomically, with the mode of any file the user creates
-    (0666 less the umask: the temporary file is opened with it, not mkstemp's private 0600)."""
+    (0666 less the umask: the temporary file is opened with it, not mkstemp's private 0600). The arrays
+    are deflated at zlib `level` (default: CHECKPOINT_LEVEL for a checkpoint, RESULTS_LEVEL otherwise)."""
     path = Path(path)
+    if level is None:
+        level = CHECKPOINT_LEVEL if meta.get("kind") == "ivdesign checkpoint" else RESULTS_LEVEL
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = _new_temporary(path)
     try:
         with os.fdopen(fd, "wb") as handle:
-            np.savez(handle, meta=np.array(json.dumps(meta, sort_keys=True)), **arrays)
+            _savez(handle, {"meta": np.array(json.dumps(meta, sort_keys=True)), **arrays}, level)
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -139,15 +162,39 @@ def write_npz(path: str | os.PathLike, arrays: dict[str, np.ndarray], meta: dict
     return path
 
 
-def read_npz(path: str | os.PathLike, what: str) -> tuple[dict[str, np.ndarray], dict]:
-    """Arrays and meta of a file written by write_npz (no pickle); SolveError when it is not one."""
+def _read_all(path: Path, only=None) -> dict[str, np.ndarray]:
+    """The arrays of an .npz (no pickle; only: these keys and meta, those it has), the members inflated in
+    two threads (zlib lets go of the GIL)."""
+    data = np.load(path, allow_pickle=False)
+    if not isinstance(data, np.lib.npyio.NpzFile):
+        raise ValueError("a single array, not an .npz file")
+    with data:
+        keys = [k for k in data.files if only is None or k == "meta" or k in only]
+        with zipfile.ZipFile(path) as zf:
+            big = sum(i.compress_type != zipfile.ZIP_STORED and i.file_size > 1 << 20 for i in zf.infolist())
+    if big < 2:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in keys}
+
+    def part(share: list[str]) -> dict[str, np.ndarray]:
+        with np.load(path, allow_pickle=False) as data:  # (one open file per thread)
+            return {k: data[k] for k in share}
+
+    with ThreadPoolExecutor(2) as pool:
+        halves = list(pool.map(part, [keys[0::2], keys[1::2]]))
+    return {k: (halves[0] if i % 2 == 0 else halves[1])[k] for i, k in enumerate(keys)}
+
+
+def read_npz(path: str | os.PathLike, what: str, only=None) -> tuple[dict[str, np.ndarray], dict]:
+    """Arrays and meta of a file written by write_npz, of this version or an older one (no pickle);
+    SolveError when it is not one. only: read just these keys (those the file has), the others are not
+    even inflated."""
     path = Path(path)
     if not path.is_file():
         raise SolveError(f"{path}: {what} not found")
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-    except (OSError, ValueError) as exc:
+        arrays = _read_all(path, None if only is None else set(only))
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
         raise SolveError(f"{path}: not a readable {what} ({exc})") from None
     if "meta" not in arrays:
         raise SolveError(f"{path}: not an ivdesign {what} (no meta)")

@@ -236,11 +236,11 @@ def test_results_are_written_atomically(tmp_path, monkeypatch):
     paving.write_npz(path, {"x": np.arange(3)}, {"n": 1})
     before = path.read_bytes()
 
-    def broken(handle, **arrays):
+    def broken(handle, arrays, level):
         handle.write(b"half a file")
         raise OSError("disk full")
 
-    monkeypatch.setattr(paving.np, "savez", broken)
+    monkeypatch.setattr(paving, "_savez", broken)
     with pytest.raises(OSError):
         paving.write_npz(path, {"x": np.arange(5)}, {"n": 2})
     assert path.read_bytes() == before
