@@ -5,13 +5,18 @@ tolerance t (per parameter; by default epsilon / 2, the manufacturing tolerance 
 designs whose whole tolerance box [x - t, x + t] lies inside the union of the valid boxes are kept: a
 design built within its tolerance is then still valid. The union test adds up the volumes of the
 tolerance box's intersections with the valid boxes (disjoint boxes of one paving) and asks for the whole
-volume, up to 1e-9 of it (round-off); a tolerance box that leaves the allowed box is rejected.
+volume, up to 1e-9 of it (round-off); a tolerance box that leaves the allowed box is rejected. The boxes
+that meet a tolerance box are found by a bounding-box tree (BoxIndex), not by testing every box: on
+large pavings this is what makes the test fast (its answers are those of testing every box,
+tolerance_inside_brute, kept as the reference).
 
 Needs numpy only: the boxes, parameter names and epsilon are in the results file.
 """
 from __future__ import annotations
 
 import math
+import sys
+import time
 
 import numpy as np
 
@@ -19,11 +24,10 @@ from .errors import SolveError
 from .paving import read_npz
 
 HOW = ("centres", "random", "grid")
-CHUNK = 64
 
 
 def load_boxes(path, category: str = "feasible") -> tuple[np.ndarray, np.ndarray, dict]:
-    arrays, meta = read_npz(path, "results file")
+    arrays, meta = read_npz(path, "results file", only=(f"{category}_lo", f"{category}_hi"))
     if meta.get("kind") != "ivdesign results":
         raise SolveError(f"{path}: not an ivdesign results file")
     if f"{category}_lo" not in arrays:
@@ -55,32 +59,144 @@ def draw(lo: np.ndarray, hi: np.ndarray, how: str = "centres", per_box: int = 1,
     return lo[box] + np.tile(frac, (m, 1)) * (hi[box] - lo[box]), box
 
 
-def _morton(x: np.ndarray, a: np.ndarray, b: np.ndarray, bits: int = 10) -> np.ndarray:
-    """A Z-order code of each row (bits per coordinate, interleaved): close codes, close points."""
+def _morton(x: np.ndarray, a: np.ndarray, b: np.ndarray, bits: int | None = None) -> np.ndarray:
+    """A Z-order code of each row (bits per coordinate, interleaved, at most 63 in all): close codes, close
+    points."""
+    d = x.shape[1]
+    bits = max(1, min(10, 63 // max(d, 1))) if bits is None else bits
     q = np.clip(((x - a) / np.where(b > a, b - a, 1) * (2**bits - 1)).astype(np.int64), 0, 2**bits - 1)
     code = np.zeros(len(x), dtype=np.int64)
-    d = x.shape[1]
     for bit in range(bits):
         for k in range(d):
             code |= ((q[:, k] >> bit) & 1) << (bit * d + k)
     return code
 
 
-def tolerance_inside(designs: np.ndarray, tol: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Whether each design's tolerance box lies inside the union of the (disjoint) boxes lo, hi."""
+class BoxIndex:
+    """A bounding-box tree of boxes (rows lo, hi), built and searched with numpy: the boxes sorted along a
+    Z-order curve of their centres, groups of FANOUT consecutive boxes bounded by a box, groups of FANOUT
+    groups, and so on up to at most FANOUT at the top. `meeting` finds the boxes meeting query boxes by
+    going down from the top, all the queries of a batch at once, keeping a group only when its bounding
+    box meets the query: a few hundred tests per query instead of one per box."""
+
+    FANOUT = 8
+
+    def __init__(self, lo: np.ndarray, hi: np.ndarray):
+        f = self.FANOUT
+        self.order = np.argsort(_morton((lo + hi) / 2, lo.min(axis=0), hi.max(axis=0)), kind="stable") \
+            if len(lo) else np.empty(0, np.int64)
+        # levels[0]: the boxes in that order; levels[k + 1]: the bounding boxes of groups of f of levels[k];
+        # each as (d, n) bounds (one coordinate contiguous), every level below the top padded to a
+        # multiple of f with empty boxes (lo +inf, hi -inf: they meet nothing)
+        glo, ghi = lo[self.order], hi[self.order]
+        self.levels = []
+        while True:
+            pad = -len(glo) % f if len(glo) > f else 0
+            if pad:
+                glo = np.vstack([glo, np.full((pad, glo.shape[1]), np.inf)])
+                ghi = np.vstack([ghi, np.full((pad, ghi.shape[1]), -np.inf)])
+            self.levels.append((np.ascontiguousarray(glo.T), np.ascontiguousarray(ghi.T)))
+            if len(glo) <= f:
+                break
+            starts = np.arange(0, len(glo), f)
+            glo, ghi = np.minimum.reduceat(glo, starts, axis=0), np.maximum.reduceat(ghi, starts, axis=0)
+
+    def meeting(self, qlo: np.ndarray, qhi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(query, position): every pair of a query box (rows qlo, qhi) and a box of the index with
+        lo < qhi and hi > qlo in every coordinate (their intersection has an interior), sorted by query;
+        a box is given by its position in the index's order (its bounds levels[0][0][:, position] and
+        levels[0][1][:, position]; its row in lo, hi: order[position])."""
+        f = self.FANOUT
+        qlo_t, qhi_t = np.ascontiguousarray(qlo.T), np.ascontiguousarray(qhi.T)
+        n_top = self.levels[-1][0].shape[1]
+        q = np.repeat(np.arange(len(qlo), dtype=np.intp), n_top)
+        node = np.tile(np.arange(n_top, dtype=np.intp), len(qlo))
+        for k in range(len(self.levels) - 1, -1, -1):
+            glo, ghi = self.levels[k]
+            for j in range(len(glo)):  # one coordinate at a time, on the pairs still in
+                keep = (glo[j].take(node) < qhi_t[j].take(q)) & (ghi[j].take(node) > qlo_t[j].take(q))
+                q, node = q[keep], node[keep]
+            if k == 0:
+                break
+            node = (node[:, None] * f + np.arange(f)).ravel()  # the f children of each (padded: all exist)
+            q = np.repeat(q, f)
+        return q, node
+
+
+BATCH = 2048  # queries searched at once (bounded memory: a few hundred pairs per query at the widest level)
+
+
+def tolerance_inside(designs: np.ndarray, tol: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                     progress: bool | None = None) -> np.ndarray:
+    """Whether each design's tolerance box lies inside the union of the (disjoint) boxes lo, hi: the
+    volumes of its intersections with the boxes that meet it (found by a BoxIndex, in batches of nearby
+    designs) add up to its own. progress: a status line on stderr while it runs (default: when stderr is
+    a terminal)."""
     tlo, thi = designs - tol, designs + tol
     want = np.prod(thi - tlo, axis=1)
     covered = np.zeros(len(designs))
-    order = np.argsort(_morton(designs, lo.min(axis=0), hi.max(axis=0)), kind="stable")  # chunks of nearby designs
-    for a in range(0, len(designs), CHUNK):
-        idx = order[a:a + CHUNK]
+    if len(designs) == 0 or len(lo) == 0:
+        return covered >= want * (1 - 1e-9)
+    index = BoxIndex(lo, hi)
+    blo, bhi = index.levels[0]
+    d = designs.shape[1]
+    order = np.argsort(_morton(designs, lo.min(axis=0), hi.max(axis=0)), kind="stable")  # batches of nearby designs
+    status = _Status(len(designs), sys.stderr.isatty() if progress is None else progress)
+    for a in range(0, len(designs), BATCH):
+        idx = order[a:a + BATCH]
+        cl, ch = np.ascontiguousarray(tlo[idx].T), np.ascontiguousarray(thi[idx].T)
+        q, at = index.meeting(tlo[idx], thi[idx])
+        vol = np.ones(len(q))
+        for j in range(d):  # the intersections' sides, multiplied in the order of the coordinates
+            vol *= np.clip(np.minimum(ch[j].take(q), bhi[j].take(at)) - np.maximum(cl[j].take(q), blo[j].take(at)), 0, None)
+        covered[idx] = np.bincount(q, weights=vol, minlength=len(idx))
+        status.show(a + len(idx))
+    status.done()
+    return covered >= want * (1 - 1e-9)
+
+
+def tolerance_inside_brute(designs: np.ndarray, tol: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The same test by the previous version's method, kept as the reference of the tests and benchmarks:
+    every chunk of 64 nearby designs against every box (slow: about n * m / 64 box tests)."""
+    tlo, thi = designs - tol, designs + tol
+    want = np.prod(thi - tlo, axis=1)
+    covered = np.zeros(len(designs))
+    order = np.argsort(_morton(designs, lo.min(axis=0), hi.max(axis=0), bits=10), kind="stable")
+    for a in range(0, len(designs), 64):
+        idx = order[a:a + 64]
         cl, ch = tlo[idx], thi[idx]
         near = np.all((lo < ch.max(axis=0)) & (hi > cl.min(axis=0)), axis=1)  # boxes meeting the chunk's hull
         blo, bhi = lo[near], hi[near]
-        for s in range(0, len(blo), 4096):  # bounded memory: CHUNK x 4096 x d
+        for s in range(0, len(blo), 4096):  # bounded memory: 64 x 4096 x d
             w = np.minimum(ch[:, None, :], bhi[None, s:s + 4096]) - np.maximum(cl[:, None, :], blo[None, s:s + 4096])
             covered[idx] += np.prod(np.clip(w, 0, None), axis=2).sum(axis=1)
     return covered >= want * (1 - 1e-9)
+
+
+class _Status:
+    """One line on stderr, rewritten every few seconds: how many designs were tested (only after the
+    first EVERY seconds, and only when asked)."""
+
+    EVERY = 2.0
+
+    def __init__(self, total: int, on: bool):
+        self.total, self.on = total, on
+        self.start = self.last = time.monotonic()
+        self.shown = False
+
+    def show(self, done: int) -> None:
+        now = time.monotonic()
+        if not self.on or now - self.last < self.EVERY:
+            return
+        self.last, self.shown = now, True
+        rate = done / max(now - self.start, 1e-9)
+        left = (self.total - done) / rate if rate > 0 else 0.0
+        print(f"\rivdesign sample: tolerance test {done:,} of {self.total:,} designs "
+              f"({done / self.total:.0%}, about {left:.0f} s left) ", end="", file=sys.stderr, flush=True)
+
+    def done(self) -> None:
+        if self.shown:
+            print("\r\033[K", end="", file=sys.stderr, flush=True)
 
 
 def parse_tolerance(text: str | None, names: list[str], epsilon: list[float]) -> np.ndarray | None:
