@@ -6,9 +6,11 @@ designs whose whole tolerance box [x - t, x + t] lies inside the union of the va
 design built within its tolerance is then still valid. The union test adds up the volumes of the
 tolerance box's intersections with the valid boxes (disjoint boxes of one paving) and asks for the whole
 volume, up to 1e-9 of it (round-off); a tolerance box that leaves the allowed box is rejected. The boxes
-that meet a tolerance box are found by a bounding-box tree (BoxIndex), not by testing every box: on
-large pavings this is what makes the test fast (its answers are those of testing every box,
-tolerance_inside_brute, kept as the reference).
+that meet a tolerance box are found by a bounding-box tree (BoxIndex), not by testing every box, and
+most designs are rejected before any sum: more than 1e-6 of their tolerance box lies outside the
+paving's hull or in one of its other boxes (neglected, infeasible, pending), found by locating a few
+points of it. On large pavings this is what makes the test fast; its answers are those of testing
+every box (tolerance_inside_brute, kept as the reference).
 
 Needs numpy only: the boxes, parameter names and epsilon are in the results file.
 """
@@ -33,6 +35,17 @@ def load_boxes(path, category: str = "feasible") -> tuple[np.ndarray, np.ndarray
     if f"{category}_lo" not in arrays:
         raise SolveError(f"{path}: has no {category} boxes")
     return arrays[f"{category}_lo"], arrays[f"{category}_hi"], meta
+
+
+def other_boxes(path, category: str) -> tuple[np.ndarray, np.ndarray]:
+    """The boxes of the results file's other categories (pending too), as rows: disjoint from those of
+    `category`."""
+    keys = [f"{c}_{s}" for c in ("feasible", "neglected", "infeasible", "pending") if c != category for s in ("lo", "hi")]
+    arrays, _ = read_npz(path, "results file", only=keys)
+    names = sorted({k[:-3] for k in arrays if f"{k[:-3]}_lo" in arrays and f"{k[:-3]}_hi" in arrays})
+    if not names:
+        return np.empty((0, 0)), np.empty((0, 0))
+    return (np.concatenate([arrays[f"{c}_lo"] for c in names]), np.concatenate([arrays[f"{c}_hi"] for c in names]))
 
 
 def draw(lo: np.ndarray, hi: np.ndarray, how: str = "centres", per_box: int = 1, grid: int = 3,
@@ -123,34 +136,67 @@ class BoxIndex:
         return q, node
 
 
-BATCH = 2048  # queries searched at once (bounded memory: a few hundred pairs per query at the widest level)
+BATCH = 2048  # designs tested at once (bounded memory: a few hundred pairs per design at the widest level)
+PROBES = 8     # points of each tolerance box located among the other boxes of the paving
+MARGIN = 1e-6  # a tolerance box is rejected at once when more than this share of it lies in another box
+
+
+def _volumes(index: BoxIndex, q: np.ndarray, at: np.ndarray, cl: np.ndarray, ch: np.ndarray) -> np.ndarray:
+    """The volumes of the intersections of query boxes cl[:, q], ch[:, q] with the boxes at positions
+    `at` of `index` (0 for a box that does not meet the query)."""
+    blo, bhi = index.levels[0]
+    vol = np.ones(len(q))
+    for j in range(len(cl)):  # the sides, multiplied in the order of the coordinates
+        vol *= np.clip(np.minimum(ch[j].take(q), bhi[j].take(at)) - np.maximum(cl[j].take(q), blo[j].take(at)), 0, None)
+    return vol
 
 
 def tolerance_inside(designs: np.ndarray, tol: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-                     progress: bool | None = None) -> np.ndarray:
+                     progress: bool | None = None, others: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Whether each design's tolerance box lies inside the union of the (disjoint) boxes lo, hi: the
     volumes of its intersections with the boxes that meet it (found by a BoxIndex, in batches of nearby
-    designs) add up to its own. progress: a status line on stderr while it runs (default: when stderr is
-    a terminal)."""
+    designs) add up to its own.
+
+    Most designs are rejected without adding up their intersections: a tolerance box that has more than
+    MARGIN of its volume outside the hull of the boxes, or in one of `others` (the other boxes of the
+    same paving, rows disjoint from lo, hi; found by locating PROBES points of each tolerance box, the
+    same fractions of every box, seeded), is covered by at most 1 - MARGIN of its volume, far below the
+    1 - 1e-9 asked for: the answers are those of the whole sum. progress: a status line on stderr while
+    it runs (default: when stderr is a terminal)."""
     tlo, thi = designs - tol, designs + tol
     want = np.prod(thi - tlo, axis=1)
-    covered = np.zeros(len(designs))
-    if len(designs) == 0 or len(lo) == 0:
+    n, d = designs.shape
+    covered = np.zeros(n)
+    if n == 0 or len(lo) == 0:
         return covered >= want * (1 - 1e-9)
     index = BoxIndex(lo, hi)
-    blo, bhi = index.levels[0]
-    d = designs.shape[1]
+    other = BoxIndex(*others) if others is not None and len(others[0]) else None
+    hull_lo, hull_hi = lo.min(axis=0), hi.max(axis=0)
+    if other is not None:
+        hull_lo, hull_hi = np.minimum(hull_lo, others[0].min(axis=0)), np.maximum(hull_hi, others[1].max(axis=0))
+    # the part of each tolerance box outside the hull of the boxes, which none of them covers
+    inside_hull = np.prod(np.clip(np.minimum(thi, hull_hi) - np.maximum(tlo, hull_lo), 0, None), axis=1)
+    beyond = want - inside_hull
+    frac = np.random.default_rng(0).uniform(size=(PROBES, d))
     order = np.argsort(_morton(designs, lo.min(axis=0), hi.max(axis=0)), kind="stable")  # batches of nearby designs
-    status = _Status(len(designs), sys.stderr.isatty() if progress is None else progress)
-    for a in range(0, len(designs), BATCH):
+    status = _Status(n, sys.stderr.isatty() if progress is None else progress)
+    for a in range(0, n, BATCH):
         idx = order[a:a + BATCH]
+        idx = idx[beyond[idx] <= MARGIN * want[idx]]  # (the others: rejected, covered stays 0)
+        if other is not None:
+            cl, ch = np.ascontiguousarray(tlo[idx].T), np.ascontiguousarray(thi[idx].T)
+            points = (tlo[idx][:, None, :] + frac[None] * (thi[idx] - tlo[idx])[:, None, :]).reshape(-1, d)
+            pq, at = other.meeting(points, points)  # the other boxes holding a probe in their interior
+            owner = pq // PROBES
+            outside = np.zeros(len(idx))
+            if len(owner):
+                starts = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+                outside[owner[starts]] = np.maximum.reduceat(_volumes(other, owner, at, cl, ch), starts)
+            idx = idx[outside <= MARGIN * want[idx]]  # (the others: rejected, covered stays 0)
         cl, ch = np.ascontiguousarray(tlo[idx].T), np.ascontiguousarray(thi[idx].T)
         q, at = index.meeting(tlo[idx], thi[idx])
-        vol = np.ones(len(q))
-        for j in range(d):  # the intersections' sides, multiplied in the order of the coordinates
-            vol *= np.clip(np.minimum(ch[j].take(q), bhi[j].take(at)) - np.maximum(cl[j].take(q), blo[j].take(at)), 0, None)
-        covered[idx] = np.bincount(q, weights=vol, minlength=len(idx))
-        status.show(a + len(idx))
+        covered[idx] = np.bincount(q, weights=_volumes(index, q, at, cl, ch), minlength=len(idx))
+        status.show(min(n, a + BATCH))
     status.done()
     return covered >= want * (1 - 1e-9)
 
@@ -232,7 +278,7 @@ def sample(path, *, how: str = "centres", per_box: int = 1, grid: int = 3, seed:
     tol = parse_tolerance(tolerance, names, meta["epsilon"])
     drawn = len(designs)
     if tol is not None:
-        keep = tolerance_inside(designs, tol, lo, hi)
+        keep = tolerance_inside(designs, tol, lo, hi, others=other_boxes(path, category))
         designs, box = designs[keep], box[keep]
     info = {"results": str(path), "architecture": meta.get("architecture"), "source_sha256": meta.get("source_sha256"),
             "category": category, "how": how, "per_box": per_box if how == "random" else None,

@@ -109,13 +109,16 @@ def test_the_indexed_tolerance_test_keeps_the_designs_the_previous_test_kept(wri
     designs, _ = sampling.draw(lo, hi, how, per_box, grid=per_box, seed=3)
     designs = designs[::max(1, len(designs) // 6000)]  # (the all-pairs test is slow)
     tol = sampling.parse_tolerance("default", meta["design_names"], meta["epsilon"])
-    new = sampling.tolerance_inside(designs, tol, lo, hi)
+    others = sampling.other_boxes(written, "feasible")  # (as sample passes them: quick rejections)
+    assert len(others[0]) > 10000
     old = sampling.tolerance_inside_brute(designs, tol, lo, hi)
-    assert np.array_equal(new, old)
-    assert 0 < new.sum() < len(new)
-    half = tol / 4  # a smaller tolerance keeps more: both kinds of answer are compared
-    assert np.array_equal(sampling.tolerance_inside(designs, half, lo, hi),
-                          sampling.tolerance_inside_brute(designs, half, lo, hi))
+    assert np.array_equal(sampling.tolerance_inside(designs, tol, lo, hi), old)
+    assert np.array_equal(sampling.tolerance_inside(designs, tol, lo, hi, others=others), old)
+    assert 0 < old.sum() < len(old)
+    quarter = tol / 4  # a smaller tolerance keeps more: both kinds of answer are compared
+    old = sampling.tolerance_inside_brute(designs, quarter, lo, hi)
+    assert np.array_equal(sampling.tolerance_inside(designs, quarter, lo, hi), old)
+    assert np.array_equal(sampling.tolerance_inside(designs, quarter, lo, hi, others=others), old)
 
 
 def test_the_index_finds_every_box_meeting_a_query(written):
