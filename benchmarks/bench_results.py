@@ -63,13 +63,19 @@ def tolerance(path: Path, how: str, per_box: int, skip_old: bool) -> None:
     print(f"  sample --how {how}{f' --per-box {per_box}' if how == 'random' else ''} --tolerance default: "
           f"{len(lo):,} feasible boxes (loaded in {loaded:.2f} s), {len(designs):,} designs")
     start = time.perf_counter()
-    new = sampling.tolerance_inside(designs, tol, lo, hi, progress=False)
-    print(f"    index      {time.perf_counter() - start:8.2f} s, {int(new.sum()):,} kept", flush=True)
+    others = sampling.other_boxes(path, "feasible")
+    new = sampling.tolerance_inside(designs, tol, lo, hi, progress=False, others=others)
+    print(f"    as sample does it (index, quick rejections by the {len(others[0]):,} other boxes, their loading "
+          f"included) {time.perf_counter() - start:8.2f} s, {int(new.sum()):,} kept", flush=True)
+    start = time.perf_counter()
+    alone = sampling.tolerance_inside(designs, tol, lo, hi, progress=False)
+    print(f"    the index alone (no other boxes) {time.perf_counter() - start:8.2f} s, {int(alone.sum()):,} kept; "
+          f"the same designs: {bool(np.array_equal(alone, new))}", flush=True)
     if skip_old:
         return
     start = time.perf_counter()
     old = sampling.tolerance_inside_brute(designs, tol, lo, hi)
-    print(f"    all pairs  {time.perf_counter() - start:8.2f} s, {int(old.sum()):,} kept; "
+    print(f"    all pairs (the previous version) {time.perf_counter() - start:8.2f} s, {int(old.sum()):,} kept; "
           f"the same designs: {bool(np.array_equal(old, new))}")
 
 
