@@ -24,7 +24,7 @@ demo: $(STAMP)
 	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
 	$(BIN)/ivdesign solve active_wrist --poses segments --force
 
-# The test suite (682 s, 768 tests, on 2 cores on 2026-12-24).
+# The test suite (783 tests in 659 s on 2 cores, a fresh clone, 2026-12-24).
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
 
