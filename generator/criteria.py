@@ -7,7 +7,8 @@ actuators (or an inverse Jacobian) also get the built-in "conditioning": the wor
 number of J^-1 over the check points, to minimise (a dexterity index: 1 is isotropic), and, with
 accuracy bounds, "pose_error": the worst pose error over the check points relative to its bound,
 max_k sum_i |J_ki| Delta rho_i / DeltaX_k (below 1: the accuracy requirement holds at the check points).
-These are point evaluations in double precision, for ranking designs, not certified bounds.
+These are point evaluations in double precision; `criteria_architecture` gives the file's criteria to the
+generator for certified bounds over design boxes (kernel/criteria.py).
 """
 from __future__ import annotations
 
@@ -63,3 +64,21 @@ def evaluate(arch: Architecture, designs: np.ndarray) -> dict[str, tuple[np.ndar
             if dx is not None:
                 out.setdefault("pose_error", (worst_err, "min"))
     return out
+
+
+def criteria_architecture(arch: Architecture) -> Architecture | None:
+    """The file's criteria as an architecture of their own, each one a "constraint" g = its expression (meaning
+    nothing as a constraint: its module's enclosures of g are what is used), so that the generator prints
+    their outward-rounded interval code like any constraint's: `ivdesign select`'s certified criteria
+    (kernel/criteria.py) enclose them over each design's tolerance box. None when the file has none (or
+    only constant ones, whose value needs no enclosure)."""
+    crit = [c for c in arch.criteria if c.expr.free_symbols]
+    if not crit:
+        return None
+    return Architecture(
+        name=f"{arch.name}-criteria",
+        description=f"the criteria of '{arch.name}', for certified bounds (ivdesign select)",
+        design={p.symbol: (p.exact_lo, p.exact_hi) for p in arch.design},
+        epsilon={p.symbol: p.epsilon for p in arch.design},
+        pose={p.symbol: (p.exact_lo, p.exact_hi) for p in arch.pose},
+        constraints={c.name: c.expr for c in crit})

@@ -12,10 +12,10 @@ from generator import __version__
 from generator.errors import ArchitectureError, BuildError, IvdesignError
 from kernel.errors import SolveError
 
-from .api import (CATEGORIES, Results, Samples, Selection, Verification, load, open_results, rank, solve,
-                  verify)
+from .api import (CATEGORIES, Results, Samples, Selection, Verification, certified_criteria, load, open_results,
+                  rank, solve, verify)
 from .errors import UsageError
 
-__all__ = ["__version__", "load", "solve", "open_results", "verify", "rank", "Results", "Samples", "Selection",
+__all__ = ["__version__", "load", "solve", "open_results", "verify", "rank", "certified_criteria", "Results", "Samples", "Selection",
            "Verification", "CATEGORIES", "IvdesignError", "ArchitectureError", "BuildError", "SolveError",
            "UsageError"]

@@ -534,13 +534,16 @@ class Results:
 
     def select(self, samples=None, *, how: str = "centres", per_box: int = 1, seed: int = 0, tolerance=None,
                fraction: float = 0.1, show: int = 5, out=None, force: bool = False, arch=None,
-               **unknown) -> "Selection":
+               certified: bool = True, cache_dir=None, cflags=None, **unknown) -> "Selection":
         """The designs ranked on the architecture's criteria: `ivdesign select` (section 7 of the paper).
         samples: a Samples, an (n, n_design) array, or a CSV of `ivdesign sample` (default: sampled now
         with how, per_box, seed, tolerance). out=PATH also writes its CSV table. show: the rows a table of
-        Selection.text() shows."""
+        Selection.text() shows. certified: rank by each criterion's certified worst case over the design's
+        tolerance box (tolerance, default epsilon / 2) and the check points (certified_criteria; the
+        modules built or taken from cache_dir), else by the values at the designs."""
         _unknown("select", unknown, ("samples", "how", "per_box", "seed", "tolerance", "fraction", "show", "out",
-                                     "force", "arch"))
+                                     "force", "arch", "certified", "cache_dir", "cflags"))
+        certified = _flag("certified", certified)
         fraction = _real("fraction", fraction, False)
         show = _whole("show", show, False)
         force = _flag("force", force)
@@ -574,8 +577,15 @@ class Results:
                 print(f"ivdesign select: warning: {mismatch}; ranking its designs anyway (force=True)", file=sys.stderr)
         else:
             designs = _designs_array("samples", samples, names)
+        bounds = None
+        if certified:
+            from kernel.sample import parse_tolerance
+
+            half = parse_tolerance(tolerance or "default", names, self.meta["epsilon"])
+            bounds = certified_criteria(architecture, designs, half, cache_dir=_path("cache_dir", cache_dir),
+                                        cflags=_text("cflags", cflags, " "))
         selection = rank(architecture, designs, fraction, label=self._label(),
-                         source=self.path.name if self.path else self._label())
+                         source=self.path.name if self.path else self._label(), certified=bounds)
         selection.show = show
         if out is not None:
             selection.save(out, record=self._record(), samples=csv, seed=None if samples is not None else seed,
@@ -699,16 +709,38 @@ class Selection:
     architecture: str = ""
     source: str = ""          # what the designs were chosen from (a results file's name)
     show: int = 5
+    # certified ranking (kernel/criteria.py): `values` are then each criterion's certified worst case over
+    # the design's tolerance box (+- `tolerance`) and the check points, `point_values` the values at the
+    # design itself, `errors` the certified worst pose error per error coordinate (None: not certified)
+    point_values: np.ndarray | None = None
+    tolerance: np.ndarray | None = None
+    errors: np.ndarray | None = None
+    error_names: list = field(default_factory=list)
+
+    @property
+    def certified(self) -> bool:
+        return self.point_values is not None
 
     def row(self, i: int) -> str:
-        return ", ".join(f"{n}={x:.5g}" for n, x in zip(self.names, self.designs[i])) + " | " + ", ".join(
-            f"{c}={v:.5g}" for c, v in zip(self.criteria, self.values[i]))
+        designs = ", ".join(f"{n}={x:.5g}" for n, x in zip(self.names, self.designs[i]))
+        if not self.certified:
+            return designs + " | " + ", ".join(f"{c}={v:.5g}" for c, v in zip(self.criteria, self.values[i]))
+        return designs + " | " + ", ".join(
+            f"{c}{'<=' if d == 'min' else '>='}{v:.5g} ({p:.5g})"
+            for c, d, v, p in zip(self.criteria, self.directions, self.values[i], self.point_values[i]))
 
     def lines(self, show: int | None = None) -> list[str]:
         """The text `ivdesign select` prints (without the table's path), `show` rows a table."""
         show = self.show if show is None else show
         out = [f"ivdesign select: {len(self.designs):,} designs of {self.source}, criteria "
                + ", ".join(f"{c} ({d})" for c, d in zip(self.criteria, self.directions))]
+        if self.certified:
+            tol = ", ".join(f"{n} {t:.4g}" for n, t in zip(self.names, self.tolerance))
+            out.append(f"  ranked by the certified worst case of each criterion over the design's tolerance box "
+                       f"(+- {tol}) and the check points (<= a bound for a criterion to minimise, >= for one to "
+                       f"maximise), the value at the design in ()")
+        else:
+            out.append("  ranked by the values at the designs (point evaluations, not certified bounds)")
         for k, c in enumerate(self.criteria):
             out.append(f"  best by {c}:")
             out += [f"    {self.row(i)}" for i in np.argsort(self.ranks[:, k])[:show]]
@@ -752,14 +784,65 @@ class Selection:
         in_top[self.top] = True
         on_front = np.zeros(n, dtype=bool)
         on_front[self.pareto] = True
-        header = self.names + self.criteria + [f"rank_{c}" for c in self.criteria] + ["in_top", "pareto"]
-        rows = ([*self.designs[i], *self.values[i], *self.ranks[i], in_top[i], on_front[i]] for i in range(n))
+        if self.certified:
+            info["certified"] = {"tolerance": dict(zip(self.names, self.tolerance.tolist())),
+                                 "values": "each criterion's certified worst case over the tolerance box and the "
+                                           "check points; <criterion>_point: its value at the design; "
+                                           "error_<coordinate>: the certified worst pose error"}
+        extra = ([f"{c}_point" for c in self.criteria] + [f"error_{e}" for e in self.error_names]
+                 if self.certified else [])
+        header = self.names + self.criteria + extra + [f"rank_{c}" for c in self.criteria] + ["in_top", "pareto"]
+
+        def more(i):
+            if not self.certified:
+                return []
+            return [*self.point_values[i], *(self.errors[i] if self.errors is not None else [])]
+        rows = ([*self.designs[i], *self.values[i], *more(i), *self.ranks[i], in_top[i], on_front[i]]
+                for i in range(n))
         return write_csv(path, info, header, rows, command="select")
 
 
-def rank(arch, designs: np.ndarray, fraction: float = 0.1, *, label: str = "designs", source: str = "") -> Selection:
+def certified_criteria(arch, designs: np.ndarray, tolerance=None, *, cache_dir=None, cflags=None):
+    """Each design's criteria as certified bounds (kernel/criteria.py) over its tolerance box (the design +-
+    `tolerance`, one half-width per design parameter; None: epsilon / 2) and the check points: the file's
+    criteria by their own generated interval code (generator.criteria.criteria_architecture), conditioning
+    and pose_error from the architecture's module (built or taken from the cache as `solve` does)."""
+    from generator import compile_architecture
+    from generator.cache import cache_folder
+    from generator.criteria import criteria_architecture
+    from generator.pipeline import obtain_module
+    from kernel.criteria import certify
+
+    designs = _designs_array("designs", designs, arch.design_names)
+    half = (np.array([p.epsilon for p in arch.design]) / 2 if tolerance is None
+            else np.asarray(tolerance, dtype=np.float64).reshape(-1))
+    if half.shape != (len(arch.design),) or not np.all(np.isfinite(half) & (half >= 0)):
+        raise UsageError(f"tolerance: one half-width >= 0 per design parameter ({', '.join(arch.design_names)})")
+    flags = tuple(cflags.split()) if isinstance(cflags, str) else tuple(cflags or ())
+    aux = criteria_architecture(arch)
+    crit_module = None if aux is None else compile_architecture(aux, cache_dir=cache_folder(cache_dir),
+                                                                 extra_cflags=flags)
+    built_in, module, bounds = (), None, None
+    if arch.inverse_jacobian_matrix() is not None and arch.checkpoints:
+        if arch.file is None:
+            raise UsageError(f"{arch.name}: certified conditioning and pose error need the architecture's file")
+        module = obtain_module(arch.file, DEFAULT_FORM, extra_cflags=flags, cache_dir=cache_dir).module
+        built_in = ("conditioning",) + (("pose_error",) if arch.accuracy is not None else ())
+        bounds = module.accuracy_bounds() if arch.accuracy is not None else None
+    points = np.array([[(a + b) / 2 for a, b in zip(c.lo, c.hi)] for c in arch.checkpoints]).reshape(-1, len(arch.pose))
+    criteria = [(c.name, c.direction, c.pose_dependent) for c in arch.criteria if c.expr.free_symbols]
+    jinv = arch.inverse_jacobian_matrix()
+    reads = None if jinv is None else np.array([p.symbol in jinv.free_symbols for p in arch.design])
+    return certify(designs, half, points, criteria, criteria_module=crit_module, accuracy_module=module,
+                   bounds=bounds, built_in=built_in, reads=reads)
+
+
+def rank(arch, designs: np.ndarray, fraction: float = 0.1, *, label: str = "designs", source: str = "",
+         certified=None) -> Selection:
     """The designs (rows) ranked on the criteria of `arch` (a loaded Architecture): what `ivdesign select`
-    computes. `label` names the designs' origin in errors, `source` in the text."""
+    computes. `label` names the designs' origin in errors, `source` in the text. certified: the designs'
+    certified_criteria(), to rank by their certified worst cases (the point values are kept beside them);
+    None ranks by the point values."""
     from generator.criteria import evaluate
     from kernel import ranking
 
@@ -771,15 +854,28 @@ def rank(arch, designs: np.ndarray, fraction: float = 0.1, *, label: str = "desi
         raise UsageError(f"{arch.name}: declares no criteria (criteria={{name: (expression, 'min' or 'max')}} in "
                          "the architecture file)")
     cnames = list(crit)
-    values = np.column_stack([crit[c][0] for c in cnames])
+    points = np.column_stack([crit[c][0] for c in cnames])
     dirs = [crit[c][1] for c in cnames]
+    if certified is not None:
+        if len(certified.half_width) != len(arch.design) or any(
+                len(v) != len(designs) for v in certified.worst.values()):
+            raise UsageError("certified: the certified criteria of other designs")
+        # (a criterion without bounds -- a constant one, or conditioning without check points -- keeps its value)
+        values = np.column_stack([certified.worst.get(c, crit[c][0]) for c in cnames])
+    else:
+        values = points
     if not 0 < fraction <= 1:
         raise UsageError(f"--fraction must be in (0, 1], not {fraction}")
     top = ranking.top_intersection(values, dirs, fraction)
     f_min, best = ranking.smallest_fraction(values, dirs)
-    return Selection(designs, list(arch.design_names), cnames, dirs, values, ranking.ranks(values, dirs), fraction,
-                     np.asarray(top), f_min, np.asarray(best), np.asarray(ranking.pareto(values, dirs)), arch.name,
-                     source)
+    out = Selection(designs, list(arch.design_names), cnames, dirs, values, ranking.ranks(values, dirs), fraction,
+                    np.asarray(top), f_min, np.asarray(best), np.asarray(ranking.pareto(values, dirs)), arch.name,
+                    source)
+    if certified is not None:
+        out.point_values, out.tolerance = points, certified.half_width
+        out.errors, out.error_names = certified.errors, list(certified.error_names) if certified.errors is not None \
+            else []
+    return out
 
 
 # -- verify -------------------------------------------------------------------------------------------
@@ -792,6 +888,7 @@ class Verification:
     names: list[str]
     pose_names: list[str]
     verdicts: list
+    error_names: list = field(default_factory=list)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -819,6 +916,9 @@ class Verification:
                     f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(self.pose_names, v.pose_lo, v.pose_hi))
                 if v.fails:
                     line += "\n            fails: " + v.fails
+            if v.worst_error_hi is not None:
+                line += "\n            worst pose error over the workspace (certified bounds): " + ", ".join(
+                    f"{n} {a:.4g} to {b:.4g}" for n, a, b in zip(self.error_names, v.worst_error_lo, v.worst_error_hi))
             out.append(line)
         out.append("  " + ", ".join(f"{c} {n}" for c, n in self.counts.items()))
         return out
@@ -870,7 +970,7 @@ def run_verify(args: argparse.Namespace) -> Verification:
         if args.limit is not None:
             designs = designs[:args.limit]
     verdicts = verify_designs(module, designs, varpi=args.varpi, require=args.require)
-    return Verification(module.meta["name"], names, module.pose_names, verdicts)
+    return Verification(module.meta["name"], names, module.pose_names, verdicts, list(module.error_names))
 
 
 def verify(arch, design=None, designs=None, *, limit: int | None = None, varpi: float | None = None, require=None,

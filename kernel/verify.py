@@ -26,6 +26,10 @@ class Verdict:
     pairs: int = 0
     reason: str = ""                 # violated without a pose box: why
     fails: str = ""                  # violated with a pose box: what fails there (constraints, accuracy)
+    # certified with the accuracy requirement: the worst pose error over the workspace per error coordinate,
+    # certified bounds (worst_error_lo <= max over poses <= worst_error_hi; see worst_pose_error)
+    worst_error_lo: np.ndarray | None = None
+    worst_error_hi: np.ndarray | None = None
 
     @property
     def pose(self) -> np.ndarray | None:
@@ -64,7 +68,13 @@ def verify(module, designs: np.ndarray, *, varpi: float | None = None, require: 
                 out.append(Verdict(x, "violated", w[2], w[3], solver.stats.pair_evaluations,
                                    fails=what_fails(module, problem, x, w[2], w[3])))
         elif p.count("feasible"):
-            out.append(Verdict(x, "certified", pairs=solver.stats.pair_evaluations))
+            v = Verdict(x, "certified", pairs=solver.stats.pair_evaluations)
+            if "accuracy" in problem.tests and problem.accuracy_test == "certified":
+                lo_e, hi_e = worst_pose_error(module, x, problem.accuracy_bounds, meta)
+                if int(problem.mixed_bits[problem.words]) & 1:  # accuracy proved at every pose: <= DeltaX too
+                    hi_e = np.minimum(hi_e, problem.accuracy_bounds[1])
+                v.worst_error_lo, v.worst_error_hi = lo_e, hi_e
+            out.append(v)
         else:
             out.append(Verdict(x, "undecided", pairs=solver.stats.pair_evaluations))
     return out
@@ -103,3 +113,54 @@ def what_fails(module, problem: Problem, design: np.ndarray, qlo: np.ndarray, qh
             if not over:  # (proved without J: near a singularity, by a pose error the sensors allow)
                 parts.append("accuracy: near a singularity (a pose error the sensors allow exceeds Delta X)")
     return "; ".join(parts)
+
+
+def worst_pose_error(module, design: np.ndarray, bounds, meta: dict, budget: int = 40_000,
+                     batch: int = 1_000) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) (n_error,): certified bounds of the worst pose error of one design over the whole workspace
+    box, max over poses of sum_i |J_ki| Delta rho^m_i per error coordinate k, by best-first branch and bound
+    on pose boxes (at most `budget` evaluations of the certified accuracy test): hi is the largest upper
+    bound of the error over the boxes (a box where J^-1 is not proved regular has none: inf), lo the largest
+    certified lower bound found at the boxes' centres. Each round cuts in two, along its widest side relative
+    to the workspace, the boxes of largest upper bound (relative to Delta X) that may still hold a larger
+    error than found."""
+    d = np.ascontiguousarray(design[:, None], dtype=np.float64)
+    dx = np.asarray(bounds[0], dtype=np.float64)
+    wlo = np.array([q["lo"] for q in meta["pose"]])
+    whi = np.array([q["hi"] for q in meta["pose"]])
+    width = np.where(whi > wlo, whi - wlo, 1.0)
+
+    def errors(a, b):  # (lower bounds at the centres (n, nx), upper bounds over the boxes (n, nx))
+        n = a.shape[1]
+        m = (a + b) / 2
+        both = [module.accuracy_soa(d, d, np.ascontiguousarray(x), np.ascontiguousarray(y), n=n, bounds=bounds,
+                                    design_index=np.zeros(n, np.int64), pose_index=np.arange(n, dtype=np.int64))
+                for x, y in ((m, m), (a, b))]
+        return (np.where(np.isnan(both[0].error_lo), 0.0, both[0].error_lo),
+                np.where(np.isnan(both[1].error_hi), np.inf, both[1].error_hi))
+
+    qlo, qhi = wlo[:, None].copy(), whi[:, None].copy()
+    low, ehi = errors(qlo, qhi)
+    best = low.max(axis=0)
+    used = 2
+    while used < budget:
+        open_ = np.flatnonzero(np.any(ehi > best, axis=1))
+        if not len(open_):
+            break
+        ratio = np.max(ehi[open_] / dx, axis=1)
+        cut = open_[np.argsort(-ratio, kind="stable")[:min(batch, (budget - used) // 4 or 1)]]
+        a, b = qlo[:, cut], qhi[:, cut]
+        axis = np.argmax((b - a) / width[:, None], axis=0)
+        at = np.arange(len(cut))
+        mid = (a[axis, at] + b[axis, at]) / 2
+        left_hi, right_lo = b.copy(), a.copy()
+        left_hi[axis, at], right_lo[axis, at] = mid, mid
+        na, nb = np.hstack([a, right_lo]), np.hstack([left_hi, b])
+        low, high = errors(na, nb)
+        used += 2 * na.shape[1]
+        best = np.maximum(best, low.max(axis=0))
+        keep = np.ones(qlo.shape[1], dtype=bool)
+        keep[cut] = False
+        qlo, qhi = np.hstack([qlo[:, keep], na]), np.hstack([qhi[:, keep], nb])
+        ehi = np.vstack([ehi[keep], high])
+    return best, np.maximum(ehi.max(axis=0), best)

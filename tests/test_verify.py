@@ -111,3 +111,47 @@ def test_verify_from_the_command_line(tmp_path):
 def test_a_design_outside_the_allowed_box_is_an_error(disc):
     with pytest.raises(SolveError, match="outside the allowed box in a"):
         verify(disc, np.array([[1.5, 0.2]]))
+
+
+def test_the_worst_pose_error_over_the_workspace_bounds_every_sampled_pose(wrist, wrist_arch):
+    """verify's certified worst pose error of a design over the whole workspace (kernel.verify.worst_pose_error):
+    its upper bound is above the pose error at every sampled pose (numpy inverse of the point J^-1, an
+    independent reference), its lower bound below the upper, and more boxes make both tighter."""
+    from kernel.verify import worst_pose_error
+
+    x = np.array([520.0, 150.0, 0.3, 0.3, 900.0, 1800.0])
+    bounds = wrist.accuracy_bounds()
+    lo1, hi1 = worst_pose_error(wrist, x, bounds, wrist.meta, budget=4_000)
+    lo2, hi2 = worst_pose_error(wrist, x, bounds, wrist.meta, budget=40_000)
+    rng = np.random.default_rng(8)
+    wlo = np.array([p.lo for p in wrist_arch.pose])
+    whi = np.array([p.hi for p in wrist_arch.pose])
+    poses = wlo + (whi - wlo) * rng.random((3000, 6))
+    corners = wlo + (whi - wlo) * ((np.arange(64)[:, None] >> np.arange(6)) & 1)
+    poses = np.vstack([poses, corners])
+    f = sp.lambdify(wrist_arch.design_symbols + wrist_arch.pose_symbols,
+                    wrist_arch.inverse_jacobian_matrix().tolist(), "numpy")
+    m = np.moveaxis(np.array([[np.broadcast_to(np.asarray(e, float), (len(poses),)) for e in row]
+                              for row in f(*x, *poses.T)]), -1, 0)
+    errors = np.abs(np.linalg.inv(m)) @ bounds[3]
+    assert np.all(errors.max(axis=0) <= hi2) and np.all(hi2 <= hi1)
+    assert np.all((0 < lo2) & (lo2 <= hi2)) and np.all(lo1 <= lo2)
+    assert np.all(np.isfinite(hi2)) and np.all(hi2 < hi1), "finite, and tighter with more boxes"
+
+
+def test_a_certified_design_has_its_worst_pose_error_over_the_workspace(compile_strict):
+    """J^-1 = [[1, a], [a, b]] (see above): at a = 0.5, b = 1 the pose errors are 2 in u and 2 in v at every pose;
+    verify gives them as certified bounds, printed."""
+    from ivdesign.api import Verification
+
+    arch = Architecture(name="verify_accuracy", design={a: (sp.Rational(1, 2), 1), b: (sp.Rational(1, 2), 1)},
+                        epsilon={a: 0.1, b: 0.1}, pose={q: (0, 1)}, constraints={"reach": a * q <= 10},
+                        inverse_jacobian=[[1, a], [a, b]], error_coordinates=["u", "v"],
+                        accuracy={"delta_x": [3, 3], "delta_rho": 1})
+    m = compile_strict(arch)
+    (v,) = verify(m, np.array([[0.5, 1.0]]), require="reach,accuracy")
+    assert v.status == "certified"
+    assert np.all(v.worst_error_lo <= 2) and np.all(v.worst_error_hi >= 2)
+    assert np.all(v.worst_error_hi - v.worst_error_lo < 1e-9)
+    text = "\n".join(Verification("verify_accuracy", ["a", "b"], ["q"], [v], ["u", "v"]).lines())
+    assert "worst pose error over the workspace (certified bounds): u 2 to 2, v 2 to 2" in text

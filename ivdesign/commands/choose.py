@@ -10,7 +10,7 @@ from generator.formnames import DEFAULT_FORM
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError
-from .common import (add_file_arguments, add_results_arguments, check_writable, refuse_other_kind,
+from .common import (add_file_arguments, cflags, add_results_arguments, check_writable, refuse_other_kind,
                      results_architecture, shown)
 from .outputs import check_new, refuse_existing, results_record, samples_mismatch
 
@@ -65,16 +65,28 @@ def add_parser(subparsers) -> None:
         description="Designs sampled from the valid boxes (or --samples CSV) evaluated on the architecture's "
                     "criteria (and the built-in conditioning of J^-1 for files with actuators): the sorted list of "
                     "each criterion, the designs in the top --fraction of every list, the smallest fraction for "
-                    "which such a design exists, and the Pareto-optimal set (section 7 of the paper). Finds the "
-                    "architecture from the results file (checked by its hash), or --arch FILE.")
+                    "which such a design exists, and the Pareto-optimal set (section 7 of the paper). Each design "
+                    "is ranked by its certified worst case: every criterion bounded over the design's tolerance box "
+                    "(--tolerance, default epsilon / 2 each way) and the check points by interval code compiled "
+                    "for it (the upper bound of a criterion to minimise, the lower bound of one to maximise; the "
+                    "value at the design is shown beside it); --point-values ranks by the values at the designs "
+                    "alone. Finds the architecture from the results file (checked by its hash), or --arch FILE.")
     add_results_arguments(p, arch=True)
+    p.add_argument("--point-values", action="store_true",
+                   help="rank by the criteria's values at the designs (double precision, not certified; no module "
+                        "to build)")
+    p.add_argument("--cache-dir", metavar="DIR", default=None,
+                   help="cache of compiled modules (default: $IVDESIGN_CACHE_DIR or ~/.cache/ivdesign)")
+    p.add_argument("--cflags", metavar="FLAGS", default=None, help="extra C compiler flags (see solve)")
     p.add_argument("--samples", metavar="CSV", default=None,
                    help="designs from ivdesign sample (default: sample now); refused when sampled from another "
                         "results file than RESULTS as it is now (by sha256), unless --force")
     p.add_argument("--how", choices=HOW, default="centres", help="sampling (see sample)")
     p.add_argument("--per-box", type=int, default=1, metavar="N", help="random designs per box (default 1)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    p.add_argument("--tolerance", metavar="default|NAME=V,...", default=None, help="see sample")
+    p.add_argument("--tolerance", metavar="default|NAME=V,...", default=None,
+                   help="see sample; also the half-widths of the box each design's criteria are certified over "
+                        "(default: epsilon / 2)")
     p.add_argument("--fraction", type=float, default=0.1, metavar="F",
                    help="the top fraction of each sorted list (default 0.1)")
     p.add_argument("--show", type=int, default=5, metavar="N", help="rows shown per table (default 5)")
@@ -139,7 +151,16 @@ def run_select(args: argparse.Namespace) -> int:
             print(f"ivdesign select: warning: {mismatch}; ranking its designs anyway (--force)", file=sys.stderr)
     else:
         designs, _, _ = sample(results, how=args.how, per_box=args.per_box, seed=args.seed, tolerance=args.tolerance)
-    selection = rank(arch, designs, args.fraction, label=str(results), source=results.name)  # (the API's select)
+    bounds = None
+    if not args.point_values:
+        from kernel.sample import parse_tolerance
+
+        from ..api import certified_criteria
+
+        half = parse_tolerance(args.tolerance or "default", names, meta["epsilon"])
+        bounds = certified_criteria(arch, designs, half, cache_dir=args.cache_dir, cflags=cflags(args))
+    selection = rank(arch, designs, args.fraction, label=str(results), source=results.name,
+                     certified=bounds)  # (the API's select)
     print(selection.text(args.show))
     selection.save(out, record=results_record(results), samples=args.samples,
                    seed=None if args.samples else args.seed, overwrite=True)
