@@ -41,7 +41,14 @@ import numpy as np
 from .errors import SolveError
 from .poses import Pieces, PoseSet
 
-CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave", "vertex")
+CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave", "vertex", "auto")
+WITNESS_KINDS = ("witness", "counterexample", "vertex")
+# auto: the witness kinds not given are tried on the first LEARN_BOXES boxes contracted, and kept where what
+# they remove pays for their items: at least KEEP_SHARE of the volume of those boxes, and KEEP_PER_ITEM of it
+# for each of their items per item of the pose pieces (vertex poses are 2^n items a piece)
+LEARN_BOXES = 512
+KEEP_SHARE = 0.002
+KEEP_PER_ITEM = 0.01
 MAX_VERTEX_POSES = 8  # `vertex` takes the 2^n corners of each piece: pieces of up to 8 parameters
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width
@@ -56,7 +63,7 @@ def parse(spec: str | None) -> tuple[str, ...]:
     bad = [n for n in names if n not in CONTRACTORS]
     if bad or not names:
         raise SolveError(f"--contract: {spec!r} (give none, or some of {', '.join(CONTRACTORS)} joined by '+')")
-    for name in ("witness", "counterexample", "vertex"):
+    for name in WITNESS_KINDS + ("auto",):
         if name in names and "outer" not in names:
             raise SolveError(f"--contract: {name} poses are used by the outer contractor: add outer")
     if "gradient" in names and not ({"outer", "inner"} & set(names)):
@@ -129,6 +136,8 @@ class Contracted:
     hi: np.ndarray
     feasible: tuple          # (lo, hi, box) of each piece
     infeasible: tuple        # (lo, hi, box, witness qlo, witness qhi)
+    removed: np.ndarray      # per item kind (0 the pieces, then the witness kinds): the volume it removed
+    items: np.ndarray        # and its items
 
 
 class Contractor:
@@ -136,6 +145,11 @@ class Contractor:
                  poses: PoseSet | None = None, members=None):
         self.module = module
         self.names = names
+        # auto: the witness kinds the solver may add (kernel/solver.py Adaptive); vertex only where the
+        # pose set's pieces have at most MAX_VERTEX_POSES parameters
+        n_params = 0 if poses is None else {"box": poses.n_params, "segments": 1}.get(poses.kind, 0)
+        self.candidates = tuple(n for n in WITNESS_KINDS if "auto" in names and n not in names and
+                                (n != "vertex" or n_params <= MAX_VERTEX_POSES)) if n_params else ()
         self.words = words  # the constraints' mask words (a built-in test's word is not on the tape)
         # shave: the unknown remainders about to be neglected (every side narrower than epsilon)
         self.shave_below = None if "shave" not in names or epsilon is None else np.asarray(epsilon, np.float64)
@@ -143,8 +157,8 @@ class Contractor:
         # within) -> workspace.Members, the rule every proof goes through (kernel/workspace.py)
         self.poses = poses
         self.members = members
-        self.witness_kinds = tuple(n for n in ("witness", "counterexample", "vertex") if n in names)
-        if self.witness_kinds and (poses is None or members is None):
+        self.witness_kinds = tuple(n for n in WITNESS_KINDS if n in names)
+        if (self.witness_kinds or self.candidates) and (poses is None or members is None):
             raise ValueError("witness poses need the pose set and its membership rule")
         try:
             module.lib.ivd_contract_tape
@@ -189,33 +203,37 @@ class Contractor:
             step = step / 2
         return best
 
-    def witnesses(self, lo, hi, owner, plo, phi, ids, mask, inside) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def witnesses(self, lo, hi, owner, plo, phi, ids, mask, inside, kinds=None) -> tuple:
         """The witness poses of items (owner, pieces plo, phi, ids of the pose set, masks, inside: the
-        piece proved inside the workspace): its centre (witness), a searched point (counterexample), its
-        2^n_params corners (vertex; a segment piece's two ends), each a point of the piece's parameters
-        mapped to its pose box by the pose set, and kept only where `members` proves it a pose of the pose
-        set. Returns (item index, pose lo, pose hi) of the witnesses kept."""
-        items, points = [], []
-        if "witness" in self.names:
-            items.append(np.arange(len(owner)))
-            points.append((plo + phi) / 2)
-        if "counterexample" in self.names:
-            items.append(np.arange(len(owner)))
-            points.append(self.counterexamples(lo, hi, owner, plo, phi, ids, mask))
-        if "vertex" in self.names:
-            ns = plo.shape[0]
-            corner = (np.arange(2 ** ns)[None, :] >> np.arange(ns)[:, None]) & 1  # (ns, 2^ns)
-            at = np.repeat(np.arange(len(owner)), 2 ** ns)
-            items.append(at)
-            points.append(np.where(np.tile(corner, len(owner)) == 1, phi[:, at], plo[:, at]))
+        piece proved inside the workspace), of the `kinds` (default: the witness kinds of --contract): its
+        centre (witness), a searched point (counterexample), its 2^n_params corners (vertex; a segment
+        piece's two ends), each a point of the piece's parameters mapped to its pose box by the pose set,
+        and kept only where `members` proves it a pose of the pose set. Returns (item index, pose lo, pose
+        hi, kind: the index in `kinds`) of the witnesses kept."""
+        kinds = self.witness_kinds if kinds is None else kinds
+        items, points, kind = [], [], []
+        for k, name in enumerate(kinds):
+            if name == "witness":
+                items.append(np.arange(len(owner)))
+                points.append((plo + phi) / 2)
+            elif name == "counterexample":
+                items.append(np.arange(len(owner)))
+                points.append(self.counterexamples(lo, hi, owner, plo, phi, ids, mask))
+            else:  # vertex
+                ns = plo.shape[0]
+                corner = (np.arange(2 ** ns)[None, :] >> np.arange(ns)[:, None]) & 1  # (ns, 2^ns)
+                at = np.repeat(np.arange(len(owner)), 2 ** ns)
+                items.append(at)
+                points.append(np.where(np.tile(corner, len(owner)) == 1, phi[:, at], plo[:, at]))
+            kind.append(np.full(len(items[-1]), k, dtype=np.int64))
         item = np.concatenate(items)
         p = np.hstack(points)
         m = self.members(Pieces(p, p, ids[item]), within=inside[item])
         keep = np.flatnonzero(m.inside)
-        return item[keep], m.qlo[:, keep], m.qhi[:, keep]
+        return item[keep], m.qlo[:, keep], m.qhi[:, keep], np.concatenate(kind)[keep]
 
     def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests, outer_off=None, inner_off=None,
-                 design=None, params=None) -> Contracted:
+                 design=None, params=None, kinds=None, pieces_first: bool = False) -> Contracted:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
         (n_pose, n), constraint masks (words, n), inside (n,) (the piece lies inside the workspace),
         tests (n,) (an undecided built-in test: no inner proof for the box). outer_off, inner_off (n,):
@@ -223,11 +241,16 @@ class Contractor:
         `_dominated`): skipped. design (n,): items of design-only constraints, whose pose box only stands
         for the workspace (no witness poses of their own; what they remove violates at every pose, and
         keeps a NaN witness rather than a pose box that may reach outside the workspace's shape).
-        params: (plo, phi, ids), each item's piece of the pose set (for its witness poses)."""
+        params: (plo, phi, ids), each item's piece of the pose set (for its witness poses). kinds: the
+        witness kinds (default those of --contract); pieces_first: each box's witness poses after its
+        pieces, so that what they remove is what the pieces did not (auto's measure). Contracted.removed and
+        .items: per kind (0: the pieces, then `kinds`), the volume its items removed and their number."""
+        kinds = self.witness_kinds if kinds is None else tuple(kinds)
         if len(owner) == 0:  # nothing to contract with: nothing proved
             nd, nq = lo.shape[0], qlo.shape[0]
             none = (np.empty((nd, 0)), np.empty((nd, 0)), np.empty(0, np.int64))
-            return Contracted(lo.copy(), hi.copy(), none, none + (np.empty((nq, 0)), np.empty((nq, 0))))
+            return Contracted(lo.copy(), hi.copy(), none, none + (np.empty((nq, 0)), np.empty((nq, 0))),
+                              np.zeros(1 + len(kinds)), np.zeros(1 + len(kinds), np.int64))
         outer = inside & ("outer" in self.names)
         no_inner = tests | ("inner" not in self.names)
         # witness poses, each an item of its own before its piece: the poses of each wide piece that the
@@ -235,18 +258,23 @@ class Contractor:
         # outer contraction to its check points keeps them (they are other poses)
         design = np.zeros(len(owner), bool) if design is None else np.asarray(design, bool)
         skip = np.zeros(len(owner), bool) if inner_off is None else inner_off.copy()  # (no inner region)
-        if self.witness_kinds:
+        kind_of = np.zeros(len(owner), np.int64)  # (0: a piece; k + 1: a witness pose of kinds[k])
+        w = np.empty(0, np.int64)
+        if kinds:
             plo, phi, ids = params
             wide = np.flatnonzero(~design & np.any(phi > plo, axis=0))
-            at, wlo, whi = self.witnesses(lo, hi, owner[wide], plo[:, wide], phi[:, wide], ids[wide],
-                                          mask[:, wide], inside[wide])
+            at, wlo, whi, wkind = self.witnesses(lo, hi, owner[wide], plo[:, wide], phi[:, wide], ids[wide],
+                                                 mask[:, wide], inside[wide], kinds)
             w = wide[at]
         if outer_off is not None:
             outer = outer & ~outer_off
-        if self.witness_kinds and len(w):
+        if len(w):
             n0 = len(owner)
+            first, then = (0, 1) if pieces_first else (1, 0)
             order = np.argsort(np.concatenate([owner, owner[w]]) * 2 +
-                               np.concatenate([np.ones(n0, np.int64), np.zeros(len(w), np.int64)]), kind="stable")
+                               np.concatenate([np.full(n0, first, np.int64), np.full(len(w), then, np.int64)]),
+                               kind="stable")
+            kind_of = np.concatenate([kind_of, wkind + 1])[order]
             owner = np.concatenate([owner, owner[w]])[order]
             qlo = np.concatenate([qlo, wlo], axis=1)[:, order]
             qhi = np.concatenate([qhi, whi], axis=1)[:, order]
@@ -295,4 +323,6 @@ class Contractor:
                 item = cut_item[cut, b]
                 infeasible.append((slo, shi, b, wlo[:, item], whi[:, item]))
         infeasible = tuple(np.concatenate(parts, axis=-1) for parts in zip(*infeasible))
-        return Contracted(rlo, rhi, feasible, infeasible)
+        removed = np.bincount(kind_of[items], weights=np.prod(np.maximum(xhi - xlo, 0.0), axis=0),
+                              minlength=1 + len(kinds))
+        return Contracted(rlo, rhi, feasible, infeasible, removed, np.bincount(kind_of, minlength=1 + len(kinds)))

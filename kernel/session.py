@@ -31,7 +31,7 @@ from .errors import SolveError
 from .files import CHECKPOINT_KIND, RESULTS_KIND, checkpoint_arrays, restore
 from .paving import CLASSIFIED, read_npz, write_npz
 from .poses import POSE_SETS, PoseSet
-from .solver import Features, Problem, Solver, Stats
+from .solver import Adaptive, Features, Problem, Solver, Stats
 
 VOLUME_TOLERANCE = 1e-9
 
@@ -245,6 +245,8 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
                              f"resume it with the same form")
         restore(solver, arrays)
         solver.stats.__dict__.update(Stats(**saved["stats"]).__dict__)  # (the evaluator counts into it too)
+        if solver.adaptive is not None and saved.get("contract_auto"):  # auto's counts and choice so far
+            solver.adaptive = Adaptive(solver.adaptive.candidates, saved["contract_auto"])
         elapsed_before = saved["seconds"]
         meta["refined_from"] = saved.get("refined_from")
         meta["run_id"] = saved.get("run_id") or meta["run_id"]  # (checkpoints of older versions have none)
@@ -286,6 +288,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         if checkpoint_path is None:
             return
         m = dict(meta, kind=CHECKPOINT_KIND, stats=solver.stats.as_dict(), reason=outcome_reason,
+                 contract_auto=None if solver.adaptive is None else solver.adaptive.as_dict(),
                  seconds=elapsed_before + time.perf_counter() - start, checkpoint_file=str(checkpoint_path.resolve()),
                  results_file=None if options.out is None else os.path.relpath(
                      Path(options.out).resolve(), checkpoint_path.resolve().parent))
@@ -324,6 +327,8 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         checkpoint_path.unlink()  # the work is done: the checkpoint would only mislead
     meta.update(kind=RESULTS_KIND, complete=complete, reason=reason, stats=solver.stats.as_dict(),
                 seconds=seconds)
+    if solver.adaptive is not None:  # what auto chose, and the counts it chose by
+        meta.update(contract_auto=solver.adaptive.as_dict(), contract_chosen=solver.adaptive.describe())
     account(solver, start_volume, meta)
     return Outcome(solver, complete, reason, start_volume, seconds, meta, elapsed_before)
 

@@ -173,6 +173,69 @@ class Features:
     dominance: bool = True        # a box's contraction skips what another of its items does already
 
 
+class Adaptive:
+    """`--contract ...+auto`: which witness kinds (contraction.WITNESS_KINDS not given) the solve uses, chosen
+    by what they prove on this problem. The first LEARN_BOXES boxes contracted (the first rounds, taken
+    breadth first so that they spread over the allowed box) are contracted with every candidate, each box's
+    witness poses after its pieces, counting the volume each kind removes beyond what the pieces removed and
+    its items; then a kind is kept where it removed at least KEEP_SHARE of those boxes' volume and at least
+    KEEP_PER_ITEM of it per item of its own per piece item. The counts are made in the rounds' fixed order,
+    never from the clock: the choice is the same on a rerun, with --jobs or Dask (the parent makes it
+    before handing work out) and after --resume (the checkpoint carries it). Sound whatever it chooses:
+    each witness kind only adds proofs of its own."""
+
+    def __init__(self, candidates: tuple[str, ...], state: dict | None = None):
+        self.candidates = tuple(candidates)
+        self.boxes = 0
+        self.volume = 0.0
+        self.removed = np.zeros(1 + len(self.candidates))
+        self.items = np.zeros(1 + len(self.candidates), dtype=np.int64)
+        self.chosen: tuple[str, ...] | None = None
+        if state:
+            self.boxes, self.volume = int(state["boxes"]), float(state["volume"])
+            self.removed = np.array(state["removed"], dtype=float)
+            self.items = np.array(state["items"], dtype=np.int64)
+            self.chosen = None if state["chosen"] is None else tuple(state["chosen"])
+
+    @property
+    def learning(self) -> bool:
+        return self.chosen is None
+
+    @property
+    def kinds(self) -> tuple[str, ...]:
+        return self.candidates if self.chosen is None else self.chosen
+
+    def count(self, volume: float, boxes: int, removed: np.ndarray, items: np.ndarray) -> None:
+        from .contraction import KEEP_PER_ITEM, KEEP_SHARE, LEARN_BOXES
+
+        self.boxes += boxes
+        self.volume += volume
+        self.removed += removed
+        self.items += items
+        if self.boxes >= LEARN_BOXES:
+            base = max(int(self.items[0]), 1)
+            share = self.removed[1:] / self.volume if self.volume > 0 else np.zeros(len(self.candidates))
+            need = np.maximum(KEEP_SHARE, KEEP_PER_ITEM * self.items[1:] / base)
+            self.chosen = tuple(k for k, s, n in zip(self.candidates, share, need) if s >= n)
+
+    def as_dict(self) -> dict:
+        return {"candidates": list(self.candidates), "chosen": None if self.chosen is None else list(self.chosen),
+                "boxes": self.boxes, "volume": self.volume, "removed": self.removed.tolist(),
+                "items": self.items.tolist()}
+
+    def describe(self) -> str:
+        """What auto chose and why, in a line: 'chose vertex: on the first 529 boxes contracted, witness
+        removed 0.0% of their volume (0.89 items per piece item), ...'."""
+        base = max(int(self.items[0]), 1)
+        parts = ", ".join(f"{k} {r / self.volume if self.volume else 0:.1%} ({n / base:.2g})"
+                          for k, r, n in zip(self.candidates, self.removed[1:], self.items[1:]))
+        told = f"the volume removed beyond the pose pieces' (items per piece item): {parts}"
+        if self.chosen is None:
+            return (f"used every candidate: the solve ended within its learning ({self.boxes:,} boxes "
+                    f"contracted); {told}")
+        return f"chose {'+'.join(self.chosen) or 'none of them'} on the first {self.boxes:,} boxes contracted; {told}"
+
+
 @dataclass
 class Stats:
     boxes_tested: int = 0        # design boxes evaluated (each once, when created)
@@ -300,6 +363,31 @@ class Solver:
         check_pose_set(features.contract, poses.kind, module.n_pose)
         self.contractor = Contractor(module, features.contract, problem.words, problem.epsilon, poses,
                                      self.workspace.members) if features.contract else None
+        self.adaptive = Adaptive(self.contractor.candidates) if self.contractor and self.contractor.candidates \
+            else None
+
+    def witness_kinds(self) -> tuple[str, ...]:
+        """The witness kinds contraction uses now: those of --contract, and auto's (all its candidates
+        while it learns), in the order of contraction.WITNESS_KINDS."""
+        from .contraction import WITNESS_KINDS
+
+        if self.contractor is None:
+            return ()
+        extra = self.adaptive.kinds if self.adaptive is not None else ()
+        return tuple(k for k in WITNESS_KINDS if k in self.contractor.witness_kinds or k in extra)
+
+    def settled_features(self) -> Features:
+        """The features with auto's choice made fixed (what worker processes solve with, once it is made)."""
+        if self.adaptive is None:
+            return self.features
+        from dataclasses import replace
+
+        from .contraction import CONTRACTORS
+
+        if self.adaptive.learning:
+            raise RuntimeError("auto has not chosen yet")
+        names = (set(self.features.contract) - {"auto"}) | set(self.adaptive.chosen)
+        return replace(self.features, contract=tuple(n for n in CONTRACTORS if n in names))
 
     # -- the pending work -----------------------------------------------------------------------
     def start(self, lo: np.ndarray, hi: np.ndarray) -> None:
@@ -395,8 +483,9 @@ class Solver:
     def step(self) -> None:
         """Take a block of pending work from the stack, evaluate it in one batch, push what is left."""
         blocks, pairs = [], 0
-        while self.stack and (not blocks or pairs + self.stack[-1].n_pairs <= self.batch_pairs):
-            blocks.append(self.stack.pop())
+        at = 0 if self.adaptive is not None and self.adaptive.learning else -1  # (learning: breadth first)
+        while self.stack and (not blocks or pairs + self.stack[at].n_pairs <= self.batch_pairs):
+            blocks.append(self.stack.pop(at))
             pairs += blocks[-1].n_pairs
         work = Work.concat(blocks)
         self.stats.rounds += 1
@@ -521,9 +610,17 @@ class Solver:
         has_items[owner] = True
         blo, bhi = np.take(w.lo, boxes, axis=1), np.take(w.hi, boxes, axis=1)
         outer_off, inner_off = self._dominated(owner, piece, mask, inside, design_item[order] == 1)
+        auto = self.adaptive
+        kinds = self.witness_kinds()
         out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests,
                                        outer_off, inner_off, design_item[order] == 1,
-                                       params=(t.lo[:, piece], t.hi[:, piece], t.ids[piece]))
+                                       params=(t.lo[:, piece], t.hi[:, piece], t.ids[piece]), kinds=kinds,
+                                       pieces_first=auto is not None and auto.learning)
+        if auto is not None and auto.learning:  # the pieces and the given kinds, then each candidate
+            cand = [1 + kinds.index(k) for k in auto.candidates]
+            rest = [i for i in range(1 + len(kinds)) if i not in cand]
+            auto.count(float(np.sum(box_volumes(blo[:, has_items], bhi[:, has_items]))), int(has_items.sum()),
+                       np.r_[out.removed[rest].sum(), out.removed[cand]], np.r_[out.items[rest].sum(), out.items[cand]])
         self.stats.contracted += int(has_items.sum())
         self.stats.contraction_items += len(owner)
         node = w.node[boxes]

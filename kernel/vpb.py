@@ -188,7 +188,8 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
         outcomes.append(o)
         runs.append({"requirement": r.label, "poses": opts.poses, "seconds": o.seconds,
                      "boxes_tested": o.meta["stats"]["boxes_tested"], "volumes": o.meta["volumes"],
-                     "counts": o.meta["counts"], "reason": o.reason})
+                     "counts": o.meta["counts"], "reason": o.reason,
+                     "contract_auto": o.meta.get("contract_auto")})
         if way == "sequential":
             start = o.solver.paving.boxes("feasible")
             carried = {k: v for k, v in o.solver.paving.arrays().items() if not k.startswith("feasible")}
@@ -209,6 +210,12 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
         solver.stack = [solver._fresh_work(np.ascontiguousarray(pend[0].T), np.ascontiguousarray(pend[1].T))] \
             if len(pend[0]) else []
     meta = dict(last.meta, vpb=way, runs=runs, requirements=[r.label for r in reqs], require=options.require)
+    if any(run["contract_auto"] for run in runs):  # auto chose per run: each requirement's choice
+        meta.pop("contract_auto", None)
+        meta["contract_chosen"] = "per requirement: " + "; ".join(
+            f"{run['requirement']} {'+'.join(run['contract_auto']['chosen'] or []) or 'none'}"
+            if run["contract_auto"] and run["contract_auto"]["chosen"] is not None
+            else f"{run['requirement']} every candidate (ended while learning)" for run in runs)
     if way == "sequential":  # boxes still pending in an earlier run: pending here, from scratch
         for o in outcomes[:-1]:
             for w in o.solver.stack:

@@ -57,7 +57,7 @@ def test_gen_builds_the_modules_solve_uses_by_default(tmp_path):
     for poses, form in (("box", "best+monotone"), ("segments", "best"), ("points", "best")):
         solved = ivdesign("solve", "toy.py", "--poses", poses, "--out", f"{poses}.npz", cwd=tmp_path)
         assert solved.returncode == 0, solved.stderr
-        assert f"form {form}, contract outer+inner" in solved.stdout and "cache hit" in solved.stdout, solved.stdout
+        assert f"form {form}, contract outer+inner+auto" in solved.stdout and "cache hit" in solved.stdout, solved.stdout
     helped = " ".join(ivdesign("solve", "--help", cwd=tmp_path).stdout.split())
     assert "Default: best on the check points and segments, best+monotone on the whole workspace box" in helped
 

@@ -41,7 +41,7 @@ def test_solve_prints_the_summary_and_writes_results(tmp_path):
     assert arrays["feasible_lo"].shape[1] == 6 and len(arrays["pending_lo"]) == 0
     assert result.stderr == "", "no progress bar when stderr is not a terminal"
     # contraction by default: it decides more of the allowed box than bisection alone (--contract none)
-    assert meta["contract"] == "outer+inner" and "form best, contract outer+inner" in out
+    assert meta["contract"] == "outer+inner+auto" and "form best, contract outer+inner+auto" in out
     again = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", "-q", "--contract", "none",
                      "--out", "x.npz", cwd=tmp_path)
     assert again.returncode == 0 and again.stdout == "" and (tmp_path / "x.npz").is_file()

@@ -22,7 +22,7 @@ from .common import positive
 
 # --contract's default: the fastest combination at least as tight as the tightest form without
 # contraction (docs/method.md, "Contraction"; the kernel's Features default to none)
-DEFAULT_CONTRACT = "outer+inner"
+DEFAULT_CONTRACT = "outer+inner+auto"
 DEFAULTS = {"poses": "box", "eps_scale": 1.0, "varpi": None, "require": None, "accuracy_test": "certified",
             "delta_x": None, "delta_rho": None, "form": None, "contract": DEFAULT_CONTRACT}  # form: per pose set
 NOT_GIVEN = {"varpi": "the pose set's default", "require": "every constraint", "delta_x": "the file's bounds",

@@ -89,9 +89,11 @@ def add_parser(subparsers) -> None:
                         "each pose piece; a segment piece's two ends), gradient (also with each constraint's mean-value enclosure and its root in "
                         "each parameter it is monotone in; builds the form's derivative programs, FORM+gradient, "
                         "when it has none) and shave (cut what is about to be neglected by slabs proved feasible or "
-                        "infeasible, with inner) joined by '+' (default: outer+inner, the fastest that decides "
-                        "more than any form alone; outer+inner+gradient: tighter, in 1.5-2x its time; +shave: "
-                        "tighter still, in 2-4x that; none: the paper's bisection only)")
+                        "infeasible, with inner) and auto (the witness kinds not given -- witness, counterexample, "
+                        "vertex -- tried on the first 512 boxes contracted and kept where what they remove pays for "
+                        "their poses; solve prints what it chose) joined by '+' (default: outer+inner+auto; "
+                        "outer+inner+gradient: tighter, in 1.5-2x its time; +shave: tighter still, in 2-4x that; "
+                        "none: the paper's bisection only)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
                    help="stop after S seconds, saving the pending work")
     p.add_argument("--max-boxes", type=int, default=None, metavar="N",
@@ -173,6 +175,8 @@ def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start
     print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}{_refined(m)}, "
           f"form {module.meta['form']}, contract {m.get('contract', 'none')}")
     print(f"  module               {how}")
+    if m.get("contract_chosen"):
+        print(f"  contract auto        {m['contract_chosen']}")
     if m["engine"] != "serial":
         print(f"  ran on               {m['engine']}")
     print(f"  requirements         {', '.join(m['requirements'])}"
