@@ -63,6 +63,55 @@ def gradients(exprs: list[sympy.Expr], variables: list[sympy.Symbol]):
     return derivs, where, rough
 
 
+def _interval_of(expr: sympy.Expr, ranges: dict):
+    """mpmath's outward-rounded interval of expr over the box `ranges` {symbol: (lo, hi)} (doubles), or None
+    where it cannot be computed here (a symbol without a range, a function mpmath's intervals lack)."""
+    import mpmath
+
+    iv = mpmath.iv
+    symbols = sorted(expr.free_symbols, key=lambda x: x.name)
+    if any(x not in ranges for x in symbols):
+        return None
+    allowed = {sympy.Add, sympy.Mul, sympy.Pow, sympy.sin, sympy.cos, sympy.exp, sympy.log, sympy.Abs}
+    for node in sympy.preorder_traversal(expr):
+        if isinstance(node, sympy.Function) and node.func not in allowed:
+            return None
+        if isinstance(node, sympy.Float):
+            return None  # (mpmath's intervals do not take a Float's mpf tuple as printed)
+    names = {"sin": iv.sin, "cos": iv.cos, "exp": iv.exp, "log": iv.log, "Abs": abs, "pi": iv.pi, "E": iv.e,
+             "sqrt": iv.sqrt, "mpf": iv.mpf}
+    try:
+        f = sympy.lambdify(symbols, expr, modules=[names, "mpmath"])
+        out = f(*[iv.mpf([float(ranges[x][0]), float(ranges[x][1])]) for x in symbols])
+        return out if isinstance(out, iv.mpf) else None
+    except Exception:  # noqa: BLE001 - any failure only means no proof
+        return None
+
+
+def smooth_atan2(expr: sympy.Expr, ranges: dict) -> sympy.Expr:
+    """expr with each atan2(y, x) whose branch cut (x <= 0, y = 0, where atan2 jumps by 2 pi) is proved
+    outside the box `ranges` {symbol: (lo, hi)} by interval evaluation of x and y over the whole box,
+    replaced by the arctangent form equal to it on that box: atan(y/x) where x > 0, pi/2 - atan(x/y) where
+    y > 0, -pi/2 - atan(x/y) where y < 0 (issue 26). Those forms are smooth there, so the derivative-based
+    forms and contraction steps apply to the constraint; used for derivatives only (the values keep
+    atan2), over sub-boxes of `ranges` (the allowed design box and the workspace box)."""
+    def rewrite(node):
+        y, x = node.args
+        xs, ys = _interval_of(x, ranges), _interval_of(y, ranges)
+        if xs is not None and xs.a > 0:
+            return sympy.atan(y / x)
+        if ys is not None and ys.a > 0:
+            return sympy.pi / 2 - sympy.atan(x / y)
+        if ys is not None and ys.b < 0:
+            return -sympy.pi / 2 - sympy.atan(x / y)
+        return node
+    nodes = [n for n in sympy.preorder_traversal(expr) if isinstance(n, sympy.atan2)]
+    if not nodes:
+        return expr
+    return expr.xreplace({n: rewrite(n) for n in nodes if not n.args[0].has(sympy.atan2)
+                          and not n.args[1].has(sympy.atan2)})
+
+
 def domain_guards(g: sympy.Expr) -> list[sympy.Expr]:
     """The sub-expressions of g whose argument may leave the real domain (in a canonical order)."""
     guards = []

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import sympy
 
-from .analysis import domain_guards, gradients, guard_argument
+from .analysis import domain_guards, gradients, guard_argument, smooth_atan2
 from .program import Inputs, Owned, inputs_of, owned
 from .schedule import Plan, Selection, constraint_labels
 
@@ -53,7 +53,9 @@ def refined(arch, selection: Selection, plan: Plan) -> Plan:
 
 def gradient_plan(arch, selection: Selection, inputs: Inputs, labels: list[str]) -> GradientPlan:
     variables = arch.design_symbols + arch.pose_symbols
-    derivs, where, rough = gradients(list(selection.gs), variables)
+    ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
+    # (atan2 off its branch cut over the whole allowed box and workspace: derived in its atan form)
+    derivs, where, rough = gradients([smooth_atan2(g, ranges) for g in selection.gs], variables)
     program = owned(derivs, where, inputs.symbols, variables, set(inputs.taken), "g", labels, len(variables), rough)
     dd, wd = design_only(derivs, where, len(arch.design_symbols), len(arch.pose_symbols))
     design = owned(dd, wd, inputs.symbols, variables, set(inputs.taken), "gp", labels, len(variables), rough)
