@@ -436,6 +436,51 @@ class Results:
         return (self.arrays.get(f"{category}_lo", np.empty((0, n))),
                 self.arrays.get(f"{category}_hi", np.empty((0, n))))
 
+    def which(self, design) -> "Location":
+        """Which boxes of the paving hold a design ('NAME=V,...', a dict or a row of values): `ivdesign which`.
+        A design on a face shared by boxes is in each of them (closed boxes)."""
+        names = self.design_names
+        if isinstance(design, (str, dict)):
+            values = _assignments("design", design)
+            if isinstance(values, str):
+                from .commands.common import parse_box
+
+                lo, hi = parse_box(values, [{"name": n, "lo": a, "hi": b} for n, a, b in
+                                            zip(names, *self.allowed)], "--design")
+                missing = [n for n, a, b in zip(names, lo, hi) if a != b]
+                if missing:
+                    raise UsageError(f"--design: give one value for each parameter (missing or a range: "
+                                     f"{', '.join(missing)})")
+                values = lo
+        else:  # a row of values
+            values = design
+        x = _designs_array("design", [np.ravel(np.asarray(values, dtype=float))], names)[0]
+        found = []
+        for c in CATEGORIES:
+            lo, hi = self.boxes(c)
+            for i in np.flatnonzero(np.all((lo <= x) & (x <= hi), axis=1)):
+                w = self.witnesses() if c == "infeasible" else None
+                found.append((c, int(i), lo[i], hi[i], None if w is None else (w[0][i], w[1][i])))
+        alo, ahi = self.allowed
+        inside = bool(np.all((alo <= x) & (x <= ahi)))
+        robust = None
+        if inside and self.counts.get("feasible"):
+            from kernel.sample import tolerance_inside
+
+            others = [self.boxes(c) for c in CATEGORIES if c != "feasible"]
+            robust = bool(tolerance_inside(x[None, :], self.epsilon / 2, *self.boxes("feasible"), progress=False,
+                                           others=(np.vstack([o[0] for o in others]), np.vstack([o[1] for o in others])))[0])
+        pose_names = []
+        try:  # (the description records the pose parameters; files without one name none)
+            import json
+
+            pose_names = [q["name"] for q in json.loads(self.meta["description"])["pose"]]
+        except (KeyError, TypeError, ValueError):
+            pass
+        return Location(x, names, pose_names, found, inside, robust,
+                        self.epsilon / 2, self.meta.get("requirements", []), self.meta["poses"]["kind"],
+                        self._label())
+
     def witnesses(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(lo, hi): for each infeasible box (the rows of boxes("infeasible")), a pose box at every pose of
         which every design of the box violates a constraint; NaN rows where none is needed or known (a
@@ -685,6 +730,56 @@ class Samples:
         info.update(ivdesign=__version__)
         return write_csv(path, info, self.names + ["box"], ([*row, int(b)] for row, b in zip(self.designs, self.box)),
                          command="sample")
+
+
+# -- which --------------------------------------------------------------------------------------------
+@dataclass
+class Location:
+    """Where a design is in a paving (`ivdesign which`): `boxes`, a list of (category, row, lo, hi, witness
+    pose box or None) of the boxes holding it; `inside` (the allowed box); `robust`: whether its tolerance box
+    (+- `tolerance`) lies inside the union of the feasible boxes (None without feasible boxes)."""
+
+    design: np.ndarray
+    names: list
+    pose_names: list
+    boxes: list
+    inside: bool
+    robust: bool | None
+    tolerance: np.ndarray
+    requirements: list
+    poses: str
+    source: str
+
+    def lines(self) -> list[str]:
+        fmt = (lambda names, a, b: ", ".join(f"{n} [{x:.6g}, {y:.6g}]" for n, x, y in zip(names, a, b)))
+        where = {"box": "every pose of the workspace box", "points": "every check point",
+                 "segments": "every pose of the check segments"}.get(self.poses, "every pose of the run")
+        out = ["ivdesign which: " + ", ".join(f"{n}={v:.6g}" for n, v in zip(self.names, self.design))
+               + f" in {self.source}"]
+        if not self.inside:
+            out.append("  outside the allowed box: no box of the paving holds it")
+        what = {"feasible": f"proved to meet {', '.join(self.requirements) or 'every requirement'} at {where}, "
+                            "at every design of the box",
+                "neglected": "undecided: narrower than epsilon (check the design itself with ivdesign verify)",
+                "pending": "not decided yet: the run stopped before (continue it with --resume)"}
+        for c, i, lo, hi, witness in self.boxes:
+            out.append(f"  {c} box {i}: {fmt(self.names, lo, hi)}")
+            if c == "infeasible":
+                if witness is not None and np.all(np.isfinite(witness[0])):
+                    pose = (", at every pose of " + fmt(self.pose_names, *witness)) if self.pose_names else ""
+                    out.append(f"    every design of the box fails a requirement{pose}")
+                else:
+                    out.append("    every design of the box fails a requirement (on the design alone, or at every pose)")
+            else:
+                out.append(f"    {what[c]}")
+        if self.robust is not None:
+            tol = ", ".join(f"{n} {t:.4g}" for n, t in zip(self.names, self.tolerance))
+            out.append(f"  its tolerance box (+- {tol}) {'lies' if self.robust else 'does not lie'} inside the "
+                       "feasible boxes")
+        return out
+
+    def __str__(self) -> str:
+        return "\n".join(self.lines())
 
 
 # -- selection ----------------------------------------------------------------------------------------

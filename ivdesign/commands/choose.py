@@ -61,6 +61,18 @@ def add_parser(subparsers) -> None:
     p.set_defaults(func=run_verify)
 
     p = subparsers.add_parser(
+        "which", help="which box of a results file holds a design, and what it proves",
+        description="The boxes of a results file of `ivdesign solve` that hold a design (closed boxes: a design on "
+                    "a shared face is in each): feasible (every design of the box meets the requirements at every "
+                    "pose of the run's pose set), infeasible (with the pose box where every design of it fails), "
+                    "neglected or pending; and whether the design's tolerance box (epsilon / 2 each way) lies "
+                    "inside the feasible boxes. Exit status 0 when a feasible box holds it, 1 otherwise.")
+    add_results_arguments(p, arch=False)
+    p.add_argument("--design", metavar="NAME=V,...", required=True, help="the design: a value for every design "
+                   "parameter (angles in radians, or with a unit: 15deg)")
+    p.set_defaults(func=run_which)
+
+    p = subparsers.add_parser(
         "select", help="rank sampled valid designs on the file's relaxable criteria",
         description="Designs sampled from the valid boxes (or --samples CSV) evaluated on the architecture's "
                     "criteria (and the built-in conditioning of J^-1 for files with actuators): the sorted list of "
@@ -94,6 +106,15 @@ def add_parser(subparsers) -> None:
     p.add_argument("--force", action="store_true",
                    help="replace the CSV file if it exists; rank --samples made from another results file")
     p.set_defaults(func=run_select)
+
+
+def run_which(args: argparse.Namespace) -> int:
+    from ..api import open_results
+
+    refuse_other_kind(args.results, "results")
+    location = open_results(args.results).which(args.design)
+    print("\n".join(location.lines()))
+    return 0 if any(c == "feasible" for c, *_ in location.boxes) else 1
 
 
 def run_sample(args: argparse.Namespace) -> int:
