@@ -200,11 +200,9 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
     """Like Solver.run, with the slices run by `engine` (Processes, or cluster.Dask); the solver's stack,
     paving and stats are updated. A task whose worker died goes back to the queue."""
     start = time.perf_counter()
-    n_tasks = TASKS_PER_JOB * engine.slots
-    # the parent widens the frontier, and makes auto's choice of contractors (solver.Adaptive) first: the
-    # workers solve with it fixed, so the paving is the serial one
-    while solver.stack and (sum(w.n_boxes for w in solver.stack) < BOXES_PER_TASK * n_tasks
-                            or (solver.adaptive is not None and solver.adaptive.learning)):
+    # the parent makes auto's choice of contractors (solver.Adaptive) first, in the serial rounds: the workers
+    # solve with it fixed, so the paving is the serial one
+    while solver.stack and solver.adaptive is not None and solver.adaptive.learning:
         if stop is not None and stop():
             return False
         solver.step()
@@ -215,6 +213,12 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
                   solver.poses.varpi_fraction if solver.poses.kind != "points" else None,
                   solver.problem, solver.settled_features(), solver.batch_pairs)
     engine.start(setup)
+    n_tasks = TASKS_PER_JOB * engine.slots
+    while solver.stack and sum(w.n_boxes for w in solver.stack) < BOXES_PER_TASK * n_tasks:  # (a wide frontier)
+        if stop is not None and stop():
+            engine.close()
+            return False
+        solver.step()
     pending: deque[Task] = deque()
     whole = Work.concat(list(solver.stack)) if solver.stack else None
     solver.stack.clear()
