@@ -208,7 +208,7 @@ def test_default_names_carry_the_options_that_change_the_paving():
         assert got == want
     assert len(expected) == 13, "every set of options its own file"
     # options at their defaults, written out, change nothing: the same file
-    assert name(eps_scale=1, varpi=1 / 8, form="best+monotone", contract="inner+outer", accuracy_test="certified") \
+    assert name(eps_scale=1, varpi=1 / 8, form="best+monotone", contract="auto+inner+outer", accuracy_test="certified") \
         == "results/w-box.npz"
     assert name(poses="points", varpi=0.25) == "results/w-points.npz"  # (no pose threshold on check points)
     # a refinement: beside the file it refines, with the file's epsilon scale it solves at
