@@ -32,12 +32,18 @@ test: $(STAMP)
 # (about 30 minutes, most of it the pure-Python reference: 14 minutes).
 # `bench_evaluator.py`, `bench_solve.py` and `bench_forms.py` also run on their own and print; then the
 # designer's loop against the previous code (bench_loop.py, about 25 minutes: the previous code's forms
-# table takes most of it) and the contractors (bench_contract.py, a few minutes).
+# table takes most of it), the contractors (bench_contract.py, a few minutes), the suite of mechanisms
+# with the default against every fixed combination of contractors (bench_suite.py, about 15 minutes), and
+# select's certified criteria on the wrist's valid boxes (bench_select.py, after a 5-minute solve).
 bench: $(STAMP)
 	$(BIN)/python benchmarks/suite.py --out results/bench
 	cat results/bench/suite.md
 	$(BIN)/python benchmarks/bench_loop.py --json results/bench/loop.json
 	$(BIN)/python benchmarks/bench_contract.py --json results/bench/contract.json
+	$(BIN)/python benchmarks/bench_suite.py --json results/bench/suite_mechanisms.json
+	$(BIN)/ivdesign solve active_wrist --poses points --require workspace,accuracy -q --force \
+	    --out results/bench/valid-points.npz
+	$(BIN)/python benchmarks/bench_select.py results/bench/valid-points.npz
 
 clean:
 	rm -rf build results .pytest_cache .hypothesis
