@@ -45,10 +45,12 @@ CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave
 WITNESS_KINDS = ("witness", "counterexample", "vertex")
 # auto: the witness kinds not given are tried on the first LEARN_BOXES boxes contracted, and kept where what
 # they remove pays for their items: at least KEEP_SHARE of the volume of those boxes, and KEEP_PER_ITEM of it
-# for each of their items per item of the pose pieces (vertex poses are 2^n items a piece)
+# for each of their items per item of the pose pieces (vertex poses are 2^n items a piece). Tuned on the
+# suite of mechanisms (benchmarks/bench_suite.py): the default within 1.25x of the best fixed combination's
+# neglected share on each, in at most 1.5x its time; on the wrist's box vertex (64 poses) is never kept.
 LEARN_BOXES = 512
-KEEP_SHARE = 0.002
-KEEP_PER_ITEM = 0.01
+KEEP_SHARE = 0.005
+KEEP_PER_ITEM = 0.001
 MAX_VERTEX_POSES = 8  # `vertex` takes the 2^n corners of each piece: pieces of up to 8 parameters
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width

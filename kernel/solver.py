@@ -179,10 +179,10 @@ class Adaptive:
     breadth first so that they spread over the allowed box) are contracted with every candidate, each box's
     witness poses after its pieces, counting the volume each kind removes beyond what the pieces removed and
     its items; then a kind is kept where it removed at least KEEP_SHARE of those boxes' volume and at least
-    KEEP_PER_ITEM of it per item of its own per piece item. The counts are made in the rounds' fixed order,
-    never from the clock: the choice is the same on a rerun, with --jobs or Dask (the parent makes it
-    before handing work out) and after --resume (the checkpoint carries it). Sound whatever it chooses:
-    each witness kind only adds proofs of its own."""
+    KEEP_PER_ITEM of it per item of its own per piece item (kernel/contraction.py). The counts are made in
+    the rounds' fixed order, never from the clock: the choice is the same on a rerun, with --jobs or Dask
+    (the parent makes it before handing work out) and after --resume (the checkpoint carries it). Sound
+    whatever it chooses: each witness kind only adds proofs of its own."""
 
     def __init__(self, candidates: tuple[str, ...], state: dict | None = None):
         self.candidates = tuple(candidates)
