@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 
+from generator.errors import IvdesignError
 from generator.formnames import DEFAULT_FORM
 
 from .errors import UsageError
@@ -436,9 +437,12 @@ class Results:
         return (self.arrays.get(f"{category}_lo", np.empty((0, n))),
                 self.arrays.get(f"{category}_hi", np.empty((0, n))))
 
-    def which(self, design) -> "Location":
+    def which(self, design, *, arch=None, explain: bool = True) -> "Location":
         """Which boxes of the paving hold a design ('NAME=V,...', a dict or a row of values): `ivdesign which`.
-        A design on a face shared by boxes is in each of them (closed boxes)."""
+        A design on a face shared by boxes is in each of them (closed boxes). explain: for an infeasible box,
+        also what this design fails at the box's witness pose (the constraints, or the accuracy requirement
+        with its error coordinate and sensor errors, as `verify` says), from the architecture's module
+        (`arch`: its file, if it moved; left out when the architecture cannot be found)."""
         names = self.design_names
         if isinstance(design, (str, dict)):
             values = _assignments("design", design)
@@ -461,6 +465,11 @@ class Results:
             for i in np.flatnonzero(np.all((lo <= x) & (x <= hi), axis=1)):
                 w = self.witnesses() if c == "infeasible" else None
                 found.append((c, int(i), lo[i], hi[i], None if w is None else (w[0][i], w[1][i])))
+        fails = {}
+        witnessed = [(i, w) for c, i, _, _, w in found if c == "infeasible" and w is not None
+                     and np.all(np.isfinite(w[0]))]
+        if explain and witnessed:
+            fails = self._what_fails(x, witnessed, arch)
         alo, ahi = self.allowed
         inside = bool(np.all((alo <= x) & (x <= ahi)))
         robust = None
@@ -479,7 +488,25 @@ class Results:
             pass
         return Location(x, names, pose_names, found, inside, robust,
                         self.epsilon / 2, self.meta.get("requirements", []), self.meta["poses"]["kind"],
-                        self._label())
+                        self._label(), fails)
+
+    def _what_fails(self, x: np.ndarray, witnessed: list, arch) -> dict:
+        """{infeasible box row: what the design x fails at its witness pose box} (kernel.verify.what_fails),
+        with the run's module and requirements; {} when the architecture or its module cannot be had."""
+        from generator.pipeline import obtain_module
+        from kernel.solver import Problem
+        from kernel.verify import what_fails
+
+        try:
+            architecture = self.architecture(arch)
+            m = self.meta
+            module = obtain_module(architecture.file, m.get("form") or DEFAULT_FORM).module
+            problem = Problem.from_module(module, m["eps_scale"], m.get("require"), m["poses"]["kind"],
+                                          m.get("accuracy_test") or "certified", m.get("delta_x"), m.get("delta_rho"))
+        except IvdesignError:
+            return {}
+        return {i: what_fails(module, problem, x, np.asarray(w[0], float), np.asarray(w[1], float))
+                for i, w in witnessed}
 
     def witnesses(self) -> tuple[np.ndarray, np.ndarray] | None:
         """(lo, hi): for each infeasible box (the rows of boxes("infeasible")), a pose box at every pose of
@@ -749,6 +776,7 @@ class Location:
     requirements: list
     poses: str
     source: str
+    fails: dict = field(default_factory=dict)  # infeasible box row -> what the design fails at its witness
 
     def lines(self) -> list[str]:
         fmt = (lambda names, a, b: ", ".join(f"{n} [{x:.6g}, {y:.6g}]" for n, x, y in zip(names, a, b)))
@@ -768,6 +796,8 @@ class Location:
                 if witness is not None and np.all(np.isfinite(witness[0])):
                     pose = (", at every pose of " + fmt(self.pose_names, *witness)) if self.pose_names else ""
                     out.append(f"    every design of the box fails a requirement{pose}")
+                    if self.fails.get(i):
+                        out.append(f"    this design there fails: {self.fails[i]}")
                 else:
                     out.append("    every design of the box fails a requirement (on the design alone, or at every pose)")
             else:

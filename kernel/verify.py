@@ -110,7 +110,9 @@ def what_fails(module, problem: Problem, design: np.ndarray, qlo: np.ndarray, qh
                 signs = "".join("+" if a > 0 else "-" if b < 0 else "0" for a, b in zip(jl, jh))
                 parts.append(f"accuracy: the pose error in {module.error_names[k]} is at least "
                              f"{acc.error_lo[0, k]:.6g} > {dx_hi[k]:.6g} (sensor errors {signs} Delta rho)")
-            if not over:  # (proved without J: near a singularity, by a pose error the sensors allow)
+            if not over and acc.a_lo is not None and np.all(np.isnan(acc.a_lo[0])):
+                parts.append("accuracy: J^-1 is undefined there (a leg cannot be assembled)")
+            elif not over:  # (proved without J: near a singularity, by a pose error the sensors allow)
                 parts.append("accuracy: near a singularity (a pose error the sensors allow exceeds Delta X)")
     return "; ".join(parts)
 

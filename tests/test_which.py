@@ -35,3 +35,28 @@ def test_which_names_the_boxes_that_hold_a_design_and_what_they_prove(tmp_path):
     assert out_of.returncode == 1 and "outside the allowed box" in out_of.stdout
     assert_clean_error(run("which", "r.npz", "--design", "a=0.2"), "give one value for each parameter", "b")
     assert_clean_error(run("which", "toy.py", "--design", "a=0.2,b=0.3"), "not a results file")
+
+
+ACCURACY = """\
+import sympy as sp
+from generator import Architecture
+a, b, q = sp.symbols("a b q")
+architecture = Architecture(name="which_accuracy", design={a: (sp.Rational(1, 2), 1), b: (sp.Rational(1, 2), 1)},
+                            epsilon={a: 0.1, b: 0.1}, pose={q: (0, 1)}, constraints={"reach": a * q <= 10},
+                            inverse_jacobian=[[1, a], [a, b]], error_coordinates=["u", "v"],
+                            accuracy={"delta_x": [3, 3], "delta_rho": 1})
+"""
+
+
+def test_which_says_what_a_design_fails_at_the_witness_of_its_box(tmp_path):
+    """J^-1 = [[1, a], [a, b]]: at a = b = 0.55 the worst pose errors are (b + a) / (b - a^2) = 4.2 in u and
+    (a + 1) / (b - a^2) = 6.3 in v, both over Delta X = 3, from the sensor errors + - and - +."""
+    (tmp_path / "acc.py").write_text(ACCURACY)
+    res = ivdesign.solve(tmp_path / "acc.py", require="reach,accuracy", out=tmp_path / "acc.npz")
+    loc = res.which("a=0.55,b=0.55")
+    assert loc.boxes and all(c == "infeasible" for c, *_ in loc.boxes)
+    text = "\n".join(loc.lines())
+    assert "this design there fails: accuracy: the pose error in u is at least" in text, text
+    assert "(sensor errors +- Delta rho)" in text and "(sensor errors -+ Delta rho)" in text
+    u = float(text.split("the pose error in u is at least ")[1].split()[0])
+    assert 3 < u <= (0.55 + 0.55) / (0.55 - 0.55 ** 2)

@@ -64,10 +64,12 @@ def add_parser(subparsers) -> None:
         "which", help="which box of a results file holds a design, and what it proves",
         description="The boxes of a results file of `ivdesign solve` that hold a design (closed boxes: a design on "
                     "a shared face is in each): feasible (every design of the box meets the requirements at every "
-                    "pose of the run's pose set), infeasible (with the pose box where every design of it fails), "
-                    "neglected or pending; and whether the design's tolerance box (epsilon / 2 each way) lies "
+                    "pose of the run's pose set), infeasible (with the pose box where every design of it fails, "
+                    "and what this design fails there: constraints, or the accuracy requirement with its error "
+                    "coordinate and sensor errors), neglected or pending; and whether the design's tolerance box "
+                    "(epsilon / 2 each way) lies "
                     "inside the feasible boxes. Exit status 0 when a feasible box holds it, 1 otherwise.")
-    add_results_arguments(p, arch=False)
+    add_results_arguments(p, arch=True)
     p.add_argument("--design", metavar="NAME=V,...", required=True, help="the design: a value for every design "
                    "parameter (angles in radians, or with a unit: 15deg)")
     p.set_defaults(func=run_which)
@@ -112,7 +114,7 @@ def run_which(args: argparse.Namespace) -> int:
     from ..api import open_results
 
     refuse_other_kind(args.results, "results")
-    location = open_results(args.results).which(args.design)
+    location = open_results(args.results).which(args.design, arch=args.arch)
     print("\n".join(location.lines()))
     return 0 if any(c == "feasible" for c, *_ in location.boxes) else 1
 
