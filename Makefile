@@ -24,9 +24,9 @@ demo: $(STAMP)
 	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
 	$(BIN)/ivdesign solve active_wrist --poses segments --force
 
-# The test suite (783 tests in 659 s on 2 cores, a fresh clone, 2026-12-24).
+# The test suite, with its 15 slowest tests listed (to keep it under about 10 minutes).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q --durations=15
 
 # Figures, not timed tests: every benchmark in one JSON file and one Markdown table in results/bench/
 # (about 30 minutes, most of it the pure-Python reference: 14 minutes).
