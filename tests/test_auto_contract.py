@@ -1,7 +1,7 @@
 """`--contract ...+auto` (the default, issue 26 section 1): the witness kinds chosen by what they prove on the
 run at hand (kernel/solver.py Adaptive). On the planar 2R arm (whole workspace box, no check points) the
 default neglects no more than the best fixed combination of today's contractors (within the issue's 1.25x or
-1 point); on the wrist's check points it changes nothing; the choice and the paving are the same on a rerun,
+1 point); on check points (3-RPR) it changes nothing; the choice and the paving are the same on a rerun,
 with --jobs 2 and after --resume (stopped during the learning and after it)."""
 from __future__ import annotations
 
@@ -33,8 +33,8 @@ def test_auto_neglects_no_more_than_the_best_fixed_combination_on_the_2r_arm():
 
 
 def test_auto_changes_nothing_without_wide_pieces():
-    a = ivdesign.solve("active_wrist", poses="points", eps_scale=2)
-    b = ivdesign.solve("active_wrist", poses="points", eps_scale=2, contract="outer+inner")
+    a = ivdesign.solve("planar_3rpr", poses="points")
+    b = ivdesign.solve("planar_3rpr", poses="points", contract="outer+inner")
     assert "contract_auto" not in a.meta
     for c in ("feasible", "neglected", "infeasible"):
         assert np.array_equal(np.sort(a.arrays[f"{c}_lo"], axis=0), np.sort(b.arrays[f"{c}_lo"], axis=0))

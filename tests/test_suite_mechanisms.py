@@ -5,7 +5,7 @@ cross and dot products), not the architecture files' expressions (which use atan
 cosines, or distances).
 
 - the compiled point values of each file agree with the reference (the file is the mechanism it says);
-- soundness, with the default contractors and with witness poses: every design sampled in a feasible
+- soundness, with the default contractors (auto chooses witness poses on each): every design sampled in a feasible
   box (corners and random points) meets every constraint at every sampled pose of the workspace box
   (its corners, a grid over it, random poses); every design sampled in an infeasible box violates a
   constraint at a random pose of its witness pose box (or, without one, at some sampled pose);
@@ -250,7 +250,7 @@ def test_the_file_is_the_reference_mechanism(name, solved):
     assert np.array_equal(undefined[:, angles], ~finite[:, angles])  # polynomials, defined everywhere)
 
 
-@pytest.mark.parametrize("contract", [None, "outer+inner+witness+vertex"], ids=["default", "witness+vertex"])
+@pytest.mark.parametrize("contract", [None], ids=["default"])  # (auto: witness poses of its choice)
 @pytest.mark.parametrize("name", NAMES)
 def test_solve_on_the_whole_box_is_sound(name, contract, solved):
     """Feasible boxes hold at every sampled pose for corners and random points; infeasible boxes fail
