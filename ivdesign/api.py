@@ -445,17 +445,8 @@ class Results:
         (`arch`: its file, if it moved; left out when the architecture cannot be found)."""
         names = self.design_names
         if isinstance(design, (str, dict)):
-            values = _assignments("design", design)
-            if isinstance(values, str):
-                from .commands.common import parse_box
-
-                lo, hi = parse_box(values, [{"name": n, "lo": a, "hi": b} for n, a, b in
-                                            zip(names, *self.allowed)], "--design")
-                missing = [n for n, a, b in zip(names, lo, hi) if a != b]
-                if missing:
-                    raise UsageError(f"--design: give one value for each parameter (missing or a range: "
-                                     f"{', '.join(missing)})")
-                values = lo
+            values = _point_design(_assignments("design", design),
+                                   [{"name": n, "lo": a, "hi": b} for n, a, b in zip(names, *self.allowed)])
         else:  # a row of values
             values = design
         x = _designs_array("design", [np.ravel(np.asarray(values, dtype=float))], names)[0]
@@ -1056,12 +1047,23 @@ class Verification:
             f"{c} {n}" for c, n in self.counts.items()) + ">"
 
 
+def _point_design(text: str, params: list[dict]) -> list[float]:
+    """--design NAME=V,...: one value for every design parameter (params: their names and ranges)."""
+    from .commands.common import parse_box
+
+    lo, hi = parse_box(text, params, "--design")
+    missing = [p["name"] for p, a, b in zip(params, lo, hi) if a != b]
+    if missing:
+        raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
+    return lo
+
+
 def run_verify(args: argparse.Namespace) -> Verification:
     """`ivdesign verify` with the options of the command (an argparse Namespace: file, design 'NAME=V,...',
     designs a CSV path or an (n, n_design) array, limit, varpi, require, form, cache_dir, cflags)."""
     from kernel.verify import verify as verify_designs
 
-    from .commands.common import compiled_module, parse_box, refuse_other_kind
+    from .commands.common import compiled_module, refuse_other_kind
     from .commands.outputs import stale_samples
     from .designs import read_designs
 
@@ -1075,11 +1077,7 @@ def run_verify(args: argparse.Namespace) -> Verification:
     _, module, _ = compiled_module(args)
     names = module.design_names
     if args.design:
-        lo, hi = parse_box(args.design, module.meta["design"], "--design")
-        missing = [n for n, a, b in zip(names, lo, hi) if a != b]
-        if missing:
-            raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
-        designs = np.array([lo])
+        designs = np.array([_point_design(args.design, module.meta["design"])])
     else:
         if isinstance(args.designs, (str, os.PathLike)):
             designs = read_designs(args.designs, names)

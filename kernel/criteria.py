@@ -44,10 +44,6 @@ def _up(x: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(x), x + np.abs(x) * MARGIN, x)
 
 
-def _down(x: np.ndarray) -> np.ndarray:
-    return np.where(np.isfinite(x), x - np.abs(x) * MARGIN, x)
-
-
 def _norm_bound(mag: np.ndarray) -> np.ndarray:
     """(n,) upper bounds of ||M||_2 for the matrices with entry magnitudes at most mag (n, r, c)."""
     one = mag.sum(axis=1).max(axis=1)
