@@ -455,7 +455,9 @@ class Results:
             lo, hi = self.boxes(c)
             for i in np.flatnonzero(np.all((lo <= x) & (x <= hi), axis=1)):
                 w = self.witnesses() if c == "infeasible" else None
-                found.append((c, int(i), lo[i], hi[i], None if w is None else (w[0][i], w[1][i])))
+                acc = self.accuracy_witnesses() if c == "infeasible" else None
+                found.append((c, int(i), lo[i], hi[i], None if w is None else
+                              (w[0][i], w[1][i]) + (() if acc is None else ({k: v[i] for k, v in acc.items()},))))
         fails = {}
         witnessed = [(i, w) for c, i, _, _, w in found if c == "infeasible" and w is not None
                      and np.all(np.isfinite(w[0]))]
@@ -479,7 +481,7 @@ class Results:
             pass
         return Location(x, names, pose_names, found, inside, robust,
                         self.epsilon / 2, self.meta.get("requirements", []), self.meta["poses"]["kind"],
-                        self._label(), fails)
+                        self._label(), fails, self._error_names(), (self.meta.get("accuracy_bounds") or [[]] * 2)[1])
 
     def _what_fails(self, x: np.ndarray, witnessed: list, arch) -> dict:
         """{infeasible box row: what the design x fails at its witness pose box} (kernel.verify.what_fails),
@@ -506,6 +508,25 @@ class Results:
         if "infeasible_witness_lo" not in self.arrays:
             return None
         return self.arrays["infeasible_witness_lo"], self.arrays["infeasible_witness_hi"]
+
+    def accuracy_witnesses(self) -> dict[str, np.ndarray] | None:
+        """For each infeasible box, what the certified accuracy test proved at its witness pose box (solves
+        with the accuracy requirement): {"error": (n,) int16, "error_lo": (n,), "signs": (n, n_actuators)
+        int8}. error k >= 0: for every design of the box at every pose of the witness, the pose error in error
+        coordinate k is at least error_lo, above Delta X_k, with the sensor errors of signs `signs` (times
+        Delta rho); -1: no accuracy violation there (a constraint is); -2: proved part by part of the box;
+        -3: J^-1 undefined there (docs/file-formats.md). None when the file records none."""
+        if "infeasible_witness_error" not in self.arrays:
+            return None
+        return {k: self.arrays["infeasible_witness_" + k] for k in ("error", "error_lo", "signs")}
+
+    def _error_names(self) -> list[str]:
+        import json
+
+        try:
+            return [q["name"] for q in json.loads(self.meta["description"])["delta_x"]]
+        except (KeyError, TypeError, ValueError):
+            return []
 
     def __repr__(self) -> str:
         from .commands.outputs import solve_facts
@@ -768,6 +789,20 @@ class Location:
     poses: str
     source: str
     fails: dict = field(default_factory=dict)  # infeasible box row -> what the design fails at its witness
+    error_names: list = field(default_factory=list)
+    delta_x: list = field(default_factory=list)
+
+    def accuracy_line(self, acc: dict) -> str | None:
+        """What a results file records that the accuracy test proved at an infeasible box's witness."""
+        k = int(acc["error"])
+        if k >= 0:
+            name = self.error_names[k] if k < len(self.error_names) else f"coordinate {k}"
+            bound = f" > Delta X = {self.delta_x[k]:.6g}" if k < len(self.delta_x) else ""
+            signs = "".join("+" if v > 0 else "-" if v < 0 else "0" for v in acc["signs"])
+            return (f"    the accuracy requirement fails there: the pose error in {name} is at least "
+                    f"{acc['error_lo']:.9g}{bound} (sensor errors {signs} Delta rho)")
+        return {-2: "    the accuracy requirement fails there, proved part by part of the box",
+                -3: "    the accuracy requirement fails there: J^-1 is undefined (a leg cannot be assembled)"}.get(k)
 
     def lines(self) -> list[str]:
         fmt = (lambda names, a, b: ", ".join(f"{n} [{x:.6g}, {y:.6g}]" for n, x, y in zip(names, a, b)))
@@ -785,8 +820,11 @@ class Location:
             out.append(f"  {c} box {i}: {fmt(self.names, lo, hi)}")
             if c == "infeasible":
                 if witness is not None and np.all(np.isfinite(witness[0])):
-                    pose = (", at every pose of " + fmt(self.pose_names, *witness)) if self.pose_names else ""
+                    pose = (", at every pose of " + fmt(self.pose_names, *witness[:2])) if self.pose_names else ""
                     out.append(f"    every design of the box fails a requirement{pose}")
+                    line = self.accuracy_line(witness[2]) if len(witness) > 2 else None
+                    if line:
+                        out.append(line)
                     if self.fails.get(i):
                         out.append(f"    this design there fails: {self.fails[i]}")
                 else:

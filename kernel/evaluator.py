@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .paving import BY_PARTS, UNDEFINED
+
 
 class Evaluator:
     def __init__(self, module, problem, stats):
@@ -54,4 +56,52 @@ class Evaluator:
             if mono is not None:  # a pose parameter is not dropped while a test is undecided on the pair
                 mono = np.where(und[w] != 0, np.uint64(0), mono)
         out = (cls, und) + ((mono,) if monotone is not None else ()) + ((every,) if everywhere else ())
+        return out
+
+    def accuracy_witness(self, plo, phi, qlo, qhi, design_index, pose_index) -> np.ndarray:
+        """What the certified accuracy test proves on n pairs it found violated, as the paving's accuracy
+        witnesses (kernel/paving.py), (2 + n_actuators, n): the error coordinate k whose pose error
+        exceeds Delta X_k by the largest ratio at every point of the pair, its lower bound, and the signs
+        of row k of J; or the code of a violation proved otherwise (near a singularity, J^-1 undefined);
+        NaN where the pair is not violated."""
+        n = len(design_index)
+        acc = self.module.accuracy_soa(plo, phi, qlo, qhi, n=n, bounds=self.problem.accuracy_bounds,
+                                       design_index=np.ascontiguousarray(design_index),
+                                       pose_index=np.ascontiguousarray(pose_index), matrices=True)
+        self.stats.test_evaluations += n
+        out = np.full((2 + self.module.n_actuators, n), np.nan)
+        violated = acc.certified == -1
+        dx_hi = np.asarray(self.problem.accuracy_bounds[1], dtype=np.float64)
+        ratio = np.where(acc.error_lo > dx_hi, acc.error_lo / dx_hi, 0.0)  # (NaN: not over)
+        k = np.argmax(ratio, axis=1)
+        rows = np.flatnonzero(violated & (ratio.max(axis=1, initial=0.0) > 0))
+        out[0, rows], out[1, rows] = k[rows], acc.error_lo[rows, k[rows]]
+        jl, jh = acc.j_lo[rows, k[rows], :], acc.j_hi[rows, k[rows], :]
+        out[2:, rows] = np.where(jl > 0, 1.0, np.where(jh < 0, -1.0, 0.0)).T
+        centre = rows[np.any(np.isnan(jl), axis=1)]  # (J not enclosed: the witness's own direction)
+        if len(centre):
+            out[2:, centre] = self._centre_signs(plo, phi, qlo, qhi, design_index[centre], pose_index[centre],
+                                                 k[centre])
+        other = violated & np.isnan(out[0])  # (proved without a coordinate over its bound)
+        undefined = np.all(np.isnan(acc.a_lo.reshape(n, -1)), axis=1)
+        out[0, other & undefined] = UNDEFINED
+        out[0, other & ~undefined] = BY_PARTS
+        return out
+
+    def _centre_signs(self, plo, phi, qlo, qhi, design_index, pose_index, k) -> np.ndarray:
+        """(n_actuators, n) the signs of row k of an approximate J at the centre of each pair: the sensor-error
+        vertex from which the accuracy test's witness of a violation is built where J is not enclosed."""
+        def centre(lo, hi, at):
+            return np.ascontiguousarray(((np.take(lo, at, axis=1) + np.take(hi, at, axis=1)) / 2))
+        n = len(k)
+        d, q = centre(plo, phi, design_index), centre(qlo, qhi, pose_index)
+        acc = self.module.accuracy_soa(d, d, q, q, n=n, bounds=self.problem.accuracy_bounds, matrices=True)
+        a = (acc.a_lo + acc.a_hi) / 2
+        ok = np.all(np.isfinite(a.reshape(n, -1)), axis=1)
+        out = np.zeros((self.module.n_actuators, n))
+        for i in np.flatnonzero(ok):  # (one small inverse per witness, off the hot path)
+            try:
+                out[:, i] = np.sign(np.linalg.inv(a[i])[k[i]])
+            except np.linalg.LinAlgError:
+                pass
         return out

@@ -39,7 +39,10 @@ class Paving:
     contraction each box also has the heap index of the cell of the bisection tree it lies in (`node`,
     kernel/bisection.py). An infeasible box keeps the pose box that proves it (`witness`: every design
     of the box violates a constraint at every pose of it; NaN for none: a design-only constraint
-    violated, at every pose; only the singularity test failed; files of older versions)."""
+    violated, at every pose; only the singularity test failed; files of older versions). With the
+    accuracy requirement it also keeps, per infeasible box, what the accuracy test proved at that pose box
+    (`accuracy_witness`: the error coordinate, a lower bound of the pose error in it, the signs of that
+    row of J: the sensor errors that give it), when the accuracy requirement is violated there."""
 
     def __init__(self, n_params: int):
         self.n_params = n_params
@@ -80,13 +83,26 @@ class Paving:
 
     def witnesses(self) -> tuple[np.ndarray, np.ndarray] | None:
         """The witness pose boxes of the infeasible boxes, (n, n_pose) rows (NaN: none recorded), or None."""
+        w = self.witness_parts()
+        return None if w is None else w[:2]
+
+    def accuracy_witnesses(self) -> np.ndarray | None:
+        """The accuracy part of the infeasible boxes' witnesses, (n, 2 + n_actuators) rows (see
+        accuracy_witness_arrays; NaN: none recorded), or None when no box has one."""
+        w = self.witness_parts()
+        return None if w is None or len(w) < 3 else w[2]
+
+    def witness_parts(self) -> tuple[np.ndarray, ...] | None:
+        """The infeasible boxes' witnesses whole: the pose boxes (lo, hi) and, where any box has one, the
+        accuracy part; or None."""
         blocks = self._blocks["infeasible"]
         have = [b[3] for b in blocks if b[3] is not None]
         if not have:
             return None
-        nq = have[0][0].shape[1]
-        parts = [b[3] if b[3] is not None else (np.full((len(b[0]), nq), np.nan),) * 2 for b in blocks]
-        return np.concatenate([p[0] for p in parts]), np.concatenate([p[1] for p in parts])
+        widths = [max(x[i].shape[1] for x in have if len(x) > i) for i in range(max(len(x) for x in have))]
+        parts = [tuple(b[3][i] if b[3] is not None and len(b[3]) > i else np.full((len(b[0]), wd), np.nan)
+                       for i, wd in enumerate(widths)) for b in blocks]
+        return tuple(np.concatenate([p[i] for p in parts]) for i in range(len(widths)))
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The boxes as the results file holds them: <category>_lo, _hi (and _node,
@@ -97,9 +113,11 @@ class Paving:
             node = self.nodes(c)
             if node is not None:
                 out[f"{c}_node"] = node
-        w = self.witnesses()
+        w = self.witness_parts()
         if w is not None:
-            out["infeasible_witness_lo"], out["infeasible_witness_hi"] = w
+            out["infeasible_witness_lo"], out["infeasible_witness_hi"] = w[:2]
+            if len(w) > 2:
+                out.update(accuracy_witness_arrays(w[2]))
         return out
 
     def add_arrays(self, arrays: dict[str, np.ndarray]) -> None:
@@ -107,16 +125,49 @@ class Paving:
         for c in CLASSIFIED:
             if f"{c}_lo" not in arrays:
                 continue
-            witness = None
-            if c == "infeasible" and "infeasible_witness_lo" in arrays:
-                witness = (arrays["infeasible_witness_lo"], arrays["infeasible_witness_hi"])
-            self.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"], arrays.get(f"{c}_node"), witness)
+            self.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"], arrays.get(f"{c}_node"),
+                          witness_rows(arrays) if c == "infeasible" else None)
 
     def volume(self, category: str) -> float:
         return math.fsum(self._volumes[category])
 
     def count(self, category: str) -> int:
         return self._counts[category]
+
+
+# The accuracy part of a witness, as the rows of one float array (n, 2 + n_actuators): the code of what the
+# certified accuracy test proved for every design of the box at every pose of the witness pose box, a lower
+# bound of the pose error, and the sensor-error vertex that gives it. Codes:
+# - k >= 0: the pose error in error coordinate k is at least the bound, above Delta X_k; the signs (+1, -1)
+#   are those of row k of J where they are fixed over the pair (0 where J_ki may be 0), or, where J is not
+#   enclosed (near a singularity, the violation proved by a pose error the sensors allow), those of row k
+#   of an approximate J at the pair's centre, the direction of that pose error;
+# - NO_ACCURACY: no accuracy violation there (a constraint is violated);
+# - BY_PARTS: proved violated part by part of the design box (each part for a coordinate of its own);
+# - UNDEFINED: J^-1 is undefined there (a leg cannot be assembled).
+# In the file: infeasible_witness_error (int16 codes), _error_lo (float64, NaN but for k >= 0) and _signs
+# (int8).
+NO_ACCURACY, BY_PARTS, UNDEFINED = -1, -2, -3
+
+
+def accuracy_witness_arrays(acc: np.ndarray) -> dict[str, np.ndarray]:
+    """The results file's arrays of the accuracy part of the witnesses (rows as Paving.witnesses gives)."""
+    code = acc[:, 0]
+    return {"infeasible_witness_error": np.where(np.isnan(code), NO_ACCURACY, code).astype(np.int16),
+            "infeasible_witness_error_lo": np.ascontiguousarray(acc[:, 1]),
+            "infeasible_witness_signs": np.nan_to_num(acc[:, 2:]).astype(np.int8)}
+
+
+def witness_rows(arrays: dict) -> tuple | None:
+    """The witnesses of a results file's infeasible boxes as Paving.add_rows takes them, or None."""
+    if "infeasible_witness_lo" not in arrays:
+        return None
+    w = (arrays["infeasible_witness_lo"], arrays["infeasible_witness_hi"])
+    if "infeasible_witness_error" in arrays:
+        code = arrays["infeasible_witness_error"].astype(np.float64)
+        w += (np.column_stack([np.where(code == NO_ACCURACY, np.nan, code), arrays["infeasible_witness_error_lo"],
+                               arrays["infeasible_witness_signs"].astype(np.float64)]),)
+    return w
 
 
 def _new_temporary(path: Path) -> tuple[int, str]:

@@ -29,7 +29,7 @@ from generator import __version__
 
 from .errors import SolveError
 from .files import CHECKPOINT_KIND, RESULTS_KIND, checkpoint_arrays, restore
-from .paving import CLASSIFIED, read_npz, write_npz
+from .paving import CLASSIFIED, read_npz, witness_rows, write_npz
 from .poses import POSE_SETS, PoseSet
 from .solver import Adaptive, Features, Problem, Solver, Stats
 
@@ -268,9 +268,8 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
                                 "eps_scale": previous["eps_scale"],
                                 "neglected_volume": previous["volumes"]["neglected"]}
         for c in ("feasible", "infeasible"):
-            witness = (arrays["infeasible_witness_lo"], arrays["infeasible_witness_hi"]) \
-                if c == "infeasible" and "infeasible_witness_lo" in arrays else None
-            solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"], arrays.get(f"{c}_node"), witness)
+            solver.paving.add_rows(c, arrays[f"{c}_lo"], arrays[f"{c}_hi"], arrays.get(f"{c}_node"),
+                                   witness_rows(arrays) if c == "infeasible" else None)
         solver.start(np.ascontiguousarray(arrays["neglected_lo"].T), np.ascontiguousarray(arrays["neglected_hi"].T))
     elif options.start is not None:
         solver.paving.add_arrays(options.carried or {})

@@ -534,7 +534,7 @@ class Solver:
                 everywhere=True)
         self.stats.pair_evaluations += k
         axis, splittable = self._pose_axes(w, monotone)
-        violating = self._violating_pieces(w, cls, everywhere & t.inside.take(w.piece), splittable)
+        violating, violating_pair = self._violating_pieces(w, cls, everywhere & t.inside.take(w.piece), splittable)
         if self.witnesses is not None:  # (design lo, design hi, pose lo, pose hi) of a violation per box
             for o in np.flatnonzero(violating >= 0):
                 p = violating[o]
@@ -573,7 +573,8 @@ class Solver:
                 idx = np.flatnonzero(sel)
                 self.paving.add(category, np.take(lo, idx, axis=1), np.take(hi, idx, axis=1),
                                 None if w.node is None else w.node[idx],
-                                self._witness_boxes(violating[idx]) if category == "infeasible" else None)
+                                self._witness_boxes(violating[idx], w, idx, violating_pair[idx])
+                                if category == "infeasible" else None)
         rest = Work(lo, hi, np.zeros(m, dtype=bool), owner, piece, mask, count, w.clo, w.chi, w.node)
         out = []
         if remaining.any():
@@ -685,7 +686,8 @@ class Solver:
         """(m,) for each box a pair proves infeasible this round, the table piece of its first violating
         pair that is a witness (`witness`: violated at every point of the pair, the piece inside the
         workspace: every pose of its pose box is one; not where only the singularity test failed, J^-1
-        singular somewhere in the piece); -1 for the others (in the order the triage reads the pairs)."""
+        singular somewhere in the piece); -1 for the others (in the order the triage reads the pairs). And
+        (m,) that pair's index (-1 for none)."""
         violated = (cls == -1) & witness
         if not self.features.scan_on:  # (the paper's loop 2 stops at the first narrow undecided pair)
             blocking = (cls == 0) & ~splittable
@@ -693,17 +695,32 @@ class Solver:
             np.minimum.at(first, w.owner[blocking], np.flatnonzero(blocking))
             violated &= np.arange(w.n_pairs) < first.take(w.owner)
         out = np.full(w.n_boxes, -1, dtype=np.int64)
+        pair = np.full(w.n_boxes, -1, dtype=np.int64)
         at = np.flatnonzero(violated)
         owners, first = np.unique(w.owner[at], return_index=True)
         out[owners] = w.piece[at[first]]
-        return out
+        pair[owners] = at[first]
+        return out, pair
 
-    def _witness_boxes(self, pieces: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The witness pose boxes (n_pose, m) of infeasible boxes: their violating pieces' pose boxes; NaN
-        for none (a design-only constraint violated: at every pose; only the singularity test failed)."""
+    def _witness_boxes(self, pieces: np.ndarray, w: Work, boxes: np.ndarray, pairs: np.ndarray) -> tuple:
+        """The witnesses of infeasible boxes `boxes` of w: their violating pieces' pose boxes (n_pose, m); NaN
+        for none (a design-only constraint violated: at every pose; only the singularity test failed). With
+        the certified accuracy requirement, also what it proves at that pose box, (2 + n_actuators, m)
+        (kernel/paving.py: NaN where the pair did not test accuracy), evaluated again on those pairs
+        alone."""
         t = self.table
         p = np.maximum(pieces, 0)
-        return (np.where(pieces >= 0, t.qlo[:, p], np.nan), np.where(pieces >= 0, t.qhi[:, p], np.nan))
+        out = (np.where(pieces >= 0, t.qlo[:, p], np.nan), np.where(pieces >= 0, t.qhi[:, p], np.nan))
+        if "accuracy" not in self.problem.tests or self.problem.accuracy_test != "certified":
+            return out
+        acc = np.full((2 + self.module.n_actuators, len(boxes)), np.nan)
+        tested = np.flatnonzero(pairs >= 0)
+        words = self.problem.words
+        tested = tested[(w.mask[words, pairs[tested]] & np.uint64(1)) != 0]  # (bit 0: accuracy)
+        if len(tested):
+            acc[:, tested] = self.evaluator.accuracy_witness(w.lo, w.hi, t.qlo, t.qhi, boxes[tested],
+                                                             pieces[tested])
+        return out + (acc,)
 
     def _pose_axes(self, w: Work, monotone: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """For every pair, the pose parameter its piece would be cut along, and whether it is worth

@@ -82,8 +82,8 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon, wa=None, wb=None) -> tu
     feasible, neglected, infeasible, pending): their common refinement, a box feasible where it is
     feasible in both, infeasible where it is infeasible in either, pending where it is pending in either
     (and not infeasible), neglected elsewhere. Boxes of contracted pavings are parts of cells (`node`):
-    boxes whose cells are nested are intersected. wa, wb: the witness pose boxes (lo, hi) rows of a's and
-    b's infeasible boxes (NaN: none), or None. Returns the paving and its infeasible boxes' witnesses
+    boxes whose cells are nested are intersected. wa, wb: the witnesses (Paving.witness_parts: the pose
+    boxes and the accuracy parts, rows) of a's and b's infeasible boxes (NaN: none), or None. Returns the paving and its infeasible boxes' witnesses
     (each from the box it comes from; None when neither paving has any)."""
     def flat(p):
         parts = [(p[c][0], p[c][1], np.full(len(p[c][0]), i), p[c][2] if len(p[c]) > 2 else None)
@@ -97,13 +97,15 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon, wa=None, wb=None) -> tu
         return lo, hi, np.concatenate([x[2] for x in parts]).astype(np.int64), nodes
 
     def witnesses(w, cat):
-        """Each row's witness pose box (rows of flat(p); NaN but on the infeasible rows that have one)."""
+        """Each row's witness (its pose box, and its accuracy part where recorded: rows of flat(p); NaN but
+        on the infeasible rows that have one)."""
         if w is None:
             return None
-        wlo, whi = (np.full((len(cat), w[0].shape[1]), np.nan) for _ in range(2))
         rows = np.flatnonzero(cat == CATEGORIES.index("infeasible"))
-        wlo[rows], whi[rows] = w
-        return wlo, whi
+        out = tuple(np.full((len(cat), x.shape[1]), np.nan) for x in w)
+        for o, x in zip(out, w):
+            o[rows] = x
+        return out
 
     apb_lo, apb_hi, epsilon = (np.asarray(x, dtype=np.float64) for x in (apb_lo, apb_hi, epsilon))
     alo, ahi, acat, anode = flat(a)
@@ -129,10 +131,12 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon, wa=None, wb=None) -> tu
     if awit is not None or bwit is not None:  # an infeasible part keeps the pose that proves its source box
         x = both == I
         from_a = ca[x] == I
-        nq = (awit if awit is not None else bwit)[0].shape[1]
-        none = np.full((int(x.sum()), nq), np.nan)
-        witness = tuple(np.where(from_a[:, None], none if ax is None else ax[ia[x]], none if bx is None else bx[ib[x]])
-                        for ax, bx in zip(awit or (None, None), bwit or (None, None)))
+        parts = max(len(awit or ()), len(bwit or ()))
+        widths = [max(w[i].shape[1] for w in (awit, bwit) if w is not None and len(w) > i) for i in range(parts)]
+
+        def part(w, i, rows):  # (rows of part i of a paving's witnesses; NaN where it has none)
+            return w[i][rows] if w is not None and len(w) > i else np.full((len(rows), widths[i]), np.nan)
+        witness = tuple(np.where(from_a[:, None], part(awit, i, ia[x]), part(bwit, i, ib[x])) for i in range(parts))
     total = float(np.prod(apb_hi - apb_lo))
     got = math.fsum(float(np.sum(np.prod(out[c][1] - out[c][0], axis=1))) for c in CATEGORIES)
     if not abs(got - total) <= 1e-9 * total:  # (NaN fails too)
@@ -142,7 +146,7 @@ def intersect(a: dict, b: dict, apb_lo, apb_hi, epsilon, wa=None, wb=None) -> tu
 
 def paving_of(outcome) -> dict:
     """{category: (lo, hi[, node])} rows of a session's outcome, pending work included (with each box's
-    cell when the solve contracted). Its infeasible boxes' witnesses: outcome.solver.paving.witnesses()."""
+    cell when the solve contracted). Its infeasible boxes' witnesses: outcome.solver.paving.witness_parts()."""
     p = outcome.solver.paving
     out = {}
     for c in CLASSIFIED:
@@ -198,10 +202,10 @@ def solve_valid(module, options, way: str = "simultaneous", *, progress=None):
     solver = last.solver
     if way == "intersection":
         meta0 = last.meta
-        pav, witness = paving_of(outcomes[0]), outcomes[0].solver.paving.witnesses()
+        pav, witness = paving_of(outcomes[0]), outcomes[0].solver.paving.witness_parts()
         for o in outcomes[1:]:
             pav, witness = intersect(pav, paving_of(o), meta0["apb_lo"], meta0["apb_hi"], meta0["epsilon"],
-                                     witness, o.solver.paving.witnesses())
+                                     witness, o.solver.paving.witness_parts())
         solver.paving = Paving(module.n_design)
         for c in CLASSIFIED:
             solver.paving.add_rows(c, *pav[c][:2], pav[c][2] if len(pav[c]) > 2 else None,

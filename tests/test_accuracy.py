@@ -572,3 +572,55 @@ def test_valid_boxes_hold_and_contracted_runs_agree(wrist, wrist_arch, point_jin
             assert np.all(meets), "every design of a valid box meets both requirements at every check point"
         else:
             assert not np.any(meets), "every design of an infeasible box fails one at some check point"
+
+
+# -- what the results keep of a box proved infeasible by the accuracy requirement --------------------------
+def test_accuracy_witnesses_hold_at_sampled_designs(wrist_arch, point_jinv, tmp_path):
+    """A solve with the accuracy requirement keeps, per infeasible box, what the certified test proved at its
+    witness pose: the error coordinate k, a lower bound of the pose error in it (above Delta X_k) and the
+    sensor-error vertex. At sampled designs of each such box (two corners among them), at the witness check
+    point, the pose error in k (numpy inverse of the point J^-1: an independent reference) is at least the
+    bound, and the signs are those of row k of J at the box's centre. Boxes proved part by part fail the
+    bound in some coordinate. The record survives the results file and `which` says it."""
+    from ivdesign import api
+
+    dx = 0.3  # (tight bounds: violations at a coarse epsilon, a fast solve)
+    res = api.solve(wrist_arch.file, poses="points", eps_scale=2.5, require="workspace,accuracy",
+                    delta_x={n: dx for n in ("x", "y", "z_r", "phi1", "phi2", "phi3")})
+    acc = res.accuracy_witnesses()
+    assert acc is not None
+    lo, hi = res.boxes("infeasible")
+    wlo, whi = res.witnesses()
+    codes = acc["error"]
+    assert np.sum(codes >= 0) >= 30 and np.sum(codes == -2) >= 30, np.unique(codes, return_counts=True)
+    rng = np.random.default_rng(61)
+    for code in (0, 1, -2):
+        rows = np.flatnonzero(codes == code)[:40] if code < 0 else np.flatnonzero(codes >= 0)[:60]
+        np.testing.assert_allclose(wlo[rows], whi[rows], rtol=1e-12, atol=1e-12)  # (check points witness them)
+        q = (wlo[rows] + whi[rows]) / 2
+        for j in range(8):
+            t = rng.random((len(rows), 6))
+            if j < 2:
+                t[:] = j
+            d = lo[rows] + (hi[rows] - lo[rows]) * t
+            err = _worst_error(point_jinv(d, q), DRHO)
+            if code < 0:
+                assert np.all(np.any(err > dx, axis=1)), "proved part by part: each design fails somewhere"
+                continue
+            k = codes[rows]
+            got = err[np.arange(len(rows)), k]
+            assert np.all(acc["error_lo"][rows] > dx), "the bound is above Delta X"
+            assert np.all(got >= acc["error_lo"][rows] * (1 - 1e-12)), "the pose error is at least the bound"
+        if code >= 0:
+            centre = point_jinv((lo[rows] + hi[rows]) / 2, q)
+            row = np.sign(np.linalg.inv(centre)[np.arange(len(rows)), codes[rows]])
+            s = acc["signs"][rows]
+            assert np.all((s == 0) | (s == row)), "the sensor errors' signs are those of row k of J"
+            assert np.mean(s != 0) > 0.9
+    path = res.save(tmp_path / "acc.npz")
+    again = api.open_results(path)
+    for key, v in acc.items():
+        np.testing.assert_array_equal(again.accuracy_witnesses()[key], v)
+    i = int(np.flatnonzero(codes >= 0)[0])
+    text = str(again.which((lo[i] + hi[i]) / 2, explain=False))
+    assert "the accuracy requirement fails there: the pose error in" in text and "Delta rho" in text, text

@@ -363,8 +363,9 @@ static void acc_times(int n, const iv *A, const double *y, iv *F)
 }
 
 /* The violation above from the enclosure A of J^-1 over the pair (dom == 0), with candidates from J^-1 at
- * the centre (m, mid Q). 1 when proved. */
-static int acc_error_witness(const acc_ctx *c, const iv *P, const iv *Q, const iv *A)
+ * the centre (m, mid Q). 1 when proved, with *k the error coordinate and *bound = y_k (the pose error in it
+ * is at least that at every point of the pair). */
+static int acc_error_witness(const acc_ctx *c, const iv *P, const iv *Q, const iv *A, int *kw, double *bound)
 {
     const ivd_accuracy_spec *s = c->s;
     const int n = c->na, np = c->np, nq = c->nq;
@@ -381,7 +382,11 @@ static int acc_error_witness(const acc_ctx *c, const iv *P, const iv *Q, const i
     const int count = acc_witness_directions(c, C, Y, ks);
     for (int r = 0; r < count; r++) {
         acc_times(n, A, Y + r * n, F);
-        if (acc_witness_holds(c, F)) return 1;
+        if (acc_witness_holds(c, F)) {
+            *kw = ks[r];
+            *bound = Y[r * n + ks[r]];
+            return 1;
+        }
     }
     return 0;
 }
@@ -428,9 +433,11 @@ static int acc_add_slopes(int n, const double *C, const iv *Gj, iv dx, iv *M, iv
  * Likewise, with X~ = C (an approximate J(m)): C (I - J^-1(p) X~) = C (I - J^-1(m) C) - sum_j ((C D_j) C)
  * (p_j - m_j), in Z = C (I - J^-1(m) C) - sum_j ((C G_j) C) dx_j (for acc_krawczyk).
  * Returns 1 with C = mid(J^-1(m))^-1 (approximate), Mc, Z, and A intersected with J^-1(m) + sum_j G_j dx_j;
- * 0 (A unchanged) when the form is not available. score[j] += the split score of design parameter j. */
+ * 0 (A unchanged) when the form is not available. score[j] += the split score of design parameter j. With
+ * `witness`, *witness is 1 when the centred form of J^-1 y proves a violation (acc_error_witness), with *kw
+ * and *bound as there. */
 static int acc_centred(const acc_ctx *c, const iv *P, const iv *Q, const acc_side *SD, const acc_side *SQ, iv *A,
-                       double *C, iv *Mc, iv *Z, double *score, double *delta, int *witness)
+                       double *C, iv *Mc, iv *Z, double *score, double *delta, int *witness, int *kw, double *bound)
 {
     const ivd_accuracy_spec *s = c->s;
     const int n = c->na;
@@ -485,7 +492,11 @@ static int acc_centred(const acc_ctx *c, const iv *P, const iv *Q, const acc_sid
     for (int k = 0; k < n * n; k++) A[k] = acc_meet(A[k], B[k]);
     if (witness) {
         *witness = 0;
-        for (int r = 0; r < count && !*witness; r++) *witness = acc_witness_holds(c, F + r * n);
+        for (int r = 0; r < count && !*witness; r++)
+            if ((*witness = acc_witness_holds(c, F + r * n))) {
+                *kw = ks[r];
+                *bound = Y[r * n + ks[r]];
+            }
     }
     (void)pose_score;
     *delta = acc_radius(n, Dsum);
@@ -614,6 +625,14 @@ static int acc_singular(const acc_ctx *c, const iv *P, const iv *Q, const iv *DT
     return pos && neg;
 }
 
+/* E[k], the enclosure of the pose error e_k over a pair, where a witness proved e_k >= bound at every point
+ * of it: its lower end raised to the bound (an enclosure left undefined, J not enclosed: [bound, +inf]). */
+static void acc_error_at_least(iv *E, int k, double bound)
+{
+    if (!(E[k].lo <= E[k].hi)) E[k] = iv_make(bound, INFINITY);
+    else if (E[k].lo < bound) E[k].lo = bound <= E[k].hi ? bound : E[k].hi;
+}
+
 /* The tests on one (design box P, pose box Q) pair: the natural enclosure of J^-1 (DT, DF: the design part
  * of P; PT, PF: the pose part of Q), then, where the certified test is undecided and J^-1 is defined and
  * continuous on the pair, the centred forms (acc_centred; SD is their design side of P, computed here
@@ -638,9 +657,13 @@ static void acc_test(acc_ctx *c, const iv *P, const iv *DT, const unsigned *DF, 
         *sd_ready = 1;
     }
     const acc_side *SQ = acc_pose_lookup(c, Q);
-    int witness = 0;
-    if (!acc_centred(c, P, Q, SD, SQ, A, C, Mc, Z, score, delta, &witness)) {
-        if (acc_error_witness(c, P, Q, A)) *ce = IV_VIOLATED;
+    int witness = 0, kw = 0;
+    double bound = 0.0;
+    if (!acc_centred(c, P, Q, SD, SQ, A, C, Mc, Z, score, delta, &witness, &kw, &bound)) {
+        if (acc_error_witness(c, P, Q, A, &kw, &bound)) {
+            *ce = IV_VIOLATED;
+            acc_error_at_least(E, kw, bound);
+        }
         return;
     }
     const int re2 = accuracy_pair(c, A, *dom, C, Mc, Z, &pa2, &ce2, E2, U2, J2);
@@ -652,7 +675,10 @@ static void acc_test(acc_ctx *c, const iv *P, const iv *DT, const unsigned *DF, 
         for (int k = 0; k < n; k++) U[k] = U2[k];
         for (int k = 0; k < n * n; k++) J[k] = J2[k];
     }
-    if (*ce == IV_UNDECIDED && witness) *ce = IV_VIOLATED;
+    if (*ce == IV_UNDECIDED && witness) {
+        *ce = IV_VIOLATED;
+        acc_error_at_least(E, kw, bound);
+    }
 }
 
 /* The certified test at the midpoint of the design box P (a point, with the pose box Q): 1 when the midpoint
