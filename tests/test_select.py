@@ -145,6 +145,24 @@ def test_select_finds_the_architecture_of_a_results_file(tmp_path):
     assert changed.returncode == 2 and "changed since the run" in changed.stderr
 
 
+def test_a_results_file_stays_usable_after_an_edit_that_poses_the_same_problem(tmp_path):
+    """A comment added to the file: report (and select) still take its results, with --form best's choice
+    of a form for each of several constraints (recorded by name, sorted, in the results' JSON)."""
+    from conftest import REPO
+
+    (tmp_path / "arm.py").write_text((REPO / "examples" / "planar_2r.py").read_text())
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "ivdesign", *args], capture_output=True, text=True, cwd=tmp_path)
+
+    assert run("solve", "arm.py", "--poses", "points", "-q", "--out", "r.npz").returncode == 0
+    with open(tmp_path / "arm.py", "a") as f:
+        f.write("# a comment: the same problem\n")
+    done = run("report", "r.npz")
+    assert done.returncode == 0, done.stderr
+    assert "changed since the run" not in done.stdout and "Criteria and Pareto front" in (tmp_path / "r.html").read_text()
+
+
 def test_the_wrist_pose_error_criterion_is_the_worst_relative_pose_error():
     arch = load_architecture("active_wrist")
     got = evaluate(arch, WRIST_DESIGN)["pose_error"][0][0]

@@ -323,6 +323,9 @@ def _same_problem(arch, meta: dict) -> bool:
         recorded = Description.from_json(meta["description"])
     except (KeyError, TypeError, BuildError):
         return False
+    forms = meta.get("forms")
+    if forms:  # (in the order of the constraints, as --form best chose them: the results' JSON sorts its keys)
+        forms = {c.name: forms[c.name] for c in arch.constraints if c.name in forms}
     now = dataclasses.replace(describe(arch), shape_key=signature.shape_key(
-        arch, shape_form(meta.get("form", "natural"), meta.get("forms"))))
+        arch, shape_form(meta.get("form", "natural"), forms)))
     return now.same_problem(recorded)
