@@ -123,6 +123,10 @@ _common = dict(
     # `ivdesign select`: relaxable criteria (the conditioning of J^-1 is built in: actuators=)
     criteria={"cost": (l + s, "min"), "footprint": (R, "min")},
     drawing={"points": drawing_points, "segments": drawing_segments},
+    # shown beside values (nothing is converted): lengths in mm, angles in rad, as the paper's section 9
+    units={"R": "mm", "r": "mm", "alpha": "rad", "beta": "rad", "l": "mm", "s": "mm",
+           "x": "mm", "y": "mm", "z_r": "mm", "phi1": "rad", "phi2": "rad", "phi3": "rad",
+           "cost": "mm", "footprint": "mm"},
     # `ivdesign solve --require workspace,accuracy`: accuracy and singularity are built in (actuators=)
     requirements={
         "workspace": list(constraints),

@@ -52,4 +52,6 @@ architecture = Architecture(
     constraints=constraints,
     checkpoints=[{x: vx, y: vy, z: vz, phi1: -10 * deg, phi2: -10 * deg, phi3: -10 * deg}
                  for vx in (-25, 25) for vy in (-25, 25) for vz in (450, 550)],
+    units={"R": "mm", "r": "mm", "alpha": "rad", "beta": "rad", "L": "mm", "s": "mm",
+           "x": "mm", "y": "mm", "z": "mm", "phi1": "rad", "phi2": "rad", "phi3": "rad"},
 )

@@ -36,4 +36,5 @@ architecture = Architecture(
     constraints=constraints,
     checkpoints=[{x: 28, y: 28, phi: sp.pi / 6}, {x: -28, y: 28, phi: -sp.pi / 6},
                  {x: -28, y: -28, phi: sp.pi / 6}, {x: 28, y: -28, phi: -sp.pi / 6}],
+    units={"R": "mm", "r": "mm", "L": "mm", "s": "mm", "x": "mm", "y": "mm", "phi": "rad"},
 )

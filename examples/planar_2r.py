@@ -26,4 +26,5 @@ architecture = Architecture(
                  "far_low": {x: 0.6, y: -0.2}, "far_high": {x: 0.6, y: 0.2}},
     criteria={"total_length": (l1 + l2, "min"),
               "dexterity": (l1 * l2 * sp.sqrt(1 - cos_elbow**2), "max")},
+    units={"l1": "m", "l2": "m", "x": "m", "y": "m", "total_length": "m", "dexterity": "m^2"},
 )

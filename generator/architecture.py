@@ -8,6 +8,7 @@ generated; each problem raises an `ArchitectureError` naming the item.
 """
 from __future__ import annotations
 
+import difflib
 import re
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -96,7 +97,7 @@ class Architecture:
                  constraints: Mapping, checkpoints=None, forms: Mapping | None = None,
                  description: str = "", actuators=None, error_coordinates=None,
                  inverse_jacobian=None, accuracy: Mapping | None = None, requirements: Mapping | None = None,
-                 criteria: Mapping | None = None, drawing: Mapping | None = None):
+                 criteria: Mapping | None = None, drawing: Mapping | None = None, units: Mapping | None = None):
         self.name = _check_name(name)
         self.description = str(description)
         self.design = _parameters(design, _KIND_DESIGN)
@@ -116,6 +117,7 @@ class Architecture:
         self.requirements = _requirements(requirements, self.constraints)
         self.criteria = _criteria(criteria, self.design, self.pose, self.checkpoints)
         self.drawing = _drawing(drawing, self.design, self.pose)
+        self.units = _units(units, self.design, self.pose, self.criteria)
         # Set by the loader: where the architecture came from.
         self.file: str | None = None
         self.source_sha256: str | None = None
@@ -487,6 +489,38 @@ def _drawing(drawing: Any, design: list[Parameter], pose: list[Parameter]) -> di
             raise ArchitectureError(f"segment {seg!r} must join two named points", item=item)
         segments.append((seg[0], seg[1]))
     return {"points": points, "segments": segments}
+
+
+def _units(units: Any, design: list[Parameter], pose: list[Parameter], criteria: list[Criterion]) -> dict[str, str]:
+    """{name: unit}: the units of design and pose parameters and of criteria, keyed by symbol or name, as
+    texts shown beside their values ('mm', 'rad'). Metadata only: nothing converts them, and they do not
+    shape the C (signature.py), so adding them compiles nothing. In the order of the parameters, then of
+    the criteria."""
+    if units is None:
+        return {}
+    if not isinstance(units, Mapping):
+        raise ArchitectureError("must be a dict {symbol or name: 'unit'}, such as {R: 'mm', alpha: 'rad'}",
+                                item="units")
+    known = [p.name for p in design + pose] + [c.name for c in criteria]
+    given: dict[str, str] = {}
+    for key, unit in units.items():
+        name = key.name if isinstance(key, sympy.Symbol) else key
+        if not isinstance(name, str):
+            raise ArchitectureError(f"keys must be parameters (symbols or names) or criterion names, not {key!r}",
+                                    item="units")
+        item = f"units of '{name}'"
+        if name not in known:
+            close = difflib.get_close_matches(name, known, n=1)
+            hint = f"; did you mean '{close[0]}'?" if close else ""
+            raise ArchitectureError(f"is neither a design or pose parameter nor a criterion{hint} (they are "
+                                    f"{', '.join(known)})", item=item)
+        if name in given:
+            raise ArchitectureError("is given twice (as a symbol and as a name)", item=item)
+        if not isinstance(unit, str) or not unit.strip() or "\n" in unit:
+            raise ArchitectureError(f"must be a non-empty one-line text such as 'mm' or 'rad', not {unit!r}",
+                                    item=item)
+        given[name] = unit.strip()
+    return {n: given[n] for n in known if n in given}
 
 
 # -- accuracy: actuators, error coordinates, inverse Jacobian, defaults ----------------------------

@@ -1,5 +1,6 @@
 """The numbers of an architecture that no generated C reads: the allowed box and epsilon, the workspace,
-the check points, the default accuracy bounds and the requirement groups (no sympy).
+the check points, the default accuracy bounds and the requirement groups (no sympy); and the units the
+file declares, shown beside values (they pose no other problem: `same_problem` ignores them).
 
 They live beside a compiled module, in this typed description, not inside it: editing a range, an
 epsilon or a check point does not change the module's key, so nothing is compiled again (the key covers
@@ -56,11 +57,13 @@ class Description:
     requirements: dict | None = None
     source_sha256: str | None = None
     shape_key: str | None = None    # what shaped the module it is used with (signature.shape_key), when known
+    units: dict | None = None       # {parameter or criterion name: unit text} (Architecture.units); None: none
 
     def same_problem(self, other: "Description") -> bool:
         """Whether two descriptions pose the same problem to the same module: equal but for the file they
-        came from (an edit of a criterion, a drawing or a comment changes the file, not the problem)."""
-        strip = (lambda d: dataclasses.replace(d, source_sha256=None))
+        came from and the units (an edit of a criterion, a drawing, a unit or a comment changes the file,
+        not the problem)."""
+        strip = (lambda d: dataclasses.replace(d, source_sha256=None, units=None))
         return (self.shape_key is not None and self.shape_key == other.shape_key
                 and strip(self).to_json() == strip(other).to_json())
 
@@ -77,6 +80,8 @@ class Description:
             meta["accuracy"] = dict(shape["accuracy"], delta_x=bounds(self.delta_x), delta_rho=bounds(self.delta_rho))
         if self.requirements is not None:
             meta["requirements"] = self.requirements
+        if self.units:
+            meta["units"] = dict(self.units)
         return meta
 
     def check(self, shape: dict) -> None:
@@ -99,7 +104,8 @@ class Description:
                 checkpoints=tuple(Point(c["name"], tuple(c["lo"]), tuple(c["hi"])) for c in d["checkpoints"]),
                 delta_x=None if d["delta_x"] is None else tuple(Bound(**b) for b in d["delta_x"]),
                 delta_rho=None if d["delta_rho"] is None else tuple(Bound(**b) for b in d["delta_rho"]),
-                requirements=d["requirements"], source_sha256=d["source_sha256"], shape_key=d.get("shape_key"))
+                requirements=d["requirements"], source_sha256=d["source_sha256"], shape_key=d.get("shape_key"),
+                units=d.get("units"))
         except (ValueError, KeyError, TypeError) as exc:
             raise BuildError(f"not an ivdesign description ({type(exc).__name__}: {exc})") from None
 
@@ -117,4 +123,5 @@ def describe(arch) -> Description:
         delta_rho=None if acc is None else tuple(Bound(str(v), b[0], b[1]) for v, b in zip(
             acc.delta_rho, acc.delta_rho_bounds)),
         requirements=arch.requirements,
-        source_sha256=arch.source_sha256)
+        source_sha256=arch.source_sha256,
+        units=dict(arch.units) or None)

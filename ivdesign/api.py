@@ -832,6 +832,7 @@ class Selection:
     tolerance: np.ndarray | None = None
     errors: np.ndarray | None = None
     error_names: list = field(default_factory=list)
+    units: dict = field(default_factory=dict)  # {parameter or criterion: unit} the architecture declares
 
     @property
     def certified(self) -> bool:
@@ -848,10 +849,13 @@ class Selection:
     def lines(self, show: int | None = None) -> list[str]:
         """The text `ivdesign select` prints (without the table's path), `show` rows a table."""
         show = self.show if show is None else show
+        from .units import after
+
         out = [f"ivdesign select: {len(self.designs):,} designs of {self.source}, criteria "
-               + ", ".join(f"{c} ({d})" for c, d in zip(self.criteria, self.directions))]
+               + ", ".join(f"{c} ({d}" + (f", in {self.units[c]})" if self.units.get(c) else ")")
+                           for c, d in zip(self.criteria, self.directions))]
         if self.certified:
-            tol = ", ".join(f"{n} {t:.4g}" for n, t in zip(self.names, self.tolerance))
+            tol = ", ".join(f"{n} {after(f'{t:.4g}', n, self.units)}" for n, t in zip(self.names, self.tolerance))
             out.append(f"  ranked by the certified worst case of each criterion over the design's tolerance box "
                        f"(+- {tol}) and the check points (<= a bound for a criterion to minimise, >= for one to "
                        f"maximise), the value at the design in ()")
@@ -894,7 +898,8 @@ class Selection:
         info = {**(record or {"results": None}), "architecture": self.architecture,
                 "criteria": dict(zip(self.criteria, self.directions)), "fraction": self.fraction,
                 "smallest_fraction": self.smallest_fraction, "ivdesign": __version__, "samples": samples,
-                "samples_sha256": file_sha256(Path(samples)) if samples else None, "seed": seed}
+                "samples_sha256": file_sha256(Path(samples)) if samples else None, "seed": seed,
+                "units": self.units or None}
         n = len(self.designs)
         in_top = np.zeros(n, dtype=bool)
         in_top[self.top] = True
@@ -986,7 +991,7 @@ def rank(arch, designs: np.ndarray, fraction: float = 0.1, *, label: str = "desi
     f_min, best = ranking.smallest_fraction(values, dirs)
     out = Selection(designs, list(arch.design_names), cnames, dirs, values, ranking.ranks(values, dirs), fraction,
                     np.asarray(top), f_min, np.asarray(best), np.asarray(ranking.pareto(values, dirs)), arch.name,
-                    source)
+                    source, units=dict(arch.units))
     if certified is not None:
         out.point_values, out.tolerance = points, certified.half_width
         out.errors, out.error_names = certified.errors, list(certified.error_names) if certified.errors is not None \

@@ -9,7 +9,8 @@
 - with criteria in the architecture file: the criteria of the box centres of the valid boxes as a
   scatter, with the Pareto-optimal designs marked;
 - with a drawing in the architecture file: one design drawn at up to four check points.
-Each figure comes with a caption that says how to read it.
+Each figure comes with a caption that says how to read it; axes and values carry the units the
+architecture file declares (ivdesign/units.py).
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import units as unit_text
 from .designs import write_atomically
 from .shares import CATEGORIES, all_pairs, shares
 
@@ -42,12 +44,13 @@ def _percent_axis(cbar) -> None:
     cbar.set_ticklabels(["0%", "25%", "50%", "75%", "100%"])
 
 
-def _share_panel(ax, share: np.ndarray, a: int, b: int, names, apb_lo, apb_hi, cmap: str):
-    """A heat map of one category's share over the (a, b) cells (share indexed [a-bin, b-bin])."""
+def _share_panel(ax, share: np.ndarray, a: int, b: int, labels, apb_lo, apb_hi, cmap: str):
+    """A heat map of one category's share over the (a, b) cells (share indexed [a-bin, b-bin]); `labels`:
+    the axis label of each parameter (with its unit)."""
     im = ax.imshow(100 * share.T, origin="lower", extent=(apb_lo[a], apb_hi[a], apb_lo[b], apb_hi[b]),
                    aspect="auto", cmap=cmap, vmin=0, vmax=100, interpolation="nearest")
-    ax.set_xlabel(names[a])
-    ax.set_ylabel(names[b])
+    ax.set_xlabel(labels[a])
+    ax.set_ylabel(labels[b])
     return im
 
 
@@ -64,8 +67,6 @@ def _contours(ax, share: np.ndarray, a: int, b: int, apb_lo, apb_hi) -> None:
                    linewidths=[0.6, 1.4, 0.6])
 
 
-UNITS = ("Axes: the design parameters in the architecture file's own units; angles in radians (the file "
-         "declares no units, so none is converted).")
 MATRIX_CAPTION = (
     "Each panel is the plane of two design parameters over their allowed ranges, cut into {g} x {g} cells. "
     "Colour: the share of the designs with those two values (every other parameter anywhere in its allowed "
@@ -74,16 +75,16 @@ MATRIX_CAPTION = (
     "Why this and not a projection of the boxes: a projection is green wherever a single feasible box lies "
     "above a point ({covered} of the cells of these panels here); the share says how much of the remaining "
     "design space still works at that point, so the dark cells are where to choose the two parameters, and "
-    "the red lines mark where choosing them already rules out much of the rest. " + UNITS)
+    "the red lines mark where choosing them already rules out much of the rest. {units}")
 PAIR_CAPTION = (
     "The same {g} x {g} cells of the ({a}, {b}) plane, one panel per category: the share of the designs with "
     "those values of {a} and {b} (every other parameter anywhere in its range) that is feasible, neglected "
     "(undecided at epsilon: a finer epsilon or a tighter form may decide it) and infeasible; in every cell "
     "they add up to 100% (with the pending share of an unfinished run). The cross marks the cell with the "
-    "largest feasible share. " + UNITS)
+    "largest feasible share. {units}")
 
 
-def _share_matrix(sh: dict, names, apb_lo, apb_hi, grid: int):
+def _share_matrix(sh: dict, names, labels, apb_lo, apb_hi, grid: int):
     import matplotlib.pyplot as plt
 
     d = len(names)
@@ -96,7 +97,7 @@ def _share_matrix(sh: dict, names, apb_lo, apb_hi, grid: int):
             if c >= r:
                 ax.axis("off")
                 continue
-            im = _share_panel(ax, sh[(c, r)]["feasible"], c, r, names, apb_lo, apb_hi, "Greens")
+            im = _share_panel(ax, sh[(c, r)]["feasible"], c, r, labels, apb_lo, apb_hi, "Greens")
             _contours(ax, sh[(c, r)]["infeasible"], c, r, apb_lo, apb_hi)
             if r != d - 1:
                 ax.set_xlabel("")
@@ -118,7 +119,7 @@ def _share_matrix(sh: dict, names, apb_lo, apb_hi, grid: int):
     return fig
 
 
-def _pair_figure(sh: dict, a: int, b: int, names, apb_lo, apb_hi, grid: int):
+def _pair_figure(sh: dict, a: int, b: int, names, labels, units: dict, apb_lo, apb_hi, grid: int):
     import matplotlib.pyplot as plt
 
     shown = [("feasible", "Greens"), ("neglected", "Oranges"), ("infeasible", "Reds")]
@@ -131,12 +132,13 @@ def _pair_figure(sh: dict, a: int, b: int, names, apb_lo, apb_hi, grid: int):
     at_a = apb_lo[a] + (ga + 0.5) * (apb_hi[a] - apb_lo[a]) / grid
     at_b = apb_lo[b] + (gb + 0.5) * (apb_hi[b] - apb_lo[b]) / grid
     for ax, (c, cmap) in zip(axes[0], shown):
-        im = _share_panel(ax, sh[c], a, b, names, apb_lo, apb_hi, cmap)
+        im = _share_panel(ax, sh[c], a, b, labels, apb_lo, apb_hi, cmap)
         ax.plot([at_a], [at_b], marker="x", color="black", markersize=9)
         ax.set_title(f"{c} share")
         _percent_axis(fig.colorbar(im, ax=ax, shrink=0.85))
-    fig.suptitle(f"({names[a]}, {names[b]}): largest feasible share {f[ga, gb]:.0%} at {names[a]} = {at_a:.4g}, "
-                 f"{names[b]} = {at_b:.4g}")
+    fig.suptitle(f"({names[a]}, {names[b]}): largest feasible share {f[ga, gb]:.0%} at {names[a]} = "
+                 f"{unit_text.after(f'{at_a:.4g}', names[a], units)}, "
+                 f"{names[b]} = {unit_text.after(f'{at_b:.4g}', names[b], units)}")
     return fig
 
 
@@ -212,6 +214,9 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
     import matplotlib.pyplot as plt
 
     names = list(meta["design_names"])
+    units = unit_text.of(meta, arch)
+    labels = [unit_text.label(n, units) for n in names]
+    axes_text = unit_text.axes_text(names, units)
     apb_lo, apb_hi = np.array(meta["apb_lo"]), np.array(meta["apb_hi"])
     boxes = {c: (arrays.get(f"{c}_lo", np.empty((0, len(names)))), arrays.get(f"{c}_hi", np.empty((0, len(names)))))
              for c in CATEGORIES}
@@ -238,13 +243,16 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
     if d >= 2:
         say("the figure of every pair")
     if d >= 2:
-        out.append(("Where the feasible designs are: every pair", _png(_share_matrix(sh, names, apb_lo, apb_hi, grid)),
-                    MATRIX_CAPTION.format(g=grid, covered=_cells_text(covered_share(sh, all_pairs(d))))))
+        out.append(("Where the feasible designs are: every pair",
+                    _png(_share_matrix(sh, names, labels, apb_lo, apb_hi, grid)),
+                    MATRIX_CAPTION.format(g=grid, covered=_cells_text(covered_share(sh, all_pairs(d))),
+                                          units=axes_text)))
     for i, j in pairs or []:
         say(f"the figure of {names[i]}, {names[j]}")
         pair = sh[(i, j)] if i < j else {c: v.T for c, v in sh[(j, i)].items()}
-        out.append((f"Shares over {names[i]}, {names[j]}", _png(_pair_figure(pair, i, j, names, apb_lo, apb_hi, grid)),
-                    PAIR_CAPTION.format(g=grid, a=names[i], b=names[j])))
+        out.append((f"Shares over {names[i]}, {names[j]}",
+                    _png(_pair_figure(pair, i, j, names, labels, units, apb_lo, apb_hi, grid)),
+                    PAIR_CAPTION.format(g=grid, a=names[i], b=names[j], units=axes_text)))
     if arch is not None and arch.criteria and len(boxes["feasible"][0]):
         from generator.criteria import evaluate
         from kernel.ranking import pareto
@@ -259,8 +267,8 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
             fig, ax = plt.subplots(figsize=(6, 5))
             ax.scatter(v[:, 0], v[:, 1], s=4, color="#999999", label="valid box centres")
             ax.scatter(v[front, 0], v[front, 1], s=18, color="#1f77b4", label=f"Pareto-optimal ({len(front)})")
-            ax.set_xlabel(f"{cn[0]} ({crit[cn[0]][1]})")
-            ax.set_ylabel(f"{cn[1]} ({crit[cn[1]][1]})")
+            ax.set_xlabel(f"{cn[0]} ({crit[cn[0]][1]}" + (f", {units[cn[0]]})" if units.get(cn[0]) else ")"))
+            ax.set_ylabel(f"{cn[1]} ({crit[cn[1]][1]}" + (f", {units[cn[1]]})" if units.get(cn[1]) else ")"))
             ax.legend()
             ax.set_title("criteria of the valid designs" + (f" (Pareto over {', '.join(cn)})" if len(cn) > 2 else ""))
             out.append(("Criteria and Pareto front", _png(fig),
@@ -276,7 +284,7 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
             design, why = (lo[big] + hi[big]) / 2, "the centre of the largest feasible box"
         elif "why" not in locals():
             why = "the design given"
-        text = ", ".join(f"{n}={v:.4g}" for n, v in zip(names, design))
+        text = _design_text(names, design, units)
         say("the drawing of a design")
         out.append(("Drawing of a design", _png(drawing_figure(arch, np.asarray(design, dtype=float),
                                                                f"{why}: {text}")),
@@ -284,21 +292,31 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
     return out
 
 
+def _design_text(names, design, units: dict) -> str:
+    """'R=525 mm, alpha=0.2618 rad, ...': a design with its units."""
+    return ", ".join(f"{n}={unit_text.after(f'{v:.4g}', n, units)}" for n, v in zip(names, design))
+
+
 def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str, str]], notes: list[str],
-                 source: dict | None = None) -> Path:
+                 source: dict | None = None, units: dict | None = None) -> Path:
     """The HTML file; `source`: the results file's path and sha256 (commands/outputs.results_record),
-    shown among the facts and kept in a <meta> line of the head that `ivdesign` reads back."""
+    shown among the facts and kept in a <meta> line of the head that `ivdesign` reads back; `units`: the
+    units of the design parameters (default: those the results record)."""
+    units = unit_text.of(meta) if units is None else units
     v, total = meta["volumes"], meta["apb_volume"]
     rows = "".join(f"<tr><td>{c}</td><td>{meta['counts'][c]:,}</td><td>{v[c]:.6g}</td><td>{v[c] / total:.1%}</td></tr>"
                    for c in ("feasible", "neglected", "infeasible", "pending"))
     facts = {
         "architecture": meta.get("architecture"), "pose set": meta["poses"]["kind"],
-        "epsilon": ", ".join(f"{n} {e:.4g}" for n, e in zip(meta["design_names"], meta["epsilon"])),
+        "epsilon": ", ".join(f"{n} {unit_text.after(f'{e:.4g}', n, units)}"
+                             for n, e in zip(meta["design_names"], meta["epsilon"])),
         "requirements": ", ".join(meta.get("requirements") or ["all constraints"]),
         "form": meta.get("form"), "engine": meta.get("engine"), "seconds": f"{meta.get('seconds', 0):.2f}",
         "design boxes tested": f"{meta['stats']['boxes_tested']:,}",
         "versions": f"ivdesign {meta.get('ivdesign')}, Python {meta.get('python')}, numpy {meta.get('numpy')}",
     }
+    volume_unit = unit_text.product(meta["design_names"], units)
+    volume_unit = f" ({volume_unit})" if volume_unit else ""
     mark = ""
     if source is not None:
         facts["results file"] = f"{source['results']} (sha256 {source['results_sha256']})"
@@ -307,7 +325,8 @@ def write_report(path: Path, arrays: dict, meta: dict, figs: list[tuple[str, str
     body = ["<h1>ivdesign report: " + html.escape(str(meta.get("architecture"))) + "</h1>",
             "<table>" + "".join(f"<tr><th>{html.escape(k)}</th><td>{html.escape(str(x))}</td></tr>"
                                 for k, x in facts.items()) + "</table>",
-            "<h2>Paving</h2><table><tr><th>category</th><th>boxes</th><th>volume</th><th>share</th></tr>" + rows + "</table>"]
+            "<h2>Paving</h2><table><tr><th>category</th><th>boxes</th><th>volume" + html.escape(volume_unit)
+            + "</th><th>share</th></tr>" + rows + "</table>"]
     for n in notes:
         body.append(f"<p><em>{html.escape(n)}</em></p>")
     for title, png, caption in figs:

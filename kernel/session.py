@@ -139,6 +139,7 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
         "forms": module.meta.get("forms"),  # --form best: each constraint's form (None: all in `form`)
         "contract": "+".join(options.features.contract) or "none",
         "design_names": [p["name"] for p in meta["design"]],
+        "units": meta.get("units"),  # {parameter or criterion: unit} the file declares (None: none)
         "apb_lo": [p["lo"] for p in meta["design"]],
         "apb_hi": [p["hi"] for p in meta["design"]],
         "epsilon": problem.epsilon.tolist(),

@@ -103,6 +103,8 @@ def run_eval(args: argparse.Namespace) -> int:
 
     from generator.module import SATISFIED, UNDECIDED, VIOLATED
 
+    from .. import units as unit_text
+
     _, module, _ = compiled_module(args)
     dlo, dhi = parse_box(args.design, module.meta["design"], "--design")
     qlo, qhi = parse_box(args.pose, module.meta["pose"], "--pose")
@@ -112,9 +114,12 @@ def run_eval(args: argparse.Namespace) -> int:
     form = "" if module.meta["form"] == "natural" else f", form {module.meta['form']}"
     print(f"ivdesign eval: {module.meta['name']}, one (design box, pose box) pair "
           f"(module {'cached' if module.cache_hit else 'built'}{form})")
-    print("  design box: " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.design_names, dlo, dhi)))
+    units = module.meta.get("units") or {}  # (declared by the file: shown, not converted)
+    box = (lambda names, lo, hi: ", ".join(unit_text.after(f"{n} [{a:.6g}, {b:.6g}]", n, units)
+                                           for n, a, b in zip(names, lo, hi)))
+    print("  design box: " + box(module.design_names, dlo, dhi))
     if module.pose_names:
-        print("  pose box:   " + ", ".join(f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(module.pose_names, qlo, qhi)))
+        print("  pose box:   " + box(module.pose_names, qlo, qhi))
     width = max(len(n) for n in module.constraint_names)
     print(f"  {'constraint':{width}s}  {'g lower':>14s}  {'g upper':>14s}  status (g <= 0)")
     for j, name in enumerate(module.constraint_names):

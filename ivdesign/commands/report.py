@@ -77,6 +77,7 @@ def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: 
     must then fit: refused, not a report without its figures; `say(what, boxes)`: told each step, as
     Steps prints them). Returns (figures, notes). The checks come before any work, a bad option before an
     existing file."""
+    from .. import units as unit_text
     from ..report import figures, parse_pairs, write_report
 
     check_writable(out, "report")
@@ -110,5 +111,5 @@ def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: 
     figs = figures(arrays, meta, pairs=pairs, grid=grid, arch=arch, design=chosen, say=say)
     if say is not None:
         say("writing the HTML file")
-    write_report(out, arrays, meta, figs, notes, source=source())
+    write_report(out, arrays, meta, figs, notes, source=source(), units=unit_text.of(meta, arch))
     return figs, notes

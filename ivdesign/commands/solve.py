@@ -170,6 +170,8 @@ def _refined(m: dict) -> str:
 def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start: float) -> None:
     from kernel.poses import PoseSet
 
+    from ..units import product
+
     total = m["apb_volume"]
     pose_text = PoseSet(m["poses"]["kind"], module.meta, None).describe_text()
     print(f"ivdesign solve: {name} on {pose_text}, epsilon x {m['eps_scale']:g}{_refined(m)}, "
@@ -189,9 +191,11 @@ def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start
               f"{v['infeasible'] / total:.1%} ({run['seconds']:.2f} s)")
     st = m["stats"]
     print(f"  design boxes tested  {st['boxes_tested']:,} ({st['pair_evaluations']:,} box-pair evaluations)")
+    unit = product(m["design_names"], m.get("units") or {})  # (the product of the design units, when declared)
     for c in ("feasible", "neglected", "infeasible", "pending"):
         v = m["volumes"][c]
-        print(f"  {c:20s} {m['counts'][c]:,} boxes, volume {v:.6g} ({v / total:.1%} of the allowed box)")
+        print(f"  {c:20s} {m['counts'][c]:,} boxes, volume {v:.6g}{' ' + unit if unit else ''} "
+              f"({v / total:.1%} of the allowed box)")
     here = time.perf_counter() - start
     if outcome.seconds_before:
         print(f"  seconds              {outcome.seconds:.2f} solving since the interrupted run began; this resumed "

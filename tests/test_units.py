@@ -1,0 +1,158 @@
+"""Units in architecture files (`units=`): declared per design or pose parameter and criterion, checked
+like every other field, shown where a user reads values (eval, solve's volumes, select, the report's
+axes and captions), and metadata only: adding them to a file compiles nothing and leaves its results
+files, and a checkpoint of a run stopped before, usable."""
+from __future__ import annotations
+
+import re
+
+import pytest
+import sympy as sp
+from test_cli import assert_clean_error, ivdesign
+
+from conftest import REPO
+from generator import Architecture
+from generator.errors import ArchitectureError
+
+R, r, alpha = sp.symbols("R r alpha", positive=True)
+x = sp.Symbol("x", real=True)
+UNITS_LINE = '    units={"l1": "m", "l2": "m", "x": "m", "y": "m", "total_length": "m", "dexterity": "m^2"},\n'
+
+
+def toy(**extra):
+    return Architecture(name="toy_units", design={R: (1, 2), r: (0, 1), alpha: (0, 1)},
+                        epsilon={R: 0.1, r: 0.1, alpha: 0.1}, pose={x: (-1, 1)},
+                        constraints={"reach": x**2 + r <= R}, checkpoints=[{x: 0}],
+                        criteria={"size": (R + r, "min")}, **extra)
+
+
+def without_units() -> str:
+    """examples/planar_2r.py as it was before it declared its units."""
+    text = (REPO / "examples" / "planar_2r.py").read_text()
+    assert UNITS_LINE in text
+    return text.replace(UNITS_LINE, "")
+
+
+def test_units_load_by_symbol_or_name_in_the_order_of_the_parameters():
+    arch = toy(units={"size": "mm", alpha: "rad", "R": "mm", x: " mm "})
+    assert arch.units == {"R": "mm", "alpha": "rad", "x": "mm", "size": "mm"}
+    assert toy().units == {}
+    from generator.description import describe
+
+    assert describe(arch).units == arch.units and describe(toy()).units is None
+
+
+@pytest.mark.parametrize("units, words", [
+    ({"alpah": "rad"}, "units of 'alpah': is neither a design or pose parameter nor a criterion; did you mean 'alpha'?"),
+    ({"reach": "mm"}, "units of 'reach': is neither"),  # a constraint, not a criterion
+    ({"R": ""}, "units of 'R': must be a non-empty one-line text"),
+    ({"R": 5}, "units of 'R': must be a non-empty one-line text such as 'mm' or 'rad', not 5"),
+    ({R: "mm", "R": "mm"}, "units of 'R': is given twice"),
+    ({3: "mm"}, "units: keys must be parameters (symbols or names) or criterion names, not 3"),
+    (["mm"], "units: must be a dict"),
+])
+def test_bad_units_are_refused_naming_the_item(units, words):
+    with pytest.raises(ArchitectureError) as exc:
+        toy(units=units)
+    assert words in str(exc.value)
+
+
+def test_a_misspelt_unit_key_is_one_line_naming_the_file_and_its_line(tmp_path):
+    (tmp_path / "bad.py").write_text(without_units().replace(
+        '"max")},\n)', '"max")},\n    units={"l1": "m", "l3": "m"},\n)'))
+    assert_clean_error(ivdesign("gen", "bad.py", cwd=tmp_path),
+                       "bad.py:", "units of 'l3': is neither a design or pose parameter nor a criterion")
+
+
+def test_adding_units_compiles_nothing_and_keeps_the_results_and_checkpoints(tmp_path):
+    """The units do not shape the C (generator/signature.py): the module is found again by its shape; an
+    unchanged file then finds it by its bytes, units and all; a results file and a checkpoint of the file
+    without units are still accepted by report and --resume."""
+    import ivdesign as api
+    from generator.pipeline import obtain_module
+    from ivdesign.commands.common import results_architecture
+
+    cache = tmp_path / "cache"
+    path = tmp_path / "arm.py"
+    path.write_text(without_units())
+    first = obtain_module(path, "best", cache_dir=cache)
+    assert first.way == "built" and "units" not in first.module.meta
+    results = api.solve(path, poses="points", quiet=True, cache_dir=cache, out=tmp_path / "before.npz")
+    stopped = api.solve(path, poses="segments", quiet=True, cache_dir=cache, max_boxes=20,
+                        checkpoint=tmp_path / "stopped.checkpoint.npz")
+    assert not stopped.complete and results.meta["units"] is None
+    path.write_text((REPO / "examples" / "planar_2r.py").read_text())  # the same file, units added
+    again = obtain_module(path, "best", cache_dir=cache)
+    assert again.way == "shape" and again.module.key == first.module.key
+    assert again.module.meta["units"]["l1"] == "m"
+    unchanged = obtain_module(path, "best", cache_dir=cache)
+    assert unchanged.way == "index" and unchanged.module.meta["units"]["dexterity"] == "m^2"
+    # the results of the file without units: its architecture is accepted (report, select), with its units
+    opened = api.open_results(tmp_path / "before.npz")
+    assert results_architecture(opened.path, opened.meta, None).units["l2"] == "m"
+    resumed = api.solve(path, resume=stopped.checkpoint, quiet=True, cache_dir=cache)
+    assert resumed.complete and resumed.meta["units"]["x"] == "m"
+
+
+def test_the_commands_show_the_units(tmp_path):
+    (tmp_path / "arm.py").write_text((REPO / "examples" / "planar_2r.py").read_text())
+    ev = ivdesign("eval", "arm.py", "--design", "l1=0.3:0.4", cwd=tmp_path)
+    assert ev.returncode == 0, ev.stderr
+    assert "  design box: l1 [0.3, 0.4] m, l2 [0.1, 0.8] m\n" in ev.stdout
+    assert "  pose box:   x [0.3, 0.6] m, y [-0.2, 0.2] m\n" in ev.stdout
+    solved = ivdesign("solve", "arm.py", "--poses", "points", "--out", "r.npz", cwd=tmp_path)
+    assert solved.returncode == 0, solved.stderr
+    assert re.search(r"  feasible +[\d,]+ boxes, volume [\d.e+-]+ m\^2 \(", solved.stdout), solved.stdout
+    chosen = ivdesign("select", "r.npz", cwd=tmp_path)
+    assert chosen.returncode == 0, chosen.stderr
+    assert "criteria total_length (min, in m), dexterity (max, in m^2)" in chosen.stdout
+    assert "tolerance box (+- l1 0.005 m, l2 0.005 m)" in chosen.stdout
+
+
+def test_the_report_labels_its_axes_and_volumes_with_the_units(tmp_path):
+    import ivdesign as api
+
+    (tmp_path / "arm.py").write_text((REPO / "examples" / "planar_2r.py").read_text())
+    (tmp_path / "bare.py").write_text(without_units())
+    html = {}
+    for name in ("arm", "bare"):
+        res = api.solve(tmp_path / f"{name}.py", poses="points", quiet=True, out=tmp_path / f"{name}.npz")
+        html[name] = res.report(tmp_path / f"{name}.html", design="l1=0.45,l2=0.4").read_text()
+    declared = "Axes: the design parameters in the units the architecture file declares (l1, l2 in m)."
+    undeclared = "the file declares no units, so none is shown or converted"
+    assert declared in html["arm"] and undeclared not in html["arm"]
+    assert undeclared in html["bare"] and declared not in html["bare"]
+    assert "<th>volume (m^2)</th>" in html["arm"] and "<th>volume</th>" in html["bare"]
+    assert "<td>l1 0.01 m, l2 0.01 m</td>" in html["arm"]
+
+
+def test_axis_labels_carry_the_units():
+    """The labels the report's panels are drawn with (report._share_panel)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from ivdesign import report
+
+    units = {"R": "mm", "alpha": "rad"}
+    labels = [report.unit_text.label(n, units) for n in ("R", "alpha", "l")]
+    assert labels == ["R (mm)", "alpha (rad)", "l"]
+    fig, ax = plt.subplots()
+    report._share_panel(ax, np.zeros((2, 2)), 0, 1, labels, np.zeros(3), np.ones(3), "Greens")
+    assert (ax.get_xlabel(), ax.get_ylabel()) == ("R (mm)", "alpha (rad)")
+    plt.close(fig)
+
+
+@pytest.mark.parametrize("names, units, text", [
+    (["R", "r", "alpha", "beta", "l", "s"], {"R": "mm", "r": "mm", "alpha": "rad", "beta": "rad", "l": "mm",
+                                              "s": "mm"}, "mm^4 rad^2"),
+    (["v", "w"], {"v": "m/s", "w": "m/s"}, "(m/s)^2"),
+    (["a", "b"], {"a": "kg", "b": "m"}, "kg m"),
+    (["a", "b"], {"a": "kg"}, None),
+])
+def test_a_volume_is_in_the_product_of_the_design_units(names, units, text):
+    from ivdesign.units import product
+
+    assert product(names, units) == text
