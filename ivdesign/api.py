@@ -481,6 +481,42 @@ class Results:
                         self.epsilon / 2, self.meta.get("requirements", []), self.meta["poses"]["kind"],
                         self._label(), fails)
 
+    def slice(self, design, a: str, b: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The paving cut by the plane of the design parameters a and b through a design (every other
+        parameter at the design's value): {category: (lo, hi)}, for feasible, neglected, infeasible and
+        pending, arrays of shape (n, 2) (columns a, b) of the rectangles in which the plane cuts each box
+        it meets. Exact: a box meets the plane when lo <= value <= hi on every other parameter (a design
+        on a face shared by boxes meets each of them). design: 'NAME=V,...' or a dict (a and b may be
+        left out), or a row of values; every other value must lie in its allowed range."""
+        from .slices import slices
+
+        names = self.design_names
+        for option, name in (("a", a), ("b", b)):
+            if name not in names:
+                raise UsageError(f"slice: {option}={name!r} is not a design parameter (parameters: {', '.join(names)})")
+        if a == b:
+            raise UsageError(f"slice: a and b are both {a!r}: give two different design parameters")
+        i, j = names.index(a), names.index(b)
+        alo, ahi = self.allowed
+        if isinstance(design, (str, dict)):
+            from .commands.common import parse_box
+
+            lo, hi = parse_box(_assignments("design", design),
+                               [{"name": n, "lo": x, "hi": y} for n, x, y in zip(names, alo, ahi)], "design")
+            missing = [n for k, (n, x, y) in enumerate(zip(names, lo, hi)) if x != y and k not in (i, j)]
+            if missing:
+                raise UsageError(f"design: give one value for each parameter but {a} and {b} (missing or a "
+                                 f"range: {', '.join(missing)})")
+            values = lo
+        else:  # a row of values
+            values = np.ravel(np.asarray(design, dtype=float))
+        x = _designs_array("design", [values], names)[0]
+        for k, (n, v, lo_k, hi_k) in enumerate(zip(names, x, alo, ahi)):
+            if k not in (i, j) and not lo_k <= v <= hi_k:
+                raise UsageError(f"design: {n}={v:.6g} is outside its allowed range [{lo_k:.6g}, {hi_k:.6g}]: "
+                                 "the plane meets no box")
+        return slices({c: self.boxes(c) for c in CATEGORIES}, x, [(i, j)])[(i, j)]
+
     def _what_fails(self, x: np.ndarray, witnessed: list, arch) -> dict:
         """{infeasible box row: what the design x fails at its witness pose box} (kernel.verify.what_fails),
         with the run's module and requirements; {} when the architecture or its module cannot be had."""

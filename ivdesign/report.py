@@ -6,6 +6,9 @@
   those values of a and b (the other parameters anywhere in their ranges) that is feasible, neglected
   or infeasible, on a grid of cells (ivdesign/shares.py, exact): the feasible share as a heat map with
   contours of the infeasible share for every pair, and one panel per category for each --pair;
+- with --design: the slices of the paving through that design, per pair (a, b): the rectangles in
+  which the plane of a and b, the other parameters at the design's values, cuts the boxes
+  (ivdesign/slices.py, exact), coloured by category;
 - with criteria in the architecture file: the criteria of the box centres of the valid boxes as a
   scatter, with the Pareto-optimal designs marked;
 - with a drawing in the architecture file: one design drawn at up to four check points.
@@ -25,6 +28,7 @@ import numpy as np
 from . import units as unit_text
 from .designs import write_atomically
 from .shares import CATEGORIES, all_pairs, shares
+from .slices import slices
 
 COLOURS = {"infeasible": "#d62728", "neglected": "#f2b134", "feasible": "#2ca02c", "pending": "#7f7f7f"}
 ORDER = ("infeasible", "neglected", "feasible")
@@ -82,6 +86,15 @@ PAIR_CAPTION = (
     "(undecided at epsilon: a finer epsilon or a tighter form may decide it) and infeasible; in every cell "
     "they add up to 100% (with the pending share of an unfinished run). The cross marks the cell with the "
     "largest feasible share. {units}")
+SLICE_CAPTION = (
+    "Each panel is the plane of two design parameters over their allowed ranges, every other design parameter "
+    "fixed at its value in the design {design} (the cross). Each rectangle is where that plane cuts a box of "
+    "the paving, coloured by the box's category: green feasible (every design of the rectangle, the other "
+    "parameters at the design's values, is proved to meet the requirements), orange neglected (undecided at "
+    "epsilon), red infeasible{pending}. Unlike the shares, nothing is averaged over the other parameters: this "
+    "is the paving itself through this design, so the green around the cross shows how far {which} can move, "
+    "the others kept, with the design still proved feasible. Where the design lies on a face between boxes, the "
+    "boxes on both sides are drawn. {units}")
 
 
 def _share_matrix(sh: dict, names, labels, apb_lo, apb_hi, grid: int):
@@ -139,6 +152,61 @@ def _pair_figure(sh: dict, a: int, b: int, names, labels, units: dict, apb_lo, a
     fig.suptitle(f"({names[a]}, {names[b]}): largest feasible share {f[ga, gb]:.0%} at {names[a]} = "
                  f"{unit_text.after(f'{at_a:.4g}', names[a], units)}, "
                  f"{names[b]} = {unit_text.after(f'{at_b:.4g}', names[b], units)}")
+    return fig
+
+
+def _slice_panel(ax, rects: dict, a: int, b: int, labels, units: dict, names, apb_lo, apb_hi, design) -> None:
+    """The rectangles of one pair's slice, by category, and the design's cross; the same length per unit
+    on both axes when a and b share a declared unit and their ranges are of comparable widths."""
+    from matplotlib.collections import PolyCollection
+
+    for c in ("pending", "neglected", "infeasible", "feasible"):  # (what is proved on top, where two overlap)
+        lo, hi = rects.get(c, (np.empty((0, 2)), np.empty((0, 2))))
+        if not len(lo):
+            continue
+        corners = np.stack([lo, np.column_stack([hi[:, 0], lo[:, 1]]), hi, np.column_stack([lo[:, 0], hi[:, 1]])],
+                           axis=1)  # (n, 4, 2)
+        ax.add_collection(PolyCollection(corners, facecolors=COLOURS[c], edgecolors=(1, 1, 1, 0.6), linewidths=0.2))
+    ax.plot([design[a]], [design[b]], marker="x", color="black", markersize=9, markeredgewidth=2)
+    ax.set_xlim(apb_lo[a], apb_hi[a])
+    ax.set_ylim(apb_lo[b], apb_hi[b])
+    ax.set_xlabel(labels[a])
+    ax.set_ylabel(labels[b])
+    wa, wb = apb_hi[a] - apb_lo[a], apb_hi[b] - apb_lo[b]
+    same = units.get(names[a]) and units.get(names[a]) == units.get(names[b])
+    if same and 1 / 3 <= wa / wb <= 3:
+        ax.set_aspect("equal")
+
+
+def _slice_figure(cut: dict, pairs, matrix: bool, names, labels, units: dict, apb_lo, apb_hi, design):
+    """The slices through `design`: a lower-triangular matrix of every pair (`matrix`), or one panel per
+    pair of `pairs`."""
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Patch
+
+    d = len(names)
+    shown = [c for c in CATEGORIES if c != "pending" or any(len(cut[p]["pending"][0]) for p in cut)]
+    handles = [Patch(facecolor=COLOURS[c], label=c) for c in shown]
+    if matrix and d >= 3:
+        fig, axes = plt.subplots(d - 1, d - 1, figsize=(2.4 * (d - 1) + 1.2, 2.4 * (d - 1) + 0.4), squeeze=False,
+                                 constrained_layout=True)
+        for r in range(1, d):
+            for c in range(d - 1):
+                ax = axes[r - 1][c]
+                if c >= r:
+                    ax.axis("off")
+                    continue
+                _slice_panel(ax, cut[(c, r)], c, r, labels, units, names, apb_lo, apb_hi, design)
+        axes[0][d - 2].legend(handles=handles, loc="center", frameon=False, title="the boxes cut")
+    else:
+        fig, axes = plt.subplots(1, len(pairs), figsize=(4.6 * len(pairs), 4.4), squeeze=False,
+                                 constrained_layout=True)
+        for ax, (i, j) in zip(axes[0], pairs):
+            _slice_panel(ax, cut[(i, j)], i, j, labels, units, names, apb_lo, apb_hi, design)
+            ax.set_title(f"({names[i]}, {names[j]})")
+        fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), frameon=False)
+    fig.suptitle("slices of the paving through the design (every other parameter at its value)" if d > 2 else
+                 "the paving (two design parameters: the slice through any design is the whole paving)")
     return fig
 
 
@@ -205,8 +273,8 @@ def _cells_text(share: float) -> str:
 def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
             design=None, say=None) -> list[tuple[str, str, str]]:
     """[(title, base64 PNG, caption)]: the figures of the report; `grid` cells per parameter for the
-    shares; `say(what, boxes)`, when given, is told each step before it begins (with the number of boxes
-    it works on)."""
+    shares; `design`: the design given (--design), for the slices through it and the drawing; `say(what,
+    boxes)`, when given, is told each step before it begins (with the number of boxes it works on)."""
     say = say or (lambda what, boxes=0: None)
     import matplotlib
 
@@ -253,6 +321,17 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
         out.append((f"Shares over {names[i]}, {names[j]}",
                     _png(_pair_figure(pair, i, j, names, labels, units, apb_lo, apb_hi, grid)),
                     PAIR_CAPTION.format(g=grid, a=names[i], b=names[j], units=axes_text)))
+    if design is not None and d >= 2:
+        x = np.asarray(design, dtype=float)
+        chosen = list(pairs) if pairs else all_pairs(d)
+        say(f"the slices of {n_boxes:,} boxes through the design", n_boxes)
+        cut = slices(boxes, x, chosen)
+        pending = any(len(cut[p]["pending"][0]) for p in cut)
+        which = (f"{names[chosen[0][0]]} and {names[chosen[0][1]]}" if len(chosen) == 1 else "each pair")
+        out.append(("Slices through the design",
+                    _png(_slice_figure(cut, chosen, not pairs, names, labels, units, apb_lo, apb_hi, x)),
+                    SLICE_CAPTION.format(design=_design_text(names, x, units), units=axes_text, which=which,
+                                         pending=", grey pending (not decided yet: the run stopped)" if pending else "")))
     if arch is not None and arch.criteria and len(boxes["feasible"][0]):
         from generator.criteria import evaluate
         from kernel.ranking import pareto

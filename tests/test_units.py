@@ -123,11 +123,12 @@ def test_the_report_labels_its_axes_and_volumes_with_the_units(tmp_path):
     assert declared in html["arm"] and undeclared not in html["arm"]
     assert undeclared in html["bare"] and declared not in html["bare"]
     assert "<th>volume (m^2)</th>" in html["arm"] and "<th>volume</th>" in html["bare"]
+    assert "design l1=0.45 m, l2=0.4 m (the cross)" in html["arm"]
     assert "<td>l1 0.01 m, l2 0.01 m</td>" in html["arm"]
 
 
 def test_axis_labels_carry_the_units():
-    """The labels the report's panels are drawn with (report._share_panel)."""
+    """The labels the report's panels are drawn with (report._share_panel, _slice_panel)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -139,9 +140,11 @@ def test_axis_labels_carry_the_units():
     units = {"R": "mm", "alpha": "rad"}
     labels = [report.unit_text.label(n, units) for n in ("R", "alpha", "l")]
     assert labels == ["R (mm)", "alpha (rad)", "l"]
-    fig, ax = plt.subplots()
-    report._share_panel(ax, np.zeros((2, 2)), 0, 1, labels, np.zeros(3), np.ones(3), "Greens")
-    assert (ax.get_xlabel(), ax.get_ylabel()) == ("R (mm)", "alpha (rad)")
+    fig, (left, right) = plt.subplots(1, 2)
+    report._share_panel(left, np.zeros((2, 2)), 0, 1, labels, np.zeros(3), np.ones(3), "Greens")
+    report._slice_panel(right, {}, 0, 1, labels, units, ["R", "alpha", "l"], np.zeros(3), np.ones(3), np.full(3, 0.5))
+    for ax in (left, right):
+        assert (ax.get_xlabel(), ax.get_ylabel()) == ("R (mm)", "alpha (rad)")
     plt.close(fig)
 
 

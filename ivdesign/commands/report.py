@@ -7,7 +7,7 @@ import time
 from pathlib import Path
 
 from ..errors import UsageError
-from .common import (add_results_arguments, check_writable, parse_box, refuse_other_kind, results_architecture,
+from .common import (add_results_arguments, check_writable, refuse_other_kind, results_architecture,
                      shown)
 from .outputs import refuse_existing, results_record
 
@@ -36,15 +36,18 @@ def add_parser(subparsers) -> None:
                     "for every pair (a, b) of design parameters, the share of the designs with those values of a "
                     "and b (the others anywhere in their ranges) that is feasible (a heat map) and infeasible "
                     "(contour lines), on a grid of cells over the allowed ranges, and the feasible, neglected and "
-                    "infeasible shares in panels of their own for --pair; the criteria of the valid designs with "
-                    "the Pareto front, and a drawing of a design.")
+                    "infeasible shares in panels of their own for --pair; with --design, the slices of the paving "
+                    "through it; the criteria of the valid designs with the Pareto front, and a drawing of a "
+                    "design.")
     add_results_arguments(p, arch=True)
     p.add_argument("--pair", metavar="A:B,...", default=None,
                    help="a larger figure of each pair's feasible, neglected and infeasible shares, e.g. R:l,alpha:beta")
     p.add_argument("--grid", type=int, default=40, metavar="G",
                    help="cells per parameter of the share figures (default 40: 40 x 40 cells a pair)")
     p.add_argument("--design", metavar="NAME=V,...", default=None,
-                   help="the design to draw (default: a Pareto-optimal one, else the largest feasible box's centre)")
+                   help="a design: the slices of the paving through it (for each pair, or each --pair: the boxes "
+                        "cut by the plane of the two parameters, the others at the design's values), and the one "
+                        "drawn (default drawing: a Pareto-optimal design, else the largest feasible box's centre)")
     p.add_argument("--out", metavar="FILE", default=None,
                    help="HTML file (default RESULTS.html); it records the sha256 of RESULTS")
     p.add_argument("--force", action="store_true", help="replace the HTML file if it exists")
@@ -87,6 +90,12 @@ def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: 
         raise UsageError(str(exc)) from None
     if not 2 <= grid <= 500:
         raise UsageError(f"--grid must be a whole number from 2 to 500, not {grid}")
+    chosen = None
+    if design:  # (in the results' allowed box: the slices need no architecture file, the drawing does)
+        from ..api import _point_design
+
+        chosen = _point_design(design, [{"name": n, "lo": a, "hi": b} for n, a, b in
+                                        zip(meta["design_names"], meta["apb_lo"], meta["apb_hi"])])
     refuse_existing(out, "report", force)  # (after the options: a bad one says so first)
     notes = []
     arch = None
@@ -100,12 +109,6 @@ def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: 
         notes.append(f"No criteria figure: {exc}")
     if arch is not None and not arch.criteria:
         notes.append("No criteria figure: the architecture declares no criteria.")
-    chosen = None
-    if design:
-        if arch is None:
-            raise UsageError("--design needs the architecture file (see --arch)")
-        lo, hi = parse_box(design, [{"name": p.name, "lo": p.lo, "hi": p.hi} for p in arch.design], "--design")
-        chosen = lo
     if arch is not None and arch.drawing is None:
         notes.append("No drawing of a design: the architecture declares no drawing= (named points and segments).")
     figs = figures(arrays, meta, pairs=pairs, grid=grid, arch=arch, design=chosen, say=say)
