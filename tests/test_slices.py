@@ -48,6 +48,26 @@ def test_the_slices_of_a_complete_paving_tile_the_allowed_rectangle(planar, desi
             assert lo.shape == hi.shape == (len(lo), 2) and np.all(lo <= hi)
 
 
+def test_a_design_on_a_face_meets_the_boxes_on_both_sides(planar):
+    """Closed boxes: with L on a face of the paving (a box's lower end, inside the allowed range), the plane
+    of (R, r) meets the boxes below it and those above, so nothing is lost and the rectangles cover the
+    allowed rectangle twice where the face runs."""
+    names = planar.design_names
+    alo, ahi = planar.allowed
+    k = names.index("L")
+    lo, _ = planar.boxes("infeasible")
+    face = float(np.median(lo[lo[:, k] > alo[k], k]))
+    design = dict(DESIGNS[0], L=face)
+    cut = planar.slice(design, "R", "r")
+    allowed = (ahi[0] - alo[0]) * (ahi[1] - alo[1])
+    total = sum(area(cut[c]) for c in cut)
+    assert total > allowed * (1 + 1e-6)
+    below = planar.slice(dict(design, L=face - 1e-9), "R", "r")
+    above = planar.slice(dict(design, L=face + 1e-9), "R", "r")
+    for c in cut:
+        assert len(cut[c][0]) >= max(len(below[c][0]), len(above[c][0]))
+
+
 def test_the_slices_are_the_boxes_met_by_the_plane_and_agree_with_which(planar):
     """Against a direct test of each box (a loop), and at random points of the plane against `which`."""
     names = planar.design_names
