@@ -125,6 +125,10 @@ def test_the_report_labels_its_axes_and_volumes_with_the_units(tmp_path):
     assert "<th>volume (m^2)</th>" in html["arm"] and "<th>volume</th>" in html["bare"]
     assert "design l1=0.45 m, l2=0.4 m (the cross)" in html["arm"]
     assert "<td>l1 0.01 m, l2 0.01 m</td>" in html["arm"]
+    # without its architecture file (moved), the report takes the units the results record
+    (tmp_path / "arm.py").rename(tmp_path / "moved.py")
+    alone = api.open_results(tmp_path / "arm.npz").report(tmp_path / "alone.html").read_text()
+    assert declared in alone and "<th>volume (m^2)</th>" in alone and "No criteria figure" in alone
 
 
 def test_axis_labels_carry_the_units():
