@@ -483,6 +483,42 @@ class Results:
                         self.epsilon / 2, self.meta.get("requirements", []), self.meta["poses"]["kind"],
                         self._label(), fails, self._error_names(), (self.meta.get("accuracy_bounds") or [[]] * 2)[1])
 
+    def slice(self, design, a: str, b: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """The paving cut by the plane of the design parameters a and b through a design (every other
+        parameter at the design's value): {category: (lo, hi)}, for feasible, neglected, infeasible and
+        pending, arrays of shape (n, 2) (columns a, b) of the rectangles in which the plane cuts each box
+        it meets. Exact: a box meets the plane when lo <= value <= hi on every other parameter (a design
+        on a face shared by boxes meets each of them). design: 'NAME=V,...' or a dict (a and b may be
+        left out), or a row of values; every other value must lie in its allowed range."""
+        from .slices import slices
+
+        names = self.design_names
+        for option, name in (("a", a), ("b", b)):
+            if name not in names:
+                raise UsageError(f"slice: {option}={name!r} is not a design parameter (parameters: {', '.join(names)})")
+        if a == b:
+            raise UsageError(f"slice: a and b are both {a!r}: give two different design parameters")
+        i, j = names.index(a), names.index(b)
+        alo, ahi = self.allowed
+        if isinstance(design, (str, dict)):
+            from .commands.common import parse_box
+
+            lo, hi = parse_box(_assignments("design", design),
+                               [{"name": n, "lo": x, "hi": y} for n, x, y in zip(names, alo, ahi)], "design")
+            missing = [n for k, (n, x, y) in enumerate(zip(names, lo, hi)) if x != y and k not in (i, j)]
+            if missing:
+                raise UsageError(f"design: give one value for each parameter but {a} and {b} (missing or a "
+                                 f"range: {', '.join(missing)})")
+            values = lo
+        else:  # a row of values
+            values = np.ravel(np.asarray(design, dtype=float))
+        x = _designs_array("design", [values], names)[0]
+        for k, (n, v, lo_k, hi_k) in enumerate(zip(names, x, alo, ahi)):
+            if k not in (i, j) and not lo_k <= v <= hi_k:
+                raise UsageError(f"design: {n}={v:.6g} is outside its allowed range [{lo_k:.6g}, {hi_k:.6g}]: "
+                                 "the plane meets no box")
+        return slices({c: self.boxes(c) for c in CATEGORIES}, x, [(i, j)])[(i, j)]
+
     def _what_fails(self, x: np.ndarray, witnessed: list, arch) -> dict:
         """{infeasible box row: what the design x fails at its witness pose box} (kernel.verify.what_fails),
         with the run's module and requirements; {} when the architecture or its module cannot be had."""
@@ -870,6 +906,7 @@ class Selection:
     tolerance: np.ndarray | None = None
     errors: np.ndarray | None = None
     error_names: list = field(default_factory=list)
+    units: dict = field(default_factory=dict)  # {parameter or criterion: unit} the architecture declares
 
     @property
     def certified(self) -> bool:
@@ -886,10 +923,13 @@ class Selection:
     def lines(self, show: int | None = None) -> list[str]:
         """The text `ivdesign select` prints (without the table's path), `show` rows a table."""
         show = self.show if show is None else show
+        from .units import after
+
         out = [f"ivdesign select: {len(self.designs):,} designs of {self.source}, criteria "
-               + ", ".join(f"{c} ({d})" for c, d in zip(self.criteria, self.directions))]
+               + ", ".join(f"{c} ({d}" + (f", in {self.units[c]})" if self.units.get(c) else ")")
+                           for c, d in zip(self.criteria, self.directions))]
         if self.certified:
-            tol = ", ".join(f"{n} {t:.4g}" for n, t in zip(self.names, self.tolerance))
+            tol = ", ".join(f"{n} {after(f'{t:.4g}', n, self.units)}" for n, t in zip(self.names, self.tolerance))
             out.append(f"  ranked by the certified worst case of each criterion over the design's tolerance box "
                        f"(+- {tol}) and the check points (<= a bound for a criterion to minimise, >= for one to "
                        f"maximise), the value at the design in ()")
@@ -932,7 +972,8 @@ class Selection:
         info = {**(record or {"results": None}), "architecture": self.architecture,
                 "criteria": dict(zip(self.criteria, self.directions)), "fraction": self.fraction,
                 "smallest_fraction": self.smallest_fraction, "ivdesign": __version__, "samples": samples,
-                "samples_sha256": file_sha256(Path(samples)) if samples else None, "seed": seed}
+                "samples_sha256": file_sha256(Path(samples)) if samples else None, "seed": seed,
+                "units": self.units or None}
         n = len(self.designs)
         in_top = np.zeros(n, dtype=bool)
         in_top[self.top] = True
@@ -1024,7 +1065,7 @@ def rank(arch, designs: np.ndarray, fraction: float = 0.1, *, label: str = "desi
     f_min, best = ranking.smallest_fraction(values, dirs)
     out = Selection(designs, list(arch.design_names), cnames, dirs, values, ranking.ranks(values, dirs), fraction,
                     np.asarray(top), f_min, np.asarray(best), np.asarray(ranking.pareto(values, dirs)), arch.name,
-                    source)
+                    source, units=dict(arch.units))
     if certified is not None:
         out.point_values, out.tolerance = points, certified.half_width
         out.errors, out.error_names = certified.errors, list(certified.error_names) if certified.errors is not None \
