@@ -14,6 +14,7 @@ relative to the checkpoint's folder) and its own path (`checkpoint_file`): a res
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 import signal
@@ -222,13 +223,14 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         arrays, saved = read_npz(options.resume, "checkpoint")
         if saved.get("kind") != CHECKPOINT_KIND:
             raise SolveError(f"{options.resume}: not an ivdesign checkpoint")
-        # A checkpoint carries its problem: pose set, epsilon scale, pose threshold.
-        options.poses = saved["poses"]["kind"]
-        options.eps_scale = saved["eps_scale"]
-        options.varpi = saved["poses"]["varpi_fraction"] if options.poses != "points" else None
-        options.require = saved.get("require")
-        options.accuracy_test = saved.get("accuracy_test") or "certified"
-        options.delta_x, options.delta_rho = saved.get("delta_x"), saved.get("delta_rho")
+        # A checkpoint carries its problem: pose set, epsilon scale, pose threshold (a copy of the caller's
+        # options takes them: the caller's are left as given).
+        kind = saved["poses"]["kind"]
+        options = dataclasses.replace(
+            options, poses=kind, eps_scale=saved["eps_scale"],
+            varpi=saved["poses"]["varpi_fraction"] if kind != "points" else None, require=saved.get("require"),
+            accuracy_test=saved.get("accuracy_test") or "certified", delta_x=saved.get("delta_x"),
+            delta_rho=saved.get("delta_rho"))
     problem = Problem.from_module(module, options.eps_scale, options.require, options.poses, options.accuracy_test,
                                   options.delta_x, options.delta_rho)
     poses = PoseSet(options.poses, module.meta, options.varpi)

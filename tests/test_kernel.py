@@ -188,8 +188,11 @@ def test_resume_gives_the_uninterrupted_paving(wrist, tmp_path):
     first = solve(wrist, Options(poses="segments", eps_scale=2.0, max_boxes=3000, checkpoint=ckpt))
     assert not first.complete and first.reason == "box limit" and ckpt.exists()
     assert volumes(first)["pending"] > 0
-    second = solve(wrist, Options(resume=ckpt, checkpoint=ckpt))
+    given = Options(resume=ckpt, checkpoint=ckpt)
+    second = solve(wrist, given)
     assert second.complete and not ckpt.exists()
+    assert given == Options(resume=ckpt, checkpoint=ckpt), "the caller's options are left as given"
+    assert second.meta["poses"]["kind"] == "segments" and second.meta["eps_scale"] == 2.0
     assert second.meta["counts"] == whole.meta["counts"]
     assert second.meta["stats"]["boxes_tested"] == whole.meta["stats"]["boxes_tested"]
     for c in ("feasible", "neglected", "infeasible"):
