@@ -85,6 +85,10 @@ class PoseSet:
         fraction = DEFAULT_VARPI.get(kind, 0.0) if varpi is None else varpi
         if not fraction > 0 and kind != "points":
             raise SolveError(f"--varpi must be > 0, not {varpi}")
+        self.set_varpi(fraction)
+
+    def set_varpi(self, fraction: float) -> None:
+        """The pose threshold, a fraction of each parameter's range (verify lowers it to refine)."""
         self.varpi_fraction = fraction
         self.varpi = self.range * fraction
 

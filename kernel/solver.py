@@ -360,6 +360,9 @@ class Solver:
         self._compacted_size = 4096
         self.witnesses: list | None = None  # set to [] to record, per infeasible box, a violating pose box
         # (design lo, design hi, pose lo, pose hi; the pose None for a design-only violation)
+        # set to [] to keep, per round that neglects boxes, (their pending work: a Work with every pair still
+        # undecided, which boxes of it have a design-only constraint undecided): verify refines them further
+        self.undecided: list | None = None
         check_pose_set(features.contract, poses.kind, module.n_pose)
         self.contractor = Contractor(module, features.contract, problem.words, problem.epsilon, poses,
                                      self.workspace.members) if features.contract else None
@@ -466,7 +469,8 @@ class Solver:
         if self.table.size < 4096:
             return
         used = np.zeros(self.table.size, dtype=bool)
-        for w in self.stack:
+        held = [w for w, _ in self.undecided or ()]  # (the neglected boxes' work refers to pieces too)
+        for w in self.stack + held:
             used[w.piece] = True
         if self.has_design:
             used[self.workspace_piece] = True
@@ -474,7 +478,7 @@ class Solver:
         if len(live) * 2 > self.table.size:
             return
         remap = self.table.compact(live)
-        for w in self.stack:
+        for w in self.stack + held:
             w.piece = remap[w.piece]
         if self.has_design:
             self.workspace_piece = int(remap[self.workspace_piece])
@@ -575,6 +579,12 @@ class Solver:
                                 None if w.node is None else w.node[idx],
                                 self._witness_boxes(violating[idx]) if category == "infeasible" else None)
         rest = Work(lo, hi, np.zeros(m, dtype=bool), owner, piece, mask, count, w.clo, w.chi, w.node)
+        if self.undecided is not None and neglected.any():  # (their pairs still undecided, to refine later)
+            idx = np.flatnonzero(neglected)
+            by_design = np.zeros(m, dtype=bool)  # (a design-only constraint undecided: no pose cut decides it)
+            if design_cls is not None:
+                by_design[fresh[design_cls == 0]] = True
+            self.undecided.append((rest.boxes(idx, self.book), by_design[idx]))
         out = []
         if remaining.any():
             out.append(rest.boxes(np.flatnonzero(remaining), self.book))
