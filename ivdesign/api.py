@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import difflib
+import math
 import numbers
 import os
 import sys
@@ -657,14 +658,14 @@ class Results:
 
     def verify(self, design=None, designs=None, *, limit: int | None = None, varpi: float | None = None,
                require=None, form: str = DEFAULT_FORM, cache_dir=None, cflags=None, arch=None,
-               **unknown) -> "Verification":
+               budget: int | None = None, **unknown) -> "Verification":
         """`ivdesign verify` with the architecture of these results (or `arch`, if its file moved): see
         ivdesign.verify."""
         _unknown("verify", unknown, ("design", "designs", "limit", "varpi", "require", "form", "cache_dir",
-                                     "cflags", "arch"))
+                                     "cflags", "arch", "budget"))
         architecture = self.architecture(arch)
         return verify(architecture, design, designs, limit=limit, varpi=varpi, require=require, form=form,
-                      cache_dir=cache_dir, cflags=cflags)
+                      cache_dir=cache_dir, cflags=cflags, budget=budget)
 
     def report(self, path=None, *, pair=None, grid: int = 40, design=None, force: bool = False, arch=None,
                **unknown) -> Path:
@@ -1005,6 +1006,7 @@ class Verification:
     pose_names: list[str]
     verdicts: list
     error_names: list = field(default_factory=list)
+    budget: int | None = None        # the pose-box evaluations allowed per design (None: the default)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -1024,7 +1026,7 @@ class Verification:
         out = [f"ivdesign verify: {self.architecture}, {len(self.verdicts)} design(s) over the whole workspace box"]
         for v in self.verdicts:
             text = ", ".join(f"{n}={x:.6g}" for n, x in zip(self.names, v.design))
-            line = f"  {v.status:9s} {text}"
+            line = f"  {v.status:9s} {text}  (varpi {_fraction(v.varpi)}{_UNDECIDED.get(v.why, '')})"
             if v.status == "violated" and v.pose_lo is None:
                 line += "\n            " + v.reason
             elif v.status == "violated":
@@ -1037,7 +1039,27 @@ class Verification:
                     f"{n} {a:.4g} to {b:.4g}" for n, a, b in zip(self.error_names, v.worst_error_lo, v.worst_error_hi))
             out.append(line)
         out.append("  " + ", ".join(f"{c} {n}" for c, n in self.counts.items()))
+        hint = self.hint()
+        if hint:
+            out.append("  " + hint)
         return out
+
+    def hint(self) -> str:
+        """What to try for the designs left undecided ('' when none is): a larger budget for those that
+        spent theirs; nothing for those that nothing finer decides."""
+        from kernel.verify import DEFAULT_BUDGET
+
+        spent = [v for v in self.verdicts if v.status == "undecided" and v.why == "budget"]
+        stuck = [v for v in self.verdicts if v.status == "undecided" and v.why != "budget"]
+        parts = []
+        if spent:
+            budget = self.budget or DEFAULT_BUDGET
+            parts.append(f"{len(spent)} undecided with the budget spent ({budget:,} pose-box evaluations per design, "
+                         f"down to varpi {_fraction(min(v.varpi for v in spent))}): try --budget {10 * budget}")
+        if stuck:
+            parts.append(f"{len(stuck)} undecided however fine the pose boxes (on a requirement's border to "
+                         "round-off): no --varpi or --budget decides it")
+        return "; ".join(parts)
 
     def __str__(self) -> str:
         return "\n".join(self.lines())
@@ -1045,6 +1067,16 @@ class Verification:
     def __repr__(self) -> str:
         return f"<ivdesign Verification of {len(self.verdicts)} design(s): " + ", ".join(
             f"{c} {n}" for c, n in self.counts.items()) + ">"
+
+
+_UNDECIDED = {"budget": ", budget spent", "finest": ", the finest verify tries",
+              "point": "; undecided at a check point or on the design alone"}
+
+
+def _fraction(f: float) -> str:
+    """A pose threshold: 1/N when it is one with N below a million (the default 1/8 halved), else %.3g."""
+    n = 1 / f if f > 0 else math.inf
+    return f"1/{round(n)}" if n < 1e6 and abs(n - round(n)) < 1e-9 * n else f"{f:.3g}"
 
 
 def _point_design(text: str, params: list[dict]) -> list[float]:
@@ -1061,7 +1093,7 @@ def _point_design(text: str, params: list[dict]) -> list[float]:
 def run_verify(args: argparse.Namespace) -> Verification:
     """`ivdesign verify` with the options of the command (an argparse Namespace: file, design 'NAME=V,...',
     designs a CSV path or an (n, n_design) array, limit, varpi, require, form, cache_dir, cflags)."""
-    from kernel.verify import verify as verify_designs
+    from kernel.verify import check_options, verify as verify_designs
 
     from .commands.common import compiled_module, refuse_other_kind
     from .commands.outputs import stale_samples
@@ -1072,6 +1104,8 @@ def run_verify(args: argparse.Namespace) -> Verification:
 
     if given(args.design) == given(args.designs):
         raise UsageError("give the designs to verify: --design NAME=V,... or --designs CSV")
+    budget = getattr(args, "budget", None)
+    check_options(args.varpi, budget)  # (before the module is built: a bad option says so at once)
     if isinstance(args.designs, (str, os.PathLike)):
         refuse_other_kind(args.designs, "designs", "--designs")
     _, module, _ = compiled_module(args)
@@ -1092,17 +1126,21 @@ def run_verify(args: argparse.Namespace) -> Verification:
                 raise UsageError("designs: no designs to verify")
         if args.limit is not None:
             designs = designs[:args.limit]
-    verdicts = verify_designs(module, designs, varpi=args.varpi, require=args.require)
-    return Verification(module.meta["name"], names, module.pose_names, verdicts, list(module.error_names))
+    verdicts = verify_designs(module, designs, varpi=args.varpi, require=args.require, budget=budget)
+    return Verification(module.meta["name"], names, module.pose_names, verdicts, list(module.error_names), budget)
 
 
 def verify(arch, design=None, designs=None, *, limit: int | None = None, varpi: float | None = None, require=None,
-           form: str = DEFAULT_FORM, cache_dir=None, cflags=None, **unknown) -> Verification:
+           form: str = DEFAULT_FORM, cache_dir=None, cflags=None, budget: int | None = None,
+           **unknown) -> Verification:
     """`ivdesign verify`: each design (a design box of zero width) solved on the whole workspace box, the
-    pose box bisected down to varpi: certified, violated or undecided. design: one design ('NAME=V,...',
-    a dict with a value for every design parameter, or a row of values); designs: an (n, n_design) array,
-    a Samples, a list of dicts, or a CSV (e.g. of `ivdesign sample`); limit: only the first N."""
-    _unknown("verify", unknown, ("design", "designs", "limit", "varpi", "require", "form", "cache_dir", "cflags"))
+    pose box bisected down to varpi (the starting width), then refined with varpi halved while the design is
+    undecided, within `budget` pose-box evaluations per design: certified, violated or undecided. design:
+    one design ('NAME=V,...', a dict with a value for every design parameter, or a row of values); designs:
+    an (n, n_design) array, a Samples, a list of dicts, or a CSV (e.g. of `ivdesign sample`); limit: only
+    the first N."""
+    _unknown("verify", unknown, ("design", "designs", "limit", "varpi", "require", "form", "cache_dir", "cflags",
+                                 "budget"))
     if (design is None) == (designs is None):
         raise UsageError("verify: give the designs to verify: design=NAME=V,... (or a dict) or designs=ARRAY "
                          "(or a CSV)")
@@ -1113,7 +1151,7 @@ def verify(arch, design=None, designs=None, *, limit: int | None = None, varpi: 
         designs, design = [np.ravel(design)] if np.ndim(design) else design, None
     args = argparse.Namespace(file=file, design=_assignments("design", design),
                               designs=_path("designs", designs) if isinstance(designs, (str, os.PathLike)) else designs,
-                              limit=_whole("limit", limit), varpi=_real("varpi", varpi),
+                              limit=_whole("limit", limit), varpi=_real("varpi", varpi), budget=_whole("budget", budget),
                               require=_text("require", require, ","), form=_text("form", form),
                               cache_dir=_path("cache_dir", cache_dir), cflags=_text("cflags", cflags, " "))
     return run_verify(args)

@@ -1,20 +1,31 @@
 """Verification of chosen designs over the whole workspace (section 8, step 3 of the paper):
 `ivdesign verify FILE --design R=520,r=150,...` or `--designs samples.csv`.
 
-Each design is a design box of zero width, solved on the whole workspace box with the kernel (the pose
-box bisected down to varpi): certified (every constraint holds at every pose), violated (with a pose box
-at every pose of which some constraint is violated, and its centre), or undecided (some piece stayed
-undecided at varpi). A designer verifies this way the designs found on the check points or segments.
+Each design is a design box of zero width, solved on the whole workspace box with the kernel: certified
+(every constraint holds at every pose), violated (with a pose box at every pose of which some constraint
+is violated, and its centre), or undecided. The pose box is bisected down to varpi (the starting width, a
+fraction of each pose range); a design still undecided there is refined: its pose boxes still undecided
+are bisected further with varpi halved, level after level, until it is decided, or its budget of pose-box
+evaluations is spent, or nothing finer can decide it (an undecided check point or design-only constraint:
+both are points already; or varpi below FINEST_VARPI, the pose boxes at round-off). Every level continues
+from the pose boxes the previous one left undecided, all of them: a design is certified only once every
+pose box of the workspace is proved, violated only at a pose box proved violated. A designer verifies this
+way the designs found on the check points or segments.
 """
 from __future__ import annotations
 
+import math
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
 
 from .errors import SolveError
-from .poses import PoseSet
-from .solver import Problem, Solver
+from .poses import DEFAULT_VARPI, PoseSet
+from .solver import Features, Problem, Solver, Work
+
+DEFAULT_BUDGET = 1_000_000   # pose-box evaluations per design, every level included
+FINEST_VARPI = 2.0 ** -40    # refining stops below: the pose boxes are at the round-off of their bounds
 
 
 @dataclass
@@ -30,15 +41,31 @@ class Verdict:
     # certified bounds (worst_error_lo <= max over poses <= worst_error_hi; see worst_pose_error)
     worst_error_lo: np.ndarray | None = None
     worst_error_hi: np.ndarray | None = None
+    varpi: float = 0.0               # the pose threshold (fraction of each range) it was decided at, or the
+    #                                  finest it was refined to (undecided)
+    why: str = ""                    # undecided: "budget" (spent), "finest" (varpi at FINEST_VARPI), or
+    #                                  "point" (only a check point or a design-only constraint is left)
 
     @property
     def pose(self) -> np.ndarray | None:
         return None if self.pose_lo is None else (self.pose_lo + self.pose_hi) / 2
 
 
+def check_options(varpi: float | None, budget: int | None) -> tuple[float, int]:
+    """(starting varpi, budget) with their defaults; a SolveError for values that make no sense."""
+    varpi = DEFAULT_VARPI["box"] if varpi is None else varpi
+    budget = DEFAULT_BUDGET if budget is None else budget
+    if isinstance(varpi, bool) or not (isinstance(varpi, numbers.Real) and math.isfinite(varpi) and 0 < varpi <= 1):
+        raise SolveError(f"--varpi is a fraction of each pose range in (0, 1], not {varpi}")
+    if isinstance(budget, bool) or not isinstance(budget, numbers.Integral) or budget < 1:
+        raise SolveError(f"--budget is a number of pose-box evaluations per design, at least 1, not {budget}")
+    return float(varpi), int(budget)
+
+
 def verify(module, designs: np.ndarray, *, varpi: float | None = None, require: str | None = None,
-           max_pairs: int = 5_000_000) -> list[Verdict]:
+           budget: int | None = None) -> list[Verdict]:
     designs = np.atleast_2d(np.asarray(designs, dtype=np.float64))
+    varpi, budget = check_options(varpi, budget)
     meta = module.meta
     lo = np.array([p["lo"] for p in meta["design"]])
     hi = np.array([p["hi"] for p in meta["design"]])
@@ -51,33 +78,70 @@ def verify(module, designs: np.ndarray, *, varpi: float | None = None, require: 
             names = [p["name"] for p, a, b, v in zip(meta["design"], lo, hi, x) if not a <= v <= b]
             raise SolveError(f"design {x.tolist()}: outside the allowed box in {', '.join(names)}")
         problem = Problem.from_module(module, 1.0, require, "box")
-        solver = Solver(module, problem, PoseSet("box", meta, varpi))
-        solver.witnesses = []
-        solver.start(x[:, None].copy(), x[:, None].copy())
-        solver.run(stop=lambda: solver.stats.pair_evaluations >= max_pairs)
-        p = solver.paving
-        if p.count("infeasible"):
-            if not solver.witnesses:  # (only the singularity test failed: no pose box where it fails everywhere)
-                out.append(Verdict(x, "violated", pairs=solver.stats.pair_evaluations,
-                                   reason="J^-1 is singular at some pose of the workspace"))
-            elif solver.witnesses[0][2] is None:
-                out.append(Verdict(x, "violated", pairs=solver.stats.pair_evaluations,
-                                   reason="a constraint on the design alone fails (at every pose)"))
-            else:
-                w = solver.witnesses[0]
-                out.append(Verdict(x, "violated", w[2], w[3], solver.stats.pair_evaluations,
-                                   fails=what_fails(module, problem, x, w[2], w[3])))
-        elif p.count("feasible"):
-            v = Verdict(x, "certified", pairs=solver.stats.pair_evaluations)
-            if "accuracy" in problem.tests and problem.accuracy_test == "certified":
-                lo_e, hi_e = worst_pose_error(module, x, problem.accuracy_bounds, meta)
-                if int(problem.mixed_bits[problem.words]) & 1:  # accuracy proved at every pose: <= DeltaX too
-                    hi_e = np.minimum(hi_e, problem.accuracy_bounds[1])
-                v.worst_error_lo, v.worst_error_hi = lo_e, hi_e
-            out.append(v)
-        else:
-            out.append(Verdict(x, "undecided", pairs=solver.stats.pair_evaluations))
+        out.append(_verify(module, problem, x, varpi, budget))
     return out
+
+
+def _verify(module, problem: Problem, x: np.ndarray, varpi: float, budget: int) -> Verdict:
+    """One design: the kernel on the whole workspace box, refined level by level (the module doc)."""
+    meta = module.meta
+    poses = PoseSet("box", meta, varpi)
+    # (no counterexample test: it only bisects a design box early, and a point cannot be bisected)
+    solver = Solver(module, problem, poses, features=Features(counterexamples=False))
+    solver.witnesses, solver.undecided = [], []
+    solver.start(x[:, None].copy(), x[:, None].copy())
+    spent = lambda: solver.stats.pair_evaluations + sum(w.n_pairs for w in solver.stack) > budget  # noqa: E731
+    fraction = varpi
+    while True:
+        feasible = solver.paving.count("feasible")
+        done = solver.run(stop=spent)
+        pairs = solver.stats.pair_evaluations
+        if solver.paving.count("infeasible"):
+            return _violated(module, problem, x, solver.witnesses, pairs, fraction)
+        if not done:
+            return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="budget")
+        if not solver.undecided:
+            if solver.paving.count("feasible") <= feasible:  # (cannot happen: the box is pending or decided)
+                raise RuntimeError("verify: a design left neither decided nor pending")
+            return _certified(module, problem, x, pairs, fraction)
+        # the next level: every pair left undecided, with varpi halved
+        work = Work.concat([w for w, _ in solver.undecided])
+        by_design = any(bool(b.any()) for _, b in solver.undecided)
+        solver.undecided = []
+        t = solver.table
+        # a pose box that stays narrower than the finest varpi (a check point) is never cut, and its pair,
+        # undecided, stops every level before any other pose box is cut: as final as a design-only constraint
+        never = np.all(t.hi[:, work.piece] - t.lo[:, work.piece] <= poses.range[:, None] * FINEST_VARPI, axis=0)
+        if by_design or never.any():
+            return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="point")
+        if fraction / 2 < FINEST_VARPI:
+            return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="finest")
+        fraction /= 2
+        poses.set_varpi(fraction)
+        work.fresh[:] = True  # (its design-only constraints evaluated again: the pairs do not hold them)
+        solver.stack.append(work)
+
+
+def _violated(module, problem: Problem, x: np.ndarray, witnesses: list, pairs: int, fraction: float) -> Verdict:
+    if not witnesses:  # (only the singularity test failed: no pose box where it fails everywhere)
+        return Verdict(x, "violated", pairs=pairs, reason="J^-1 is singular at some pose of the workspace",
+                       varpi=fraction)
+    if witnesses[0][2] is None:
+        return Verdict(x, "violated", pairs=pairs, reason="a constraint on the design alone fails (at every pose)",
+                       varpi=fraction)
+    w = witnesses[0]
+    return Verdict(x, "violated", w[2], w[3], pairs, fails=what_fails(module, problem, x, w[2], w[3]),
+                   varpi=fraction)
+
+
+def _certified(module, problem: Problem, x: np.ndarray, pairs: int, fraction: float) -> Verdict:
+    v = Verdict(x, "certified", pairs=pairs, varpi=fraction)
+    if "accuracy" in problem.tests and problem.accuracy_test == "certified":
+        lo_e, hi_e = worst_pose_error(module, x, problem.accuracy_bounds, module.meta)
+        if int(problem.mixed_bits[problem.words]) & 1:  # accuracy proved at every pose: <= DeltaX too
+            hi_e = np.minimum(hi_e, problem.accuracy_bounds[1])
+        v.worst_error_lo, v.worst_error_hi = lo_e, hi_e
+    return v
 
 
 def what_fails(module, problem: Problem, design: np.ndarray, qlo: np.ndarray, qhi: np.ndarray) -> str:

@@ -1,17 +1,20 @@
 """`ivdesign verify`: a design chosen outside the feasible boxes is violated, at a pose that really
 violates a constraint (point evaluation); designs inside feasible boxes are certified over the whole
-workspace; a design on the border is undecided; the command line's exit status and errors."""
+workspace; a design undecided at the starting varpi is refined until decided, against the mechanism in
+numpy; a design on the border to round-off is undecided; the budget stops and says what to try; the
+command line's exit status and errors."""
 from __future__ import annotations
 
 import math
 import subprocess
 import sys
+from fractions import Fraction
 
 import numpy as np
 import pytest
 import sympy as sp
 
-from generator import Architecture
+from generator import Architecture, load_architecture
 from kernel.errors import SolveError
 from kernel.session import Options, solve
 from kernel.verify import verify
@@ -27,13 +30,168 @@ def disc(compile_strict):
 
 
 def test_verdicts_on_the_quarter_disc(disc):
-    border = math.sqrt(0.8) + 1e-9  # violated only for q within ~2e-9 of 1/5: below varpi
-    v = verify(disc, np.array([[0.3, 0.4], [0.9, 0.3], [border, 0.0]]))
-    assert [x.status for x in v] == ["certified", "violated", "undecided"]
-    pose = v[1].pose
-    assert 0.9**2 + 0.3**2 + pose[0] > 1, "the reported pose violates the constraint"
+    """a^2 + b^2 + q <= 1 for q in [0, 1/5]. Near the border, a design violated only for q within ~2e-9 of 1/5
+    (far below the starting varpi 1/8) is refined until proved violated, at a pose box every pose of which
+    violates the constraint in exact arithmetic; a design on the border to round-off stays undecided, however
+    fine the pose boxes."""
+    near = math.sqrt(0.8) + 1e-9
+    v = verify(disc, np.array([[0.3, 0.4], [0.9, 0.3], [near, 0.0], [math.sqrt(0.8), 0.0]]))
+    assert [x.status for x in v] == ["certified", "violated", "violated", "undecided"]
+    assert v[0].varpi == v[1].varpi == 1 / 8 and v[2].varpi < 1e-8, "refined only where undecided"
+    for x in v[1:3]:  # g increases with q: the lowest pose of the box is its least violated
+        assert Fraction(x.design[0]) ** 2 + Fraction(x.design[1]) ** 2 + Fraction(x.pose_lo[0]) > 1
+        assert np.all(x.pose_lo <= x.pose) and np.all(x.pose <= x.pose_hi)
     assert v[1].fails == "constraint inside" and v[0].fails == ""
-    assert np.all(v[1].pose_lo <= pose) and np.all(pose <= v[1].pose_hi)
+    assert v[3].why == "finest" and v[3].varpi < 1e-12
+
+
+def test_small_violations_far_below_the_starting_varpi_are_found_wherever_they_are(compile_strict):
+    """Over the unit square, "dent" h - (u - c1)^2 - (w - c2)^2 <= 0 with h = 1e-4 is violated only in the disc
+    of radius 0.01 about (c1, c2), which no pose box of width 1/8 lies in; "bowl" u (1 - u) + w (1 - w) + h <=
+    0.501 holds everywhere (at most 0.5 + h, at the centre) but its enclosure stays undecided on many pose
+    boxes about the centre until they are narrow. So each level leaves many pose boxes undecided, the disc in one
+    or a few of them: refined, the design is proved violated, at a pose box inside the disc, at each of nine
+    places of the square (every undecided pose box of every level is refined, not some); with h = -1e-4 it is
+    certified, once the pose boxes about the centre are narrow enough."""
+    c1, c2, h, u, w = sp.symbols("c1 c2 h u w")
+    arch = Architecture(name="verify_dent", design={c1: (0, 1), c2: (0, 1), h: (-0.01, 0.01)},
+                        epsilon={c1: 0.01, c2: 0.01, h: 0.001}, pose={u: (0, 1), w: (0, 1)},
+                        constraints={"dent": h - (u - c1) ** 2 - (w - c2) ** 2 <= 0,
+                                     "bowl": u * (1 - u) + w * (1 - w) + h <= sp.Rational(501, 1000)})
+    m = compile_strict(arch)
+    spots = [(x, y) for x in (0.13, 0.52, 0.87) for y in (0.21, 0.48, 0.91)]
+    bad = verify(m, np.array([[x, y, 1e-4] for x, y in spots]))
+    good = verify(m, np.array([[x, y, -1e-4] for x, y in spots]))
+    assert [x.status for x in bad] == ["violated"] * 9
+    assert all(x.varpi <= 1 / 64 for x in bad), [x.varpi for x in bad]
+    rng = np.random.default_rng(4)
+    for x in bad:  # every pose of the box lies in the disc (its corners, and random poses)
+        corners = np.array([[x.pose_lo[0], x.pose_lo[1]], [x.pose_lo[0], x.pose_hi[1]],
+                            [x.pose_hi[0], x.pose_lo[1]], [x.pose_hi[0], x.pose_hi[1]]])
+        poses = np.vstack([corners, x.pose_lo + rng.uniform(size=(100, 2)) * (x.pose_hi - x.pose_lo)])
+        assert np.all(x.design[2] - (poses[:, 0] - x.design[0]) ** 2 - (poses[:, 1] - x.design[1]) ** 2 > 0)
+    assert [x.status for x in good] == ["certified"] * 9 and all(x.varpi <= 1 / 256 for x in good)
+
+
+def test_the_undecided_pose_boxes_kept_for_refinement_survive_a_compaction_of_the_piece_table(compile_strict):
+    """The solver keeps a neglected design box's undecided pairs for verify's next level (Solver.undecided);
+    when the piece table is compacted meanwhile, they still refer to the same pose boxes."""
+    from kernel.poses import PoseSet
+    from kernel.solver import Features, Problem, Solver
+
+    c1, c2, h, u, w = sp.symbols("c1 c2 h u w")
+    m = compile_strict(Architecture(name="verify_compact", design={c1: (0, 1), c2: (0, 1), h: (-0.01, 0.01)},
+                                    epsilon={c1: 0.01, c2: 0.01, h: 0.001}, pose={u: (0, 1), w: (0, 1)},
+                                    constraints={"bowl": u * (1 - u) + w * (1 - w) + h <= sp.Rational(501, 1000)}))
+    solver = Solver(m, Problem.from_module(m), PoseSet("box", m.meta, 1 / 256),
+                    features=Features(counterexamples=False))
+    solver.undecided = []
+    x = np.array([[0.5], [0.5], [-1e-4]])
+    solver.start(x, x)
+    assert solver.run() and len(solver.undecided) == 1
+    work = solver.undecided[0][0]
+    before = solver.table.qlo[:, work.piece].copy(), solver.table.qhi[:, work.piece].copy()
+    size = solver.table.size
+    solver._compact()
+    assert solver.table.size < size, "compacted"
+    assert work.piece.max() < solver.table.size, "the pieces are still in the table"
+    assert np.array_equal(solver.table.qlo[:, work.piece], before[0])
+    assert np.array_equal(solver.table.qhi[:, work.piece], before[1])
+
+
+def test_a_design_undecided_on_the_design_alone_is_not_refined(compile_strict):
+    """A design-only constraint undecided at the design itself (a^2 <= 2 at the double nearest sqrt 2), or a
+    constraint at a check point: no pose box decides it, so verify stops at once (though "reach" is undecided
+    on the whole pose box) and says so, with a hint that no option helps."""
+    from ivdesign.api import Verification
+
+    arch = Architecture(name="verify_design_alone", design={a: (1, 2), b: (1, 2)}, epsilon={a: 0.1, b: 0.1},
+                        pose={q: (0, 1)}, constraints={"root": a * a <= 2, "reach": b * q - b * q * q <= 0.4})
+    (v,) = verify(compile_strict(arch), np.array([[math.sqrt(2), 1.5]]))
+    assert (v.status, v.why, v.varpi) == ("undecided", "point", 1 / 8)
+    # the same at a check point: b (3 q - 1) <= 0 holds for q in [0, 1/3], but not provably at its end 1/3
+    point = Architecture(name="verify_check_point", design={a: (1, 2), b: (1, 2)}, epsilon={a: 0.1, b: 0.1},
+                         pose={q: (0, sp.Rational(1, 3))}, constraints={"end": b * (3 * q - 1) <= 0},
+                         checkpoints=[{q: sp.Rational(1, 3)}])
+    (p,) = verify(compile_strict(point), np.array([[1.5, 1.5]]))
+    assert (p.status, p.why) == ("undecided", "point")
+    text = "\n".join(Verification("verify_design_alone", ["a", "b"], ["q"], [v, p]).lines())
+    assert "2 undecided however fine the pose boxes" in text and "no --varpi or --budget decides it" in text
+
+
+# -- the user's case of issue 27: the 3-RPR's designs from a check-point run, most undecided at 1/8 ------
+@pytest.fixture(scope="module")
+def rpr(compile_strict):
+    return compile_strict(load_architecture("planar_3rpr"))
+
+
+@pytest.fixture(scope="module")
+def rpr_designs(rpr):
+    """30 designs drawn (seeded) from the feasible boxes of the 3-RPR's check-point run."""
+    paving = solve(rpr, Options(poses="points")).solver.paving
+    flo, fhi = paving.boxes("feasible")
+    rng = np.random.default_rng(5)
+    pick = rng.integers(0, len(flo), 30)
+    return flo[pick] + rng.uniform(size=(30, 4)) * (fhi[pick] - flo[pick])
+
+
+def _rpr_worst(design, poses):
+    """The 3-RPR's largest g over its leg constraints at each pose (n, 3), written here from the geometry of
+    architectures/planar_3rpr.py (base joints at 2 pi i / 3 on radius R, platform joints rotated by phi on
+    radius r, L <= rho_i <= L + s), not from the generated code."""
+    R, r, L, s = design
+    x, y, phi = poses.T
+    worst = np.full(len(poses), -np.inf)
+    for i in range(3):
+        t = 2 * np.pi * i / 3
+        rho = np.hypot(x + r * np.cos(t + phi) - R * np.cos(t), y + r * np.sin(t + phi) - R * np.sin(t))
+        worst = np.maximum(worst, np.maximum(L - rho, rho - L - s))
+    return worst
+
+
+def _rpr_poses(rng, n):
+    """n random poses of the 3-RPR's workspace (its centre in the disc of radius 40) and its 4 check points."""
+    poses = np.column_stack([rng.uniform(-40, 40, n), rng.uniform(-40, 40, n), rng.uniform(-np.pi / 6, np.pi / 6, n)])
+    points = np.array([[28, 28, np.pi / 6], [-28, 28, -np.pi / 6], [-28, -28, np.pi / 6], [28, -28, -np.pi / 6]])
+    return np.vstack([poses[np.hypot(poses[:, 0], poses[:, 1]) <= 40], points])
+
+
+def test_refinement_decides_the_designs_of_a_points_run_soundly(rpr, rpr_designs):
+    """Most designs are undecided at the starting varpi 1/8; refined, every one is decided within the budget
+    (at the varpi each verdict gives), and each verdict agrees with the geometry in numpy: no design that
+    violates at a sampled pose is certified (some of them needed the refinement to be decided), and at
+    sampled poses of a violated design's pose box it violates."""
+    v = verify(rpr, rpr_designs, budget=300_000)
+    status = np.array([x.status for x in v])
+    varpi = np.array([x.varpi for x in v])
+    assert np.sum(varpi < 1 / 8) >= 20, "most need a finer varpi than the starting one"
+    assert np.sum(status == "undecided") <= 1 and np.sum(status == "certified") >= 8
+    rng = np.random.default_rng(11)
+    poses = _rpr_poses(rng, 150_000)
+    known = np.array([_rpr_worst(x, poses).max() > 0 for x in rpr_designs])  # violated at a sampled pose
+    assert not np.any(known & (status == "certified")), "a design violated at a sampled pose was certified"
+    assert np.sum(known & (varpi < 1 / 8)) >= 8, "designs known violated that only refinement decided"
+    for x in v:
+        if x.status == "violated":
+            inside = x.pose_lo + rng.uniform(size=(200, 3)) * (x.pose_hi - x.pose_lo)
+            assert np.all(_rpr_worst(x.design, np.vstack([inside, x.pose_lo, x.pose_hi])) > 0)
+
+
+def test_the_budget_stops_refining_and_says_what_to_try(rpr, rpr_designs):
+    """With a small budget, the designs it does not decide are undecided, each with the varpi it reached, and
+    one line of the command's text says how many and which --budget to try; every evaluation stays within
+    the budget. The same designs are all decided with the default budget."""
+    from ivdesign.api import Verification
+
+    small = verify(rpr, rpr_designs[:8], budget=1000)
+    spent = [x for x in small if x.status == "undecided"]
+    assert len(spent) >= 3 and all(x.why == "budget" and x.pairs <= 1000 for x in spent)
+    lines = Verification("planar_3rpr", ["R", "r", "L", "s"], ["x", "y", "phi"], small, budget=1000).lines()
+    assert sum("budget spent)" in line for line in lines) == len(spent)
+    finest = min(x.varpi for x in spent)
+    assert lines[-1] == (f"  {len(spent)} undecided with the budget spent (1,000 pose-box evaluations per design, "
+                         f"down to varpi 1/{round(1 / finest)}): try --budget 10000")
+    assert [x.status for x in verify(rpr, rpr_designs[:8])].count("undecided") == 0
 
 
 def test_a_violation_without_a_pose_box_says_why(compile_strict):
@@ -106,6 +264,24 @@ def test_verify_from_the_command_line(tmp_path):
                         ((), "--design NAME=V")):
         bad = run(*args)
         assert bad.returncode == 2 and words in bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_the_budget_and_varpi_options_of_the_command(capsys):
+    """--budget: a design it does not decide is undecided, exit status 1, with the line saying which budget to
+    try; a --varpi or --budget that makes no sense is one error line (exit status 2), before any build."""
+    from ivdesign.cli import main
+
+    design = "R=515,r=148,alpha=0.22,beta=0.26,l=990,s=2000"
+    assert main(["verify", "active_wrist", "--design", design, "--budget", "5"]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[1].endswith("(varpi 1/8, budget spent)") and out[2] == "  certified 0, violated 0, undecided 1"
+    assert out[3] == ("  1 undecided with the budget spent (5 pose-box evaluations per design, down to varpi 1/8): "
+                      "try --budget 50")
+    for args, words in ((["--varpi", "0"], "--varpi is a fraction of each pose range in (0, 1], not 0.0"),
+                        (["--varpi", "nan"], "--varpi is a fraction"), (["--budget", "0"], "--budget is a number")):
+        assert main(["verify", "no_such_file.py", "--design", design, *args]) == 2
+        err = capsys.readouterr().err
+        assert err.startswith("ivdesign: error: " + words) and "Traceback" not in err
 
 
 def test_a_design_outside_the_allowed_box_is_an_error(disc):

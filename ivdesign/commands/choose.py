@@ -44,9 +44,12 @@ def add_parser(subparsers) -> None:
     p = subparsers.add_parser(
         "verify", help="check chosen designs over the whole workspace box",
         description="Each design (a design box of zero width) is solved on the whole workspace box, the pose box "
-                    "bisected down to varpi: certified (every constraint holds at every pose), violated (with a pose "
-                    "box at every pose of which a constraint fails), or undecided. Exit status 0 when all are "
-                    "certified, 1 otherwise. Verifies designs found on check points or segments (section 8).")
+                    "bisected down to varpi, then, while the design is undecided, its undecided pose boxes bisected "
+                    "further with varpi halved, until it is certified (every constraint holds at every pose), "
+                    "violated (with a pose box at every pose of which a constraint fails), or undecided: its --budget "
+                    "spent, or nothing finer can decide it (round-off). Each verdict gives the varpi it was decided "
+                    "at. Exit status 0 when all are certified, 1 otherwise. Verifies designs found on check points or "
+                    "segments (section 8).")
     add_file_arguments(p)
     p.add_argument("--design", metavar="NAME=V,...", default=None,
                    help="one design: a value for every design parameter (angles in rad or with deg)")
@@ -55,7 +58,11 @@ def add_parser(subparsers) -> None:
                         "sampled from has changed or gone since)")
     p.add_argument("--limit", type=int, default=None, metavar="N", help="only the first N designs of --designs")
     p.add_argument("--varpi", type=float, default=None, metavar="F",
-                   help="pose threshold as a fraction of each pose range (default 1/8)")
+                   help="the starting pose threshold, a fraction of each pose range (default 1/8); halved while "
+                        "a design stays undecided")
+    p.add_argument("--budget", type=int, default=None, metavar="N",
+                   help="the most pose-box evaluations per design, every refinement included (default 1,000,000); "
+                        "a design still undecided then is reported undecided")
     p.add_argument("--require", metavar="LIST", default=None, help="the requirements to check (see solve)")
     p.add_argument("--form", default=DEFAULT_FORM, metavar="FORM", help="enclosure form (see solve)")
     p.set_defaults(func=run_verify)
