@@ -108,14 +108,14 @@ def _verify(module, problem: Problem, x: np.ndarray, varpi: float, budget: int) 
         work = Work.concat([w for w, _ in solver.undecided])
         by_design = any(bool(b.any()) for _, b in solver.undecided)
         solver.undecided = []
+        if fraction / 2 < FINEST_VARPI:
+            return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="finest")
         t = solver.table
-        # a pose box that stays narrower than the finest varpi (a check point) is never cut, and its pair,
-        # undecided, stops every level before any other pose box is cut: as final as a design-only constraint
+        # a pose box no wider than the finest varpi (a check point) is never cut, and its pair, undecided,
+        # stops every level before any other pose box is cut: as final as a design-only constraint
         never = np.all(t.hi[:, work.piece] - t.lo[:, work.piece] <= poses.range[:, None] * FINEST_VARPI, axis=0)
         if by_design or never.any():
             return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="point")
-        if fraction / 2 < FINEST_VARPI:
-            return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="finest")
         fraction /= 2
         poses.set_varpi(fraction)
         work.fresh[:] = True  # (its design-only constraints evaluated again: the pairs do not hold them)
