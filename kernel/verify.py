@@ -25,7 +25,7 @@ from .poses import DEFAULT_VARPI, PoseSet
 from .solver import Features, Problem, Solver, Work
 
 DEFAULT_BUDGET = 1_000_000   # pose-box evaluations per design, every level included
-FINEST_VARPI = 2.0 ** -40    # refining stops below: the pose boxes are at the round-off of their bounds
+FINEST_VARPI = 2.0 ** -30    # refining stops below (1e-9 of each range: only round-off is left to decide)
 
 
 @dataclass
@@ -111,9 +111,10 @@ def _verify(module, problem: Problem, x: np.ndarray, varpi: float, budget: int) 
         if fraction / 2 < FINEST_VARPI:
             return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="finest")
         t = solver.table
-        # a pose box no wider than the finest varpi (a check point) is never cut, and its pair, undecided,
+        # a pose box far narrower than the finest varpi (a check point) is never cut, and its pair, undecided,
         # stops every level before any other pose box is cut: as final as a design-only constraint
-        never = np.all(t.hi[:, work.piece] - t.lo[:, work.piece] <= poses.range[:, None] * FINEST_VARPI, axis=0)
+        never = np.all(t.hi[:, work.piece] - t.lo[:, work.piece] <= poses.range[:, None] * (FINEST_VARPI / 2),
+                       axis=0)
         if by_design or never.any():
             return Verdict(x, "undecided", pairs=pairs, varpi=fraction, why="point")
         fraction /= 2

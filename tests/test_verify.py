@@ -17,7 +17,7 @@ import sympy as sp
 from generator import Architecture, load_architecture
 from kernel.errors import SolveError
 from kernel.session import Options, solve
-from kernel.verify import verify
+from kernel.verify import FINEST_VARPI, verify
 
 a, b, q = sp.symbols("a b q")
 
@@ -42,7 +42,7 @@ def test_verdicts_on_the_quarter_disc(disc):
         assert Fraction(x.design[0]) ** 2 + Fraction(x.design[1]) ** 2 + Fraction(x.pose_lo[0]) > 1
         assert np.all(x.pose_lo <= x.pose) and np.all(x.pose <= x.pose_hi)
     assert v[1].fails == "constraint inside" and v[0].fails == ""
-    assert v[3].why == "finest" and v[3].varpi < 1e-12
+    assert v[3].why == "finest" and v[3].varpi == FINEST_VARPI
 
 
 def test_small_violations_far_below_the_starting_varpi_are_found_wherever_they_are(compile_strict):
