@@ -65,6 +65,37 @@ POSE_TO_DESIGN = 1.0      # pose pieces are refined down to this fraction of the
 
 
 @dataclass
+class Verdicts:
+    """What the module says of a round's pairs (Solver._evaluate): per pair its class (-1 violated, 0
+    undecided, 1 satisfied), undecided constraint bits, monotone pose bits (or None) and whether a violation
+    holds at every point of it; per new box (`fresh`, indices) the class and undecided bits of its design-only
+    constraints (None without any); per box whether it is infeasible and whether only bisecting it can
+    decide it (filled in by the evaluation and the triage)."""
+    infeasible: np.ndarray
+    must_bisect: np.ndarray
+    fresh: np.ndarray
+    cls: np.ndarray | None = None
+    und: np.ndarray | None = None
+    monotone: np.ndarray | None = None
+    everywhere: np.ndarray | None = None
+    design_cls: np.ndarray | None = None
+    design_und: np.ndarray | None = None
+
+
+@dataclass
+class Fate:
+    """The fate of a round's design boxes (Solver._decide_boxes): their bounds after contraction and one
+    mask (m,) per fate."""
+    lo: np.ndarray
+    hi: np.ndarray
+    feasible: np.ndarray
+    neglected: np.ndarray
+    infeasible: np.ndarray
+    bisect: np.ndarray
+    remaining: np.ndarray
+
+
+@dataclass
 class Work:
     """A block of pending work: design boxes (n_design, m) and their pairs, sorted by owner."""
 
@@ -500,15 +531,36 @@ class Solver:
             self._compacted_size = max(self.table.size, 4096)
 
     def _round(self, w: Work) -> list[Work]:
+        """One round on a block of work: every pair evaluated (_evaluate), the fate of each pair
+        (_triage), the pose pieces cut (_cut_poses), the fate of each design box (_decide_boxes, with
+        contraction), the boxes decided recorded (_record), and the work left (_next_work)."""
+        v = self._evaluate(w)
+        axis, splittable = self._pose_axes(w, v.monotone)
+        violating, violating_pair = self._violating_pieces(w, v.cls, v.everywhere & self.table.inside.take(w.piece),
+                                                           splittable)
+        if self.witnesses is not None:  # (design lo, design hi, pose lo, pose hi) of a violation per box
+            t = self.table
+            for o in np.flatnonzero(violating >= 0):
+                p = violating[o]
+                self.witnesses.append((w.lo[:, o].copy(), w.hi[:, o].copy(), t.qlo[:, p].copy(), t.qhi[:, p].copy()))
+        new_mask, action, n_kept, n_cut = self._triage(w, v, splittable)
+        owner, piece, mask, count = self._cut_poses(w, new_mask, action, axis, n_kept, n_cut)
+        fate = self._decide_boxes(w, v, new_mask, count)
+        self._record(w, fate, violating, violating_pair)
+        rest = Work(fate.lo, fate.hi, np.zeros(w.n_boxes, dtype=bool), owner, piece, mask, count, w.clo, w.chi,
+                    w.node)
+        return self._next_work(rest, v, fate)
+
+    def _evaluate(self, w: Work) -> "Verdicts":
+        """Every pair of the block in one call over the piece table; each new design box also gets one pair
+        for its design-only constraints, placed before its other pairs so that the module's design part
+        (computed once per run of pairs sharing a design box) serves both."""
         m, k = w.n_boxes, w.n_pairs
         t = self.table
-        infeasible = np.zeros(m, dtype=bool)
-        must_bisect = np.zeros(m, dtype=bool)
-        fresh = np.flatnonzero(w.fresh)
+        v = Verdicts(infeasible=np.zeros(m, dtype=bool), must_bisect=np.zeros(m, dtype=bool),
+                     fresh=np.flatnonzero(w.fresh))
+        fresh = v.fresh
         self.stats.boxes_tested += len(fresh)
-        # All pairs of the block in one call over the piece table; each new design box also gets one
-        # pair for its design-only constraints, placed before its other pairs so that the module's
-        # design part (computed once per run of pairs sharing a design box) serves both.
         if self.has_design and len(fresh):
             owner = np.concatenate([fresh, w.owner])
             order = np.argsort(2 * owner + np.concatenate([np.zeros(len(fresh), np.int64), np.ones(k, np.int64)]),
@@ -520,77 +572,91 @@ class Solver:
                                                    (t.qt, t.qf), monotone=self.use_monotone, everywhere=True)
             back = np.empty_like(order)
             back[order] = np.arange(len(order))
-            design_cls = c[back[:len(fresh)]]
-            design_und = np.take(u, back[:len(fresh)], axis=1)
-            cls, und = c[back[len(fresh):]], np.take(u, back[len(fresh):], axis=1)
-            everywhere = ev[back[len(fresh):]]
-            monotone = None if mo is None else mo[back[len(fresh):]]
-            infeasible[fresh[design_cls == -1]] = True   # whatever the pose: no design of the box is valid
+            v.design_cls = c[back[:len(fresh)]]
+            v.design_und = np.take(u, back[:len(fresh)], axis=1)
+            v.cls, v.und = c[back[len(fresh):]], np.take(u, back[len(fresh):], axis=1)
+            v.everywhere = ev[back[len(fresh):]]
+            v.monotone = None if mo is None else mo[back[len(fresh):]]
+            v.infeasible[fresh[v.design_cls == -1]] = True   # whatever the pose: no design of the box is valid
             if self.witnesses is not None:  # (no pose box: a design-only constraint fails at every pose)
                 self.witnesses.extend((w.lo[:, o].copy(), w.hi[:, o].copy(), None, None)
-                                      for o in fresh[design_cls == -1])
-            must_bisect[fresh[design_cls == 0]] = True   # only bisecting the design box can decide it
+                                      for o in fresh[v.design_cls == -1])
+            v.must_bisect[fresh[v.design_cls == 0]] = True   # only bisecting the design box can decide it
             self.stats.extra_evaluations += len(fresh)
         else:
-            design_cls = design_und = None
-            cls, und, monotone, everywhere = self.evaluator.classify(
+            v.cls, v.und, v.monotone, v.everywhere = self.evaluator.classify(
                 w.lo, w.hi, t.qlo, t.qhi, k, w.owner, w.piece, w.mask, (t.qt, t.qf), monotone=self.use_monotone,
                 everywhere=True)
         self.stats.pair_evaluations += k
-        axis, splittable = self._pose_axes(w, monotone)
-        violating, violating_pair = self._violating_pieces(w, cls, everywhere & t.inside.take(w.piece), splittable)
-        if self.witnesses is not None:  # (design lo, design hi, pose lo, pose hi) of a violation per box
-            for o in np.flatnonzero(violating >= 0):
-                p = violating[o]
-                self.witnesses.append((w.lo[:, o].copy(), w.hi[:, o].copy(), t.qlo[:, p].copy(), t.qhi[:, p].copy()))
-        # The fate of each pair (the rules of the module doc, carried out in the compiled module):
-        # infeasible and must_bisect per box; per pair its undecided constraints and its action.
+        return v
+
+    def _triage(self, w: Work, v: "Verdicts", splittable: np.ndarray):
+        """The fate of each pair (the rules of the module doc, carried out in the compiled module): per pair
+        its undecided constraints (new_mask) and its action; per box infeasible and must_bisect (in v). With
+        counterexamples, a box proved not wholly feasible is bisected instead of cut in pose.
+        Returns (new_mask, action, n_kept, n_cut)."""
         new_mask, action, (n_kept, n_cut, n_candidates) = self.book.triage(
-            w.owner, w.piece, t.inside, cls, splittable, w.fresh, w.mask, und, self.features.scan_on,
-            infeasible, must_bisect)
+            w.owner, w.piece, self.table.inside, v.cls, splittable, w.fresh, w.mask, v.und, self.features.scan_on,
+            v.infeasible, v.must_bisect)
         if n_cut and n_candidates and self.features.counterexamples:
             hit = self._counterexamples(w, np.flatnonzero(action == 3), new_mask)
-            if len(hit):  # a box proved not wholly feasible is bisected instead of cut in pose
-                must_bisect[hit] = True
-                demoted = (action >= 2) & must_bisect.take(w.owner)
+            if len(hit):
+                v.must_bisect[hit] = True
+                demoted = (action >= 2) & v.must_bisect.take(w.owner)
                 action[demoted] = 1
                 n_kept, n_cut = n_kept + int(demoted.sum()), n_cut - int(demoted.sum())
-        # Pose bisection: both halves of each piece cut, with the constraints still undecided on it.
+        return new_mask, action, n_kept, n_cut
+
+    def _cut_poses(self, w: Work, new_mask, action, axis, n_kept: int, n_cut: int):
+        """Pose bisection: both halves of each piece to cut, with the constraints still undecided on it.
+        Returns the pairs left, grouped by box: (owner, piece, mask, count per box)."""
         split_idx = np.flatnonzero(action >= 2) if n_cut else np.empty(0, np.int64)
         self.stats.pose_bisections += len(split_idx)
         new, keep_halves = self._cut_pieces(w.piece[split_idx], axis[split_idx])
-        owner, piece, mask, count = self.book.regroup(w.owner, w.piece, new_mask, action, m, n_kept, n_cut,
-                                                      keep_halves, new)
-        # Design boxes.
-        feasible = ~infeasible & ~must_bisect & (count == 0)
-        bisect = ~infeasible & must_bisect
+        return self.book.regroup(w.owner, w.piece, new_mask, action, w.n_boxes, n_kept, n_cut, keep_halves, new)
+
+    def _decide_boxes(self, w: Work, v: "Verdicts", new_mask, count) -> "Fate":
+        """The fate of each design box: feasible (no pair left), infeasible, to bisect (contracted first:
+        the parts contraction proves are recorded there, the remainder is bisected, or neglected once
+        narrower than epsilon), or kept with its pairs still to cut in pose."""
+        feasible = ~v.infeasible & ~v.must_bisect & (count == 0)
+        bisect = ~v.infeasible & v.must_bisect
         lo, hi = w.lo, w.hi
         if self.contractor is not None and bisect.any():  # (every box to bisect is contracted first)
-            lo, hi, decided = self._contract(w, np.flatnonzero(bisect), new_mask, fresh, design_cls, design_und)
+            lo, hi, decided = self._contract(w, np.flatnonzero(bisect), new_mask, v.fresh, v.design_cls,
+                                             v.design_und)
             bisect &= ~decided
         narrow = self.problem.bisector.narrow(lo, hi)
         neglected = bisect & narrow
         bisect &= ~narrow
-        remaining = ~infeasible & ~must_bisect & (count > 0)
-        for category, sel in (("feasible", feasible), ("neglected", neglected), ("infeasible", infeasible)):
+        remaining = ~v.infeasible & ~v.must_bisect & (count > 0)
+        return Fate(lo, hi, feasible, neglected, v.infeasible, bisect, remaining)
+
+    def _record(self, w: Work, fate: "Fate", violating: np.ndarray, violating_pair: np.ndarray) -> None:
+        """The boxes decided this round into the paving (an infeasible box with its witness)."""
+        for category, sel in (("feasible", fate.feasible), ("neglected", fate.neglected),
+                              ("infeasible", fate.infeasible)):
             if sel.any():
                 idx = np.flatnonzero(sel)
-                self.paving.add(category, np.take(lo, idx, axis=1), np.take(hi, idx, axis=1),
+                self.paving.add(category, np.take(fate.lo, idx, axis=1), np.take(fate.hi, idx, axis=1),
                                 None if w.node is None else w.node[idx],
                                 self._witness_boxes(violating[idx], w, idx, violating_pair[idx])
                                 if category == "infeasible" else None)
-        rest = Work(lo, hi, np.zeros(m, dtype=bool), owner, piece, mask, count, w.clo, w.chi, w.node)
-        if self.undecided is not None and neglected.any():  # (their pairs still undecided, to refine later)
-            idx = np.flatnonzero(neglected)
-            by_design = np.zeros(m, dtype=bool)  # (a design-only constraint undecided: no pose cut decides it)
-            if design_cls is not None:
-                by_design[fresh[design_cls == 0]] = True
+
+    def _next_work(self, rest: Work, v: "Verdicts", fate: "Fate") -> list[Work]:
+        """The work left: the boxes kept with their pairs, and the halves of the boxes bisected (and, for
+        verify, the neglected boxes' undecided pairs, in self.undecided)."""
+        if self.undecided is not None and fate.neglected.any():  # (their pairs still undecided, to refine later)
+            idx = np.flatnonzero(fate.neglected)
+            by_design = np.zeros(rest.n_boxes, dtype=bool)  # (a design-only constraint undecided: no pose cut decides it)
+            if v.design_cls is not None:
+                by_design[v.fresh[v.design_cls == 0]] = True
             self.undecided.append((rest.boxes(idx, self.book), by_design[idx]))
         out = []
-        if remaining.any():
-            out.append(rest.boxes(np.flatnonzero(remaining), self.book))
-        if bisect.any():
-            out.append(self._bisect(rest, np.flatnonzero(bisect)))
+        if fate.remaining.any():
+            out.append(rest.boxes(np.flatnonzero(fate.remaining), self.book))
+        if fate.bisect.any():
+            out.append(self._bisect(rest, np.flatnonzero(fate.bisect)))
         return out
 
     def _contract(self, w: Work, boxes: np.ndarray, new_mask: np.ndarray, fresh: np.ndarray, design_cls,
