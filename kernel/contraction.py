@@ -45,12 +45,15 @@ CONTRACTORS = ("outer", "inner", "witness", "counterexample", "gradient", "shave
 WITNESS_KINDS = ("witness", "counterexample", "vertex")
 # auto: the witness kinds not given are tried on the first LEARN_BOXES boxes contracted, and kept where what
 # they remove pays for their items: at least KEEP_SHARE of the volume of those boxes, and KEEP_PER_ITEM of it
-# for each of their items per item of the pose pieces (vertex poses are 2^n items a piece). Tuned on the
+# for each of their items per item of the pose pieces (vertex poses are 2^n items a piece). The gradient step
+# (where the module has derivative programs) is kept where it decides (removes or proves feasible) at least
+# KEEP_GRADIENT of that volume beyond what the same contraction without it decides. Tuned on the
 # suite of mechanisms (benchmarks/bench_suite.py): the default within 1.25x of the best fixed combination's
 # neglected share on each, in at most 1.5x its time; on the wrist's box vertex (64 poses) is never kept.
 LEARN_BOXES = 512
 KEEP_SHARE = 0.005
 KEEP_PER_ITEM = 0.001
+KEEP_GRADIENT = 0.005
 MAX_VERTEX_POSES = 8  # `vertex` takes the 2^n corners of each piece: pieces of up to 8 parameters
 PASSES = 4          # forward-backward rounds per pair at most,
 ENOUGH = 0.1        # while a round narrows a side of the box by more than this share of its width
@@ -152,6 +155,10 @@ class Contractor:
         n_params = 0 if poses is None else {"box": poses.n_params, "segments": 1}.get(poses.kind, 0)
         self.candidates = tuple(n for n in WITNESS_KINDS if "auto" in names and n not in names and
                                 (n != "vertex" or n_params <= MAX_VERTEX_POSES)) if n_params else ()
+        # and the gradient step, where the module has the derivative programs (a derivative form: the
+        # default on the whole workspace box)
+        if "auto" in names and "gradient" not in names and {"outer", "inner"} & set(names) and module.has_gradient:
+            self.candidates += ("gradient",)
         self.words = words  # the constraints' mask words (a built-in test's word is not on the tape)
         # shave: the unknown remainders about to be neglected (every side narrower than epsilon)
         self.shave_below = None if "shave" not in names or epsilon is None else np.asarray(epsilon, np.float64)
@@ -235,7 +242,8 @@ class Contractor:
         return item[keep], m.qlo[:, keep], m.qhi[:, keep], np.concatenate(kind)[keep]
 
     def contract(self, lo, hi, owner, qlo, qhi, mask, inside, tests, outer_off=None, inner_off=None,
-                 design=None, params=None, kinds=None, pieces_first: bool = False) -> Contracted:
+                 design=None, params=None, kinds=None, pieces_first: bool = False,
+                 gradient: bool | None = None) -> Contracted:
         """Boxes lo, hi (n_design, m); their pending items, sorted by box: owner (n,), pose boxes qlo, qhi
         (n_pose, n), constraint masks (words, n), inside (n,) (the piece lies inside the workspace),
         tests (n,) (an undecided built-in test: no inner proof for the box). outer_off, inner_off (n,):
@@ -245,8 +253,9 @@ class Contractor:
         keeps a NaN witness rather than a pose box that may reach outside the workspace's shape).
         params: (plo, phi, ids), each item's piece of the pose set (for its witness poses). kinds: the
         witness kinds (default those of --contract); pieces_first: each box's witness poses after its
-        pieces, so that what they remove is what the pieces did not (auto's measure). Contracted.removed and
-        .items: per kind (0: the pieces, then `kinds`), the volume its items removed and their number."""
+        pieces, so that what they remove is what the pieces did not (auto's measure). gradient: with the
+        gradient step or not (default: as --contract says). Contracted.removed and .items: per kind (0: the
+        pieces, then `kinds`), the volume its items removed and their number."""
         kinds = self.witness_kinds if kinds is None else tuple(kinds)
         if len(owner) == 0:  # nothing to contract with: nothing proved
             nd, nq = lo.shape[0], qlo.shape[0]
@@ -289,7 +298,9 @@ class Contractor:
         codes = np.where(no_inner, 1, np.where(skip, 2, 0)).astype(np.uint8)
         shave = self.shave_below is not None
         olo, ohi, ilo, ihi, *cuts = self.module.contract(lo, hi, owner, qlo, qhi, mask[:self.words], outer, codes,
-                                                         PASSES, ENOUGH, gradient="gradient" in self.names,
+                                                         PASSES, ENOUGH,
+                                                         gradient=("gradient" in self.names) if gradient is None
+                                                         else gradient,
                                                          shave_below=self.shave_below, cuts=shave)
         # the outer chain: what item i removes from the box its predecessor left
         first = np.r_[True, owner[1:] != owner[:-1]]

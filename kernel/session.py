@@ -249,7 +249,7 @@ def solve(module, options: Options, *, progress=None) -> Outcome:
         restore(solver, arrays)
         solver.stats.__dict__.update(Stats(**saved["stats"]).__dict__)  # (the evaluator counts into it too)
         if solver.adaptive is not None and saved.get("contract_auto"):  # auto's counts and choice so far
-            solver.adaptive = Adaptive(solver.adaptive.candidates, saved["contract_auto"])
+            solver.adaptive = Adaptive(tuple(saved["contract_auto"]["candidates"]), saved["contract_auto"])
         elapsed_before = saved["seconds"]
         meta["refined_from"] = saved.get("refined_from")
         meta["run_id"] = saved.get("run_id") or meta["run_id"]  # (checkpoints of older versions have none)

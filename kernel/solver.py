@@ -64,6 +64,12 @@ COUNTEREXAMPLE_POSES = 8  # poses tried at the midpoint of each new design box
 POSE_TO_DESIGN = 1.0      # pose pieces are refined down to this fraction of their design box (relative)
 
 
+def _decided(out) -> float:
+    """The volume a contraction (contraction.Contracted) decided: removed or proved feasible."""
+    return float(np.sum(box_volumes(out.feasible[0], out.feasible[1])) + np.sum(box_volumes(out.infeasible[0],
+                                                                                     out.infeasible[1])))
+
+
 @dataclass
 class Verdicts:
     """What the module says of a round's pairs (Solver._evaluate): per pair its class (-1 violated, 0
@@ -205,12 +211,15 @@ class Features:
 
 
 class Adaptive:
-    """`--contract ...+auto`: which witness kinds (contraction.WITNESS_KINDS not given) the solve uses, chosen
-    by what they prove on this problem. The first LEARN_BOXES boxes contracted (the first rounds, taken
+    """`--contract ...+auto`: which witness kinds (contraction.WITNESS_KINDS not given), and whether the
+    gradient step (where the module has derivative programs), the solve uses, chosen by what they prove on
+    this problem. The first LEARN_BOXES boxes contracted (the first rounds, taken
     breadth first so that they spread over the allowed box) are contracted with every candidate, each box's
     witness poses after its pieces, counting the volume each kind removes beyond what the pieces removed and
     its items; then a kind is kept where it removed at least KEEP_SHARE of those boxes' volume and at least
-    KEEP_PER_ITEM of it per item of its own per piece item (kernel/contraction.py). The counts are made in
+    KEEP_PER_ITEM of it per item of its own per piece item (kernel/contraction.py). Those boxes are also
+    contracted without the gradient step, and it is kept where it decided at least KEEP_GRADIENT of their
+    volume beyond that. The counts are made in
     the rounds' fixed order, never from the clock: the choice is the same on a rerun, with --jobs or Dask
     (the parent makes it before handing work out) and after --resume (the checkpoint carries it). Sound
     whatever it chooses: each witness kind only adds proofs of its own."""
@@ -237,7 +246,7 @@ class Adaptive:
         return self.candidates if self.chosen is None else self.chosen
 
     def count(self, volume: float, boxes: int, removed: np.ndarray, items: np.ndarray) -> None:
-        from .contraction import KEEP_PER_ITEM, KEEP_SHARE, LEARN_BOXES
+        from .contraction import KEEP_GRADIENT, KEEP_PER_ITEM, KEEP_SHARE, LEARN_BOXES
 
         self.boxes += boxes
         self.volume += volume
@@ -247,6 +256,7 @@ class Adaptive:
             base = max(int(self.items[0]), 1)
             share = self.removed[1:] / self.volume if self.volume > 0 else np.zeros(len(self.candidates))
             need = np.maximum(KEEP_SHARE, KEEP_PER_ITEM * self.items[1:] / base)
+            need[[k == "gradient" for k in self.candidates]] = KEEP_GRADIENT
             self.chosen = tuple(k for k, s, n in zip(self.candidates, share, need) if s >= n)
 
     def as_dict(self) -> dict:
@@ -259,8 +269,11 @@ class Adaptive:
         removed 0.0% of their volume (0.89 items per piece item), ...'."""
         base = max(int(self.items[0]), 1)
         parts = ", ".join(f"{k} {r / self.volume if self.volume else 0:.1%} ({n / base:.2g})"
-                          for k, r, n in zip(self.candidates, self.removed[1:], self.items[1:]))
+                          for k, r, n in zip(self.candidates, self.removed[1:], self.items[1:]) if k != "gradient")
         told = f"the volume removed beyond the pose pieces' (items per piece item): {parts}"
+        if "gradient" in self.candidates:
+            r = self.removed[1 + self.candidates.index("gradient")]
+            told += f"; gradient decided {r / self.volume if self.volume else 0:.1%} beyond the rest"
         if self.chosen is None:
             return (f"used every candidate: the solve ended within its learning ({self.boxes:,} boxes "
                     f"contracted); {told}")
@@ -399,6 +412,13 @@ class Solver:
                                      self.workspace.members) if features.contract else None
         self.adaptive = Adaptive(self.contractor.candidates) if self.contractor and self.contractor.candidates \
             else None
+
+    def use_gradient(self) -> bool:
+        """Whether contraction takes the gradient step now: --contract's, or auto's (while it learns, with
+        every candidate)."""
+        if self.contractor is None:
+            return False
+        return "gradient" in self.contractor.names or (self.adaptive is not None and "gradient" in self.adaptive.kinds)
 
     def witness_kinds(self) -> tuple[str, ...]:
         """The witness kinds contraction uses now: those of --contract, and auto's (all its candidates
@@ -689,15 +709,25 @@ class Solver:
         outer_off, inner_off = self._dominated(owner, piece, mask, inside, design_item[order] == 1)
         auto = self.adaptive
         kinds = self.witness_kinds()
-        out = self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests,
-                                       outer_off, inner_off, design_item[order] == 1,
-                                       params=(t.lo[:, piece], t.hi[:, piece], t.ids[piece]), kinds=kinds,
-                                       pieces_first=auto is not None and auto.learning)
-        if auto is not None and auto.learning:  # the pieces and the given kinds, then each candidate
-            cand = [1 + kinds.index(k) for k in auto.candidates]
+        learning = auto is not None and auto.learning
+
+        def contract(gradient):
+            return self.contractor.contract(blo, bhi, owner, t.qlo[:, piece], t.qhi[:, piece], mask, inside, tests,
+                                            outer_off, inner_off, design_item[order] == 1,
+                                            params=(t.lo[:, piece], t.hi[:, piece], t.ids[piece]), kinds=kinds,
+                                            pieces_first=learning, gradient=gradient)
+        out = contract(self.use_gradient())
+        if learning:  # the pieces and the given kinds, then each candidate
+            cand = [1 + kinds.index(k) for k in auto.candidates if k != "gradient"]
             rest = [i for i in range(1 + len(kinds)) if i not in cand]
+            removed = [out.removed[rest].sum(), *out.removed[cand]]
+            items = [out.items[rest].sum(), *out.items[cand]]
+            if "gradient" in auto.candidates:  # what the same contraction decides without it
+                without = contract(False)
+                removed.append(max(_decided(out) - _decided(without), 0.0))
+                items.append(0)
             auto.count(float(np.sum(box_volumes(blo[:, has_items], bhi[:, has_items]))), int(has_items.sum()),
-                       np.r_[out.removed[rest].sum(), out.removed[cand]], np.r_[out.items[rest].sum(), out.items[cand]])
+                       np.array(removed, dtype=float), np.array(items, dtype=np.int64))
         self.stats.contracted += int(has_items.sum())
         self.stats.contraction_items += len(owner)
         node = w.node[boxes]

@@ -90,8 +90,8 @@ def add_parser(subparsers) -> None:
                         "each parameter it is monotone in; builds the form's derivative programs, FORM+gradient, "
                         "when it has none) and shave (cut what is about to be neglected by slabs proved feasible or "
                         "infeasible, with inner) and auto (the witness kinds not given -- witness, counterexample, "
-                        "vertex -- tried on the first 512 boxes contracted and kept where what they remove pays for "
-                        "their poses; solve prints what it chose) joined by '+' (default: outer+inner+auto; "
+                        "vertex -- and, where the form has derivative programs, gradient, tried on the first 512 "
+                        "boxes contracted and kept where what they prove pays; solve prints what it chose) joined by '+' (default: outer+inner+auto; "
                         "outer+inner+gradient: tighter, in 1.5-2x its time; +shave: tighter still, in 2-4x that; "
                         "none: the paper's bisection only)")
     p.add_argument("--time-limit", type=float, default=None, metavar="S",
