@@ -683,180 +683,275 @@ static void ct_shave_outer(const ct_tape *t, const ct_items *it, size_t a, size_
         }
 }
 
-/* n items (design box, pose box) sorted by box (owner): per box, first the outer contraction with each of
- * its items in turn (allowed where outer[i]: a piece inside the workspace), then the hull of the inner
- * regions of its items over the contracted box (no_inner[i] 1: the item has an undecided test the tape
- * does not hold, its region is the whole box; 2: an item for the outer contraction only).
- *   olo, ohi (nd x n): the box after item i's outer contraction (+inf, -inf when proved empty, and after)
- *   ilo, ihi (nd x m): per box, the hull of the inner regions (+inf, -inf: every item proved satisfied)
- * Design boxes plo, phi (nd x m, column per box), pose boxes qlo, qhi (nq x n), masks (cwords x n). */
-static __attribute__((noinline)) void contract_batch(const ct_tape *t, size_t nd, size_t n, const int64_t *owner,
-                                                     size_t m, const double *plo, const double *phi,
-                                                     const double *qlo, const double *qhi, const uint64_t *mask,
-                                                     size_t cwords, const uint8_t *outer, const uint8_t *no_inner,
-                                                     int passes, double enough, const ivd_refine_spec *gs,
-                                                     const double *shave_below, double *olo, double *ohi,
-                                                     double *ilo, double *ihi, int64_t *cut_item, double *cut_at)
+/* ---- the batch ------------------------------------------------------------------------------------------ */
+
+/* A batch's inputs and outputs (see contract_batch) and its scratch. */
+typedef struct {
+    const ct_tape *t;
+    size_t nd, nq, n, m, cwords;
+    const int64_t *owner;
+    const double *plo, *phi, *qlo, *qhi;
+    const uint64_t *mask;
+    const uint8_t *outer, *no_inner;
+    int passes;
+    double enough;
+    const double *shave_below;
+    double *olo, *ohi, *ilo, *ihi;
+    int64_t *cut_item;
+    double *cut_at;
+    /* scratch */
+    iv *S, *W;
+    unsigned *F;
+    int32_t *item_ops, *owner_ops;
+    uint64_t *keys;
+    size_t *lens;
+    ct_list *own;
+    size_t most;      /* the most items of a box: the room per box for what is kept per item */
+    iv *regions;      /* shaving: each item's inner region (most x nd) */
+    /* each item's forward values and flags from its outer contraction's last round (over a box containing
+     * the box it left, so containing the final one), kept for its inner contraction (kept[i]: 1 S and F,
+     * 2 the linear enclosures as well; 0 where not kept or out of room) */
+    iv *kept_S;
+    unsigned *kept_F;
+    uint8_t *kept;
+    cg_work G;        /* the gradient step, with derivative programs that match the tape */
+    cg_work kept_g;   /* (GR, V, m, ok of each item) */
+    iv *grads;        /* shaving's gradient step: each item's gradients (most x gr_room), */
+    unsigned *gflags; /* and their flags (most x gf_room) */
+} ct_batch;
+
+/* The most items of one box among n items sorted by owner. */
+static size_t ct_most_items(const int64_t *owner, size_t n)
 {
-    const size_t nq = t->n_in - nd;
-    iv *S = malloc(IVD_MAX1(t->n_slots) * sizeof *S), *W = malloc(IVD_MAX1(t->n_slots) * sizeof *W);
-    unsigned *F = malloc(IVD_MAX1(t->n_flags) * sizeof *F);
-    const size_t owners = t->nc + t->ng;
-    int32_t *item_ops = malloc(CT_LISTS * IVD_MAX1(t->n_ops) * sizeof *item_ops);
-    uint64_t *keys = malloc(CT_LISTS * IVD_MAX1(t->words) * sizeof *keys);
-    size_t *lens = malloc(CT_LISTS * sizeof *lens);
-    int32_t *owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *owner_ops);
-    ct_list *own = malloc(IVD_MAX1(owners) * sizeof *own);
-    size_t most = 0;  /* the most items of a box: the room per box for what is kept per item */
+    size_t most = 0;
     for (size_t i = 0, start = 0; i < n; i++) {
         if (i + 1 == n || owner[i + 1] != owner[i]) {
             if (i + 1 - start > most) most = i + 1 - start;
             start = i + 1;
         }
     }
-    iv *regions = most && shave_below ? malloc(most * IVD_MAX1(nd) * sizeof *regions) : NULL;
-    /* each item's forward values and flags from its outer contraction's last round (over a box containing
-     * the box it left, so containing the final one), kept for its inner contraction (kept[i]: 1 S and F,
-     * 2 the linear enclosures as well; 0 where not kept or out of room) */
-    iv *kept_S = malloc(IVD_MAX1(most) * IVD_MAX1(t->n_slots) * sizeof *kept_S);
-    unsigned *kept_F = malloc(IVD_MAX1(most) * IVD_MAX1(t->n_flags) * sizeof *kept_F);
-    uint8_t *kept = calloc(IVD_MAX1(most), 1);
-    /* the gradient step, with derivative programs that match the tape (the same parameters, constraints) */
-    cg_work G = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };
-    cg_work kept_g = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };  /* (GR, V, m, ok of each item) */
-    iv *grads = NULL;        /* shaving's gradient step: each item's gradients (most x gr_room), */
-    unsigned *gflags = NULL; /* and their flags (most x gf_room) */
+    return most;
+}
+
+/* The scratch of a batch (b->G.s set only where the derivative programs gs match the tape: the same
+ * parameters and constraints). 0 when the scratch every box needs could not be had. */
+static int ct_batch_alloc(ct_batch *b, const ivd_refine_spec *gs)
+{
+    const ct_tape *t = b->t;
+    const size_t nd = b->nd, nq = b->nq, owners = t->nc + t->ng;
+    b->S = malloc(IVD_MAX1(t->n_slots) * sizeof *b->S);
+    b->W = malloc(IVD_MAX1(t->n_slots) * sizeof *b->W);
+    b->F = malloc(IVD_MAX1(t->n_flags) * sizeof *b->F);
+    b->item_ops = malloc(CT_LISTS * IVD_MAX1(t->n_ops) * sizeof *b->item_ops);
+    b->keys = malloc(CT_LISTS * IVD_MAX1(t->words) * sizeof *b->keys);
+    b->lens = malloc(CT_LISTS * sizeof *b->lens);
+    b->owner_ops = malloc(IVD_MAX1(t->n_ops * owners) * sizeof *b->owner_ops);
+    b->own = malloc(IVD_MAX1(owners) * sizeof *b->own);
+    b->most = ct_most_items(b->owner, b->n);
+    const size_t most = b->most;
+    b->regions = most && b->shave_below ? malloc(most * IVD_MAX1(nd) * sizeof *b->regions) : NULL;
+    b->kept_S = malloc(IVD_MAX1(most) * IVD_MAX1(t->n_slots) * sizeof *b->kept_S);
+    b->kept_F = malloc(IVD_MAX1(most) * IVD_MAX1(t->n_flags) * sizeof *b->kept_F);
+    b->kept = calloc(IVD_MAX1(most), 1);
+    const cg_work none = { NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0, 0 };
+    b->G = none;
+    b->kept_g = none;
+    b->grads = NULL;
+    b->gflags = NULL;
+    cg_work *G = &b->G;
     if (gs && (size_t)gs->np == nd && (size_t)gs->nq == nq && (size_t)gs->nc == t->nc) {
         const size_t nv = (size_t)(gs->np + gs->nq + gs->nk), owners_g = IVD_MAX1(t->nc > (size_t)gs->nk ? t->nc : (size_t)gs->nk);
-        G.X = malloc(IVD_MAX1(nv) * sizeof *G.X);
-        G.GR = malloc(owners_g * IVD_MAX1(nv) * sizeof *G.GR);
-        G.V = malloc(owners_g * sizeof *G.V);
-        G.m = malloc(IVD_MAX1(nd) * sizeof *G.m);
-        G.GF = malloc(owners_g * sizeof *G.GF);
-        G.VF = malloc(owners_g * sizeof *G.VF);
-        G.ok = malloc(IVD_MAX1(t->nc) * sizeof *G.ok);
-        if (G.X && G.GR && G.V && G.m && G.GF && G.VF && G.ok) G.s = gs;  /* else: no gradient step */
-        G.gr_room = owners_g * IVD_MAX1(nv);
-        G.gf_room = owners_g;
-        if (G.s) {  /* the linear enclosures each item's outer contraction made, kept for its inner one */
-            kept_g.GR = malloc(most * G.gr_room * sizeof *kept_g.GR);
-            kept_g.V = malloc(most * owners_g * sizeof *kept_g.V);
-            kept_g.m = malloc(most * IVD_MAX1(nd) * sizeof *kept_g.m);
-            kept_g.ok = malloc(most * IVD_MAX1(t->nc) * sizeof *kept_g.ok);
+        G->X = malloc(IVD_MAX1(nv) * sizeof *G->X);
+        G->GR = malloc(owners_g * IVD_MAX1(nv) * sizeof *G->GR);
+        G->V = malloc(owners_g * sizeof *G->V);
+        G->m = malloc(IVD_MAX1(nd) * sizeof *G->m);
+        G->GF = malloc(owners_g * sizeof *G->GF);
+        G->VF = malloc(owners_g * sizeof *G->VF);
+        G->ok = malloc(IVD_MAX1(t->nc) * sizeof *G->ok);
+        if (G->X && G->GR && G->V && G->m && G->GF && G->VF && G->ok) G->s = gs;  /* else: no gradient step */
+        G->gr_room = owners_g * IVD_MAX1(nv);
+        G->gf_room = owners_g;
+        if (G->s) {  /* the linear enclosures each item's outer contraction made, kept for its inner one */
+            b->kept_g.GR = malloc(most * G->gr_room * sizeof *b->kept_g.GR);
+            b->kept_g.V = malloc(most * owners_g * sizeof *b->kept_g.V);
+            b->kept_g.m = malloc(most * IVD_MAX1(nd) * sizeof *b->kept_g.m);
+            b->kept_g.ok = malloc(most * IVD_MAX1(t->nc) * sizeof *b->kept_g.ok);
         }
-        if (G.s && most && cut_item) {
-            grads = malloc(most * G.gr_room * sizeof *grads);
-            gflags = malloc(most * G.gf_room * sizeof *gflags);
-            if (!grads || !gflags) { free(grads); free(gflags); grads = NULL; gflags = NULL; }
+        if (G->s && most && b->cut_item) {
+            b->grads = malloc(most * G->gr_room * sizeof *b->grads);
+            b->gflags = malloc(most * G->gf_room * sizeof *b->gflags);
+            if (!b->grads || !b->gflags) { free(b->grads); free(b->gflags); b->grads = NULL; b->gflags = NULL; }
         }
     }
-    void *const scratch[] = { S, W, F, item_ops, keys, lens, owner_ops, own, regions, grads, gflags, kept_S, kept_F,
-                              kept, kept_g.GR, kept_g.V, kept_g.m, kept_g.ok };  /* (freed at the end) */
-    const size_t n_scratch = sizeof scratch / sizeof *scratch;
-    if (!S || !W || !F || !item_ops || !keys || !lens || !owner_ops || !own) {  /* out of memory: nothing contracted, nothing proved */
-        for (size_t i = 0; i < n; i++)
-            for (size_t k = 0; k < nd; k++) {
-                olo[k * n + i] = plo[k * m + (size_t)owner[i]];
-                ohi[k * n + i] = phi[k * m + (size_t)owner[i]];
+    return b->S && b->W && b->F && b->item_ops && b->keys && b->lens && b->owner_ops && b->own;
+}
+
+static void ct_batch_free(ct_batch *b)
+{
+    void *const scratch[] = { b->S, b->W, b->F, b->item_ops, b->keys, b->lens, b->owner_ops, b->own, b->regions,
+                              b->grads, b->gflags, b->kept_S, b->kept_F, b->kept, b->kept_g.GR, b->kept_g.V,
+                              b->kept_g.m, b->kept_g.ok };
+    for (size_t k = 0; k < sizeof scratch / sizeof *scratch; k++) free(scratch[k]);
+    cg_free(&b->G);
+}
+
+/* Out of memory: nothing contracted, nothing proved. */
+static void ct_batch_nothing(const ct_batch *b)
+{
+    const size_t nd = b->nd, n = b->n, m = b->m;
+    for (size_t i = 0; i < n; i++)
+        for (size_t k = 0; k < nd; k++) {
+            b->olo[k * n + i] = b->plo[k * m + (size_t)b->owner[i]];
+            b->ohi[k * n + i] = b->phi[k * m + (size_t)b->owner[i]];
+        }
+    for (size_t o = 0; o < m; o++)
+        for (size_t k = 0; k < nd; k++) { b->ilo[k * m + o] = b->plo[k * m + o]; b->ihi[k * m + o] = b->phi[k * m + o]; }
+    if (b->cut_item)
+        for (size_t c = 0; c < 2 * nd * m; c++) { b->cut_item[c] = -1; b->cut_at[c] = NAN; }
+}
+
+/* The outer contraction of box P with its items a .. e - 1 in turn (where outer[i]: a piece inside the
+ * workspace), each item's result in olo, ohi; each item's forward values (and linear enclosures) kept for
+ * its inner contraction. Returns 0 when P was proved empty. */
+static int ct_box_outer(ct_batch *b, const ct_items *items, size_t a, size_t e, iv *P)
+{
+    const ct_tape *t = b->t;
+    const size_t nd = b->nd, nq = b->nq, n = b->n;
+    cg_work *G = &b->G;
+    int alive = 1;
+    const int keep = b->kept_S && b->kept_F && b->kept;
+    const int keep_g = keep && G->s && b->kept_g.GR && b->kept_g.V && b->kept_g.m && b->kept_g.ok;
+    for (size_t i = a; i < e; i++) {
+        if (keep) b->kept[i - a] = 0;
+        if (alive && b->outer[i]) {
+            alive = ct_outer(t, items->item_mask, ct_item(t, items, i, nd, b->S), P, nd, b->S, b->W, b->F, b->passes,
+                             b->enough);
+            if (alive && keep) {
+                memcpy(b->kept_S + (i - a) * t->n_slots, b->S, t->n_slots * sizeof *b->S);
+                memcpy(b->kept_F + (i - a) * t->n_flags, b->F, t->n_flags * sizeof *b->F);
+                b->kept[i - a] = 1;
             }
-        for (size_t o = 0; o < m; o++)
-            for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
-        if (cut_item)
-            for (size_t c = 0; c < 2 * nd * m; c++) { cut_item[c] = -1; cut_at[c] = NAN; }
-        for (size_t k = 0; k < n_scratch; k++) free(scratch[k]);
-        cg_free(&G);
+            if (alive && G->s) {  /* F: the flags over a box containing P x Q */
+                cg_eval(t, G, items->item_mask, P, b->S + nd, nd, nq, b->F);
+                alive = cg_outer(t, G, P, nd, b->S + nd, nq);
+                if (alive && keep_g) {
+                    const size_t j = i - a;
+                    memcpy(b->kept_g.GR + j * G->gr_room, G->GR, G->gr_room * sizeof *G->GR);
+                    memcpy(b->kept_g.V + j * G->gf_room, G->V, G->gf_room * sizeof *G->V);
+                    memcpy(b->kept_g.m + j * nd, G->m, nd * sizeof *G->m);
+                    memcpy(b->kept_g.ok + j * t->nc, G->ok, t->nc * sizeof *G->ok);
+                    b->kept[j] = 2;
+                }
+            }
+        }
+        for (size_t k = 0; k < nd; k++) {
+            b->olo[k * n + i] = alive ? P[k].lo : INFINITY;
+            b->ohi[k * n + i] = alive ? P[k].hi : -INFINITY;
+        }
+    }
+    return alive;
+}
+
+/* The hull H of the inner regions of box P's items a .. e - 1 over P (its outer box; no_inner[i] 1: the item
+ * has an undecided test the tape does not hold, its region is the whole box; 2: an item for the outer
+ * contraction only), from the values each item's outer contraction kept where it did. Each item's region
+ * is kept in b->regions for shaving (the whole box where not found); returns b->regions. */
+static iv *ct_box_inner(ct_batch *b, const ct_items *items, size_t a, size_t e, const iv *P, int alive, iv *H)
+{
+    const ct_tape *t = b->t;
+    const size_t nd = b->nd;
+    const cg_work *G = &b->G;
+    const int keep = b->kept_S && b->kept_F && b->kept;
+    iv Hi[IVD_MAX1(nd)];
+    for (size_t k = 0; k < nd; k++) H[k] = ivb_empty();
+    iv *R = b->regions;
+    for (size_t i = a; R && i < e; i++)
+        for (size_t k = 0; k < nd; k++) R[(i - a) * nd + k] = P[k];
+    for (size_t i = a; alive && i < e; i++) {
+        if (b->no_inner[i] == 2) continue;  /* an item for the outer contraction only */
+        if (b->no_inner[i]) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; break; }
+        const ct_list L = ct_item(t, items, i, nd, b->S);
+        if (keep && b->kept[i - a] == (G->s ? 2 : 1)) {  /* from the values its outer contraction made */
+            const size_t j = i - a;
+            cg_work K = *G;
+            K.GR = b->kept_g.GR + j * G->gr_room; K.V = b->kept_g.V + j * G->gf_room;
+            K.m = b->kept_g.m + j * nd; K.ok = b->kept_g.ok + j * t->nc;
+            ct_regions(t, items->item_mask, b->own, P, nd, b->kept_S + j * t->n_slots, b->W,
+                       b->kept_F + j * t->n_flags, G->s ? &K : NULL, Hi);
+        } else {
+            ct_inner(t, items->item_mask, L, b->own, P, nd, b->S, b->W, b->F, &b->G, Hi);
+        }
+        if (R)
+            for (size_t k = 0; k < nd; k++) R[(i - a) * nd + k] = Hi[k];
+        ct_join(H, Hi, P, nd);
+        if (ct_covers(H, P, nd)) break;  /* the region is the whole box already */
+    }
+    return R;
+}
+
+/* Box o's results: its unknown remainder H (shaved first where it is about to be neglected) in ilo, ihi,
+ * and with cut_item the slabs of it its items a .. e - 1 prove infeasible. */
+static void ct_box_results(ct_batch *b, const ct_items *items, size_t a, size_t e, size_t o, int alive, iv *H,
+                           const iv *R)
+{
+    const ct_tape *t = b->t;
+    const size_t nd = b->nd, m = b->m;
+    const int shave = alive && b->shave_below && R && ct_narrow(H, b->shave_below, nd);
+    if (shave)
+        ct_shave(t, items, a, e, b->no_inner, R, b->own, nd, b->S, b->W, b->F, &b->G, H);
+    for (size_t k = 0; k < nd; k++) {
+        b->ilo[k * m + o] = alive ? H[k].lo : INFINITY;
+        b->ihi[k * m + o] = alive ? H[k].hi : -INFINITY;
+    }
+    if (b->cut_item) {
+        int64_t *ci = b->cut_item + 2 * nd * o;
+        double *ca = b->cut_at + 2 * nd * o;
+        if (shave && !ivb_is_empty(H[0]))
+            ct_shave_outer(t, items, a, e, b->outer, nd, b->S, b->W, b->F, 1, b->enough, &b->G, b->grads, b->gflags,
+                           H, ci, ca);
+        else
+            for (size_t c = 0; c < 2 * nd; c++) { ci[c] = -1; ca[c] = NAN; }
+    }
+}
+
+/* n items (design box, pose box) sorted by box (owner): per box, first the outer contraction with each of
+ * its items in turn (ct_box_outer), then the hull of the inner regions of its items over the contracted box
+ * (ct_box_inner), shaved where it is about to be neglected (ct_box_results).
+ *   olo, ohi (nd x n): the box after item i's outer contraction (+inf, -inf when proved empty, and after)
+ *   ilo, ihi (nd x m): per box, the hull of the inner regions (+inf, -inf: every item proved satisfied)
+ * Design boxes plo, phi (nd x m, column per box), pose boxes qlo, qhi (nq x n), masks (cwords x n). */
+static __attribute__((noinline)) void contract_batch(ct_batch *b, const ivd_refine_spec *gs)
+{
+    const ct_tape *t = b->t;
+    const size_t nd = b->nd, n = b->n, m = b->m;
+    if (!ct_batch_alloc(b, gs)) {
+        ct_batch_nothing(b);
+        ct_batch_free(b);
         return;
     }
-    ct_owner_lists(t, owner_ops, own);
-    for (size_t k = 0; k < t->nk; k++) S[t->n_in + k] = iv_make(t->klo[k], t->khi[k]);
-    uint64_t item_mask[IVD_MAX1(cwords)], active[IVD_MAX1(t->words)];
-    for (size_t e = 0; e < CT_LISTS; e++) lens[e] = SIZE_MAX;
-    const ct_items items = { mask, n, cwords, qlo, qhi, item_mask, active, item_ops, keys, lens };
-    iv P[IVD_MAX1(nd)], H[IVD_MAX1(nd)], Hi[IVD_MAX1(nd)];
+    ct_owner_lists(t, b->owner_ops, b->own);
+    for (size_t k = 0; k < t->nk; k++) b->S[t->n_in + k] = iv_make(t->klo[k], t->khi[k]);
+    uint64_t item_mask[IVD_MAX1(b->cwords)], active[IVD_MAX1(t->words)];
+    for (size_t e = 0; e < CT_LISTS; e++) b->lens[e] = SIZE_MAX;
+    const ct_items items = { b->mask, n, b->cwords, b->qlo, b->qhi, item_mask, active, b->item_ops, b->keys, b->lens };
+    iv P[IVD_MAX1(nd)], H[IVD_MAX1(nd)];
     for (size_t o = 0; o < m; o++) {  /* a box without items: nothing proved */
-        for (size_t k = 0; k < nd; k++) { ilo[k * m + o] = plo[k * m + o]; ihi[k * m + o] = phi[k * m + o]; }
-        if (cut_item)
-            for (size_t c = 0; c < 2 * nd; c++) { cut_item[2 * nd * o + c] = -1; cut_at[2 * nd * o + c] = NAN; }
+        for (size_t k = 0; k < nd; k++) { b->ilo[k * m + o] = b->plo[k * m + o]; b->ihi[k * m + o] = b->phi[k * m + o]; }
+        if (b->cut_item)
+            for (size_t c = 0; c < 2 * nd; c++) { b->cut_item[2 * nd * o + c] = -1; b->cut_at[2 * nd * o + c] = NAN; }
     }
     size_t a = 0;
-    while (a < n) {
-        const size_t o = (size_t)owner[a];
-        size_t b = a;
-        while (b < n && (size_t)owner[b] == o) b++;
-        for (size_t k = 0; k < nd; k++) P[k] = iv_make(plo[k * m + o], phi[k * m + o]);
-        int alive = 1;
-        const int keep = kept_S && kept_F && kept;
-        const int keep_g = keep && G.s && kept_g.GR && kept_g.V && kept_g.m && kept_g.ok;
-        for (size_t i = a; i < b; i++) {
-            if (keep) kept[i - a] = 0;
-            if (alive && outer[i]) {
-                alive = ct_outer(t, item_mask, ct_item(t, &items, i, nd, S), P, nd, S, W, F, passes, enough);
-                if (alive && keep) {
-                    memcpy(kept_S + (i - a) * t->n_slots, S, t->n_slots * sizeof *S);
-                    memcpy(kept_F + (i - a) * t->n_flags, F, t->n_flags * sizeof *F);
-                    kept[i - a] = 1;
-                }
-                if (alive && G.s) {  /* F: the flags over a box containing P x Q */
-                    cg_eval(t, &G, item_mask, P, S + nd, nd, nq, F);
-                    alive = cg_outer(t, &G, P, nd, S + nd, nq);
-                    if (alive && keep_g) {
-                        const size_t j = i - a;
-                        memcpy(kept_g.GR + j * G.gr_room, G.GR, G.gr_room * sizeof *G.GR);
-                        memcpy(kept_g.V + j * G.gf_room, G.V, G.gf_room * sizeof *G.V);
-                        memcpy(kept_g.m + j * nd, G.m, nd * sizeof *G.m);
-                        memcpy(kept_g.ok + j * t->nc, G.ok, t->nc * sizeof *G.ok);
-                        kept[j] = 2;
-                    }
-                }
-            }
-            for (size_t k = 0; k < nd; k++) {
-                olo[k * n + i] = alive ? P[k].lo : INFINITY;
-                ohi[k * n + i] = alive ? P[k].hi : -INFINITY;
-            }
-        }
-        for (size_t k = 0; k < nd; k++) H[k] = ivb_empty();
-        /* each item's inner region, kept for shaving (the whole box where not found) */
-        iv *R = regions;
-        for (size_t i = a; R && i < b; i++)
-            for (size_t k = 0; k < nd; k++) R[(i - a) * nd + k] = P[k];
-        for (size_t i = a; alive && i < b; i++) {
-            if (no_inner[i] == 2) continue;  /* an item for the outer contraction only */
-            if (no_inner[i]) { for (size_t k = 0; k < nd; k++) H[k] = P[k]; break; }
-            const ct_list L = ct_item(t, &items, i, nd, S);
-            if (keep && kept[i - a] == (G.s ? 2 : 1)) {  /* from the values its outer contraction made */
-                const size_t j = i - a;
-                cg_work K = G;
-                K.GR = kept_g.GR + j * G.gr_room; K.V = kept_g.V + j * G.gf_room;
-                K.m = kept_g.m + j * nd; K.ok = kept_g.ok + j * t->nc;
-                ct_regions(t, item_mask, own, P, nd, kept_S + j * t->n_slots, W, kept_F + j * t->n_flags,
-                           G.s ? &K : NULL, Hi);
-            } else {
-                ct_inner(t, item_mask, L, own, P, nd, S, W, F, &G, Hi);
-            }
-            if (R)
-                for (size_t k = 0; k < nd; k++) R[(i - a) * nd + k] = Hi[k];
-            ct_join(H, Hi, P, nd);
-            if (ct_covers(H, P, nd)) break;  /* the region is the whole box already */
-        }
-        const int shave = alive && shave_below && R && ct_narrow(H, shave_below, nd);
-        if (shave)
-            ct_shave(t, &items, a, b, no_inner, R, own, nd, S, W, F, &G, H);
-        for (size_t k = 0; k < nd; k++) {
-            ilo[k * m + o] = alive ? H[k].lo : INFINITY;
-            ihi[k * m + o] = alive ? H[k].hi : -INFINITY;
-        }
-        if (cut_item) {
-            int64_t *ci = cut_item + 2 * nd * o;
-            double *ca = cut_at + 2 * nd * o;
-            if (shave && !ivb_is_empty(H[0]))
-                ct_shave_outer(t, &items, a, b, outer, nd, S, W, F, 1, enough, &G, grads, gflags, H, ci, ca);
-            else
-                for (size_t c = 0; c < 2 * nd; c++) { ci[c] = -1; ca[c] = NAN; }
-        }
-        a = b;
+    while (a < n) {  /* each box's items a .. e - 1 */
+        const size_t o = (size_t)b->owner[a];
+        size_t e = a;
+        while (e < n && (size_t)b->owner[e] == o) e++;
+        for (size_t k = 0; k < nd; k++) P[k] = iv_make(b->plo[k * m + o], b->phi[k * m + o]);
+        const int alive = ct_box_outer(b, &items, a, e, P);
+        const iv *R = ct_box_inner(b, &items, a, e, P, alive, H);
+        ct_box_results(b, &items, a, e, o, alive, H, R);
+        a = e;
     }
-    for (size_t k = 0; k < n_scratch; k++) free(scratch[k]);
-    cg_free(&G);
+    ct_batch_free(b);
 }
 
 void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, const double *plo,
@@ -865,8 +960,12 @@ void ivd_contract(const ivd_ctape *t, size_t n, const int64_t *owner, size_t m, 
                   const double *shave_below, double *olo, double *ohi, double *ilo, double *ihi,
                   int64_t *cut_item, double *cut_at)
 {
+    ct_batch b = { 0 };
+    b.t = t; b.nd = t->n_design; b.nq = t->n_in - t->n_design; b.n = n; b.m = m; b.cwords = cwords;
+    b.owner = owner; b.plo = plo; b.phi = phi; b.qlo = qlo; b.qhi = qhi; b.mask = mask;
+    b.outer = outer; b.no_inner = no_inner; b.passes = passes; b.enough = enough; b.shave_below = shave_below;
+    b.olo = olo; b.ohi = ohi; b.ilo = ilo; b.ihi = ihi; b.cut_item = cut_item; b.cut_at = cut_at;
     const iv_fpstate saved = iv_enter(FE_UPWARD);
-    contract_batch(t, t->n_design, n, owner, m, plo, phi, qlo, qhi, mask, cwords, outer, no_inner, passes, enough,
-                   (const ivd_refine_spec *)gradient, shave_below, olo, ohi, ilo, ihi, cut_item, cut_at);
+    contract_batch(&b, (const ivd_refine_spec *)gradient);
     iv_leave(saved);
 }
