@@ -11,7 +11,8 @@ from __future__ import annotations
 import argparse
 
 from generator import load_architecture
-from generator.build import build, measured_choice
+from generator.build import build
+from generator.choice import measured_choice
 from generator.formnames import split_form
 from generator.render import generate
 from generator.tightness import measure, render_table

@@ -26,7 +26,7 @@ _LAZY = {
     "bundled_architectures": "locate",
     "find_cached": "cache",
     "generate": "render",
-    "compile_architecture": "build",
+    "compile_architecture": "pipeline",
     "load_module": "module",
     "CompiledModule": "module",
     "Evaluation": "module",

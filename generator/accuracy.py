@@ -112,7 +112,7 @@ _GRADIENT_JOB: list = []  # the context of _gradient, inherited by forked worker
 def _gradients(arch, inputs: Inputs, matrix: sympy.Matrix, cells: list[tuple[int, int]], labels: list[str],
                act_labels, err_labels) -> tuple[JinvGradient, ...]:
     """The derivative programs of the entries, one per parameter J^-1 depends on; () when an entry is
-    not smooth where it is defined (analysis.NOT_SMOOTH). The parameters' programs are derived (sympy,
+    not smooth where it is defined (expressions.NOT_SMOOTH). The parameters' programs are derived (sympy,
     the longest part of generating a module with accuracy code) by forked processes, one per core: each
     is a function of the matrix alone, so the result does not depend on how they are shared out."""
     if not all(smooth(matrix[i, k]) for i, k in cells):

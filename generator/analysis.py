@@ -1,6 +1,7 @@
 """Symbolic analyses of an architecture's expressions (sympy): what the plans need to know about them.
 
-- NOT_SMOOTH: the one definition of "a derivative formula does not prove differentiability here".
+- `smooth`: whether an expression has none of the functions of expressions.NOT_SMOOTH (the one definition
+  of "a derivative formula does not prove differentiability here").
 - `gradients`: the partial derivatives of expressions, or none where they cannot be enclosed.
 - `domain_guards`: the sub-expressions that may leave the real domain (square roots, logarithms,
   divisions, ...), which a rewritten form keeps evaluating beside it and the guarded forms split at.
@@ -13,14 +14,8 @@ from __future__ import annotations
 import sympy
 
 from .errors import ArchitectureError
-from .lowering import find_unsupported
+from .expressions import NOT_SMOOTH, find_unsupported
 from .processes import fork_map
-
-# Functions whose derivative formula does not prove differentiability where the function is defined
-# (|x|, min, max, the piecewise functions, and atan2, which jumps by 2 pi across its branch cut): an
-# expression with any of them gets no derivative form.
-NOT_SMOOTH = (sympy.Abs, sympy.Min, sympy.Max, sympy.atan2, sympy.sign, sympy.Heaviside, sympy.floor, sympy.ceiling,
-              sympy.Piecewise, sympy.Derivative, sympy.Subs)
 
 
 def smooth(expr: sympy.Expr) -> bool:

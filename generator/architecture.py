@@ -18,7 +18,7 @@ from sympy.core.relational import Relational
 
 from .constants import NotAConstantError, enclose
 from .errors import ArchitectureError
-from .lowering import find_unsupported
+from .expressions import NOT_SMOOTH, find_unsupported
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
 _KIND_DESIGN, _KIND_POSE, _KIND_MIXED = "design", "pose", "mixed"
@@ -637,8 +637,6 @@ def _check_jacobian_shape(actuators: list[sympy.Expr], coords: list[sympy.Symbol
         raise ArchitectureError(f"{len(actuators)} actuators and {len(coords)} error coordinates: J^-1 = "
                                 f"d rho / d X would be {len(actuators)} x {len(coords)}, not square (choose "
                                 "error_coordinates, one per actuator)", item="actuators")
-    from .analysis import NOT_SMOOTH
-
     for i, rho in enumerate(actuators):
         for node in sympy.preorder_traversal(rho):
             if isinstance(node, NOT_SMOOTH):

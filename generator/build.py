@@ -36,7 +36,6 @@ from pathlib import Path
 from . import __version__, runtime
 from .cache import default_cache_dir, locked, write_index
 from .errors import BuildError, CompilerError, CompilerNotFoundError
-from .formnames import split_form
 from .module import CompiledModule, TapeRunner, library_name, load_module, load_tape_runner
 from .processes import usable_cpus
 from .toolchain import COLD_FLAGS, INTERVAL_FLAGS, OPTIMIZE_FLAGS, check_flags, compiler_identity, find_compiler, user_cflags
@@ -264,15 +263,6 @@ def tape_runner(cache_dir: str | os.PathLike | None = None, extra_cflags=()) -> 
         return load_tape_runner(entry, spec.module_name, spec.key)
 
 
-def measured_choice(arch, cache_dir: str | os.PathLike | None = None):
-    """--form best's choice for `arch` (choice.choose), measured by the tape runner of the cache folder
-    `cache_dir` (default the user's), which keeps the candidates' tapes."""
-    from .cache import cache_folder
-    from .choice import choose
-
-    return choose(arch, tape_runner(cache_dir), cache_folder(cache_dir))
-
-
 def build(generated, *, cache_dir: str | os.PathLike | None = None,
           extra_cflags: list[str] | tuple[str, ...] = ()) -> CompiledModule:
     """The compiled module for `generated` (render.Generated), from the cache or built now (and indexed
@@ -323,14 +313,3 @@ def write_sources(files: dict[str, str], folder: str | os.PathLike) -> list[Path
             raise BuildError(f"cannot write {path}: {exc.strerror}") from None
         paths.append(path)
     return paths
-
-
-def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
-                         extra_cflags: list[str] | tuple[str, ...] = (), form: str = "natural") -> CompiledModule:
-    """Generate the C for an Architecture (its constraints in `form`) and return its compiled module."""
-    from .render import generate
-
-    choice = None
-    if split_form(form)[0] == "best":
-        choice = measured_choice(arch, cache_dir)
-    return build(generate(arch, form, choice=choice), cache_dir=cache_dir, extra_cflags=extra_cflags)

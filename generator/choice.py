@@ -116,7 +116,7 @@ def _load(path: Path):
 def choose(arch, runner, cache: Path | None = None) -> Choice:
     """The choice for `arch`, its enclosures computed by `runner` (a module, or build.tape_runner()). With
     `cache` (a cache folder), the candidates' tapes are kept there (`forms/`), so that after an edit of
-    the numbers only the measurement runs. build.measured_choice gives both from a cache folder."""
+    the numbers only the measurement runs. measured_choice gives both from a cache folder."""
     from .forms import over_budget_rewrites
     from .signature import candidates_key
 
@@ -150,3 +150,12 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
         best = min((n for n in row if n != "natural"), key=lambda n: (row[n], order.index(n)), default=None)
         forms[c.name] = best if best is not None and row[best] < 1 - MARGIN else "natural"
     return Choice(forms, scores, over_budget_rewrites(arch, arch.constraints, candidates(arch)[1:]))
+
+
+def measured_choice(arch, cache_dir: str | os.PathLike | None = None):
+    """--form best's choice for `arch` (`choose`), measured by the tape runner of the cache folder
+    `cache_dir` (default the user's), which keeps the candidates' tapes."""
+    from .build import tape_runner
+    from .cache import cache_folder
+
+    return choose(arch, tape_runner(cache_dir), cache_folder(cache_dir))

@@ -31,7 +31,6 @@ from .budget import over_budget
 from .errors import ArchitectureError
 from .formnames import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS, split_form
 from .processes import fork_map
-from .schedule import Selection
 from .verdicts import Store
 
 # A rewrite that grows the expression beyond this many times its operation count is not offered.
@@ -339,6 +338,22 @@ def _rewrite_verdict(arch, constraint, name: str) -> tuple[Form | None, bool, bo
     except NotEquivalent as exc:
         return None, exc.sampled, not exc.sampled
     return Form(name, g, how), how == "numerical", how != "numerical"
+
+
+@dataclass(frozen=True)
+class Selection:
+    """What a module computes for each constraint: the expression of g (the constraint as written, or
+    one of its forms), the original's domain guards (evaluated beside a form so that it keeps the
+    constraint's domain), and which derivative-based refinements are generated ("centered",
+    "monotone", "best" = both, or None)."""
+
+    name: str
+    gs: tuple[sympy.Expr, ...]
+    guards: tuple[tuple[sympy.Expr, ...], ...]
+    derivatives: str | None = None
+    range_dependent: bool = False   # a form accepted or refused at sampled points of the ranges only
+    forms: tuple[str, ...] | None = None  # each constraint's form by name, when they differ (--form best)
+    cut: tuple[tuple[str, str], ...] = ()  # (constraint, rewrite) not tried: over the budget (budget.py)
 
 
 def selection(arch, spec: str = "natural", choice=None):

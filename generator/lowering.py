@@ -18,25 +18,12 @@ from fractions import Fraction
 
 import sympy
 
-from .constants import NotAConstantError, enclose, nearest
+from .constants import enclose, nearest
 from .errors import UnsupportedExpressionError
+from .expressions import UNARY, unsupported_reason
 
-# Functions of one argument printed as a runtime call; those with a domain take a flag argument.
-UNARY = {
-    sympy.exp: "exp",
-    sympy.log: "log",
-    sympy.sin: "sin",
-    sympy.cos: "cos",
-    sympy.tan: "tan",
-    sympy.asin: "asin",
-    sympy.acos: "acos",
-    sympy.atan: "atan",
-    sympy.Abs: "abs",
-}
 # Runtime functions that may be undefined on part of their argument (they set a domain flag).
 DOMAIN_FUNCS = frozenset({"sqrt", "log", "asin", "acos", "tan", "inv", "div", "powr", "atan2"})
-SUPPORTED = ("+ - * /, integer and rational powers, sqrt, exp, log, sin, cos, tan, asin, acos, atan, "
-             "atan2, Abs, Min, Max")
 
 
 @dataclass(frozen=True)
@@ -75,7 +62,7 @@ class Program:
         return [op.flag for op in self.ops if op.flag is not None]
 
 
-# -- what can be printed ------------------------------------------------------------------------
+# -- exponents ----------------------------------------------------------------------------------
 def _exponent(e: sympy.Expr) -> Fraction | None:
     """The exponent as an exact rational when it is one (integers, rationals, floats like 0.5)."""
     if isinstance(e, sympy.Rational):
@@ -85,71 +72,6 @@ def _exponent(e: sympy.Expr) -> Fraction | None:
         if exact.q <= 1024:  # 0.5, 1.5, 0.25: the user meant the rational
             return Fraction(int(exact.p), int(exact.q))
     return None
-
-
-def _unsupported_reason(node: sympy.Basic, constant: bool | None = None) -> str | None:
-    """Why a node cannot be printed (None when it can); constant sub-trees are always printable.
-    `constant`: whether the node has no free symbol, when the caller knows."""
-    if constant is None:
-        constant = not node.free_symbols
-    if constant:
-        if isinstance(node, sympy.Expr):
-            try:
-                enclose(node)
-                return None
-            except NotAConstantError as exc:
-                return f"constant that cannot be enclosed ({exc})"
-        return f"'{type(node).__name__}' is not a real expression"
-    if isinstance(node, (sympy.Symbol, sympy.Add, sympy.Mul)):
-        return None
-    if isinstance(node, sympy.Pow):
-        if node.exp.free_symbols:
-            return "power with a non-constant exponent is not supported (write exp(y*log(x)))"
-        if not isinstance(node.exp, (sympy.Rational, sympy.Float)):
-            try:
-                enclose(node.exp)
-            except NotAConstantError:
-                return "power with an exponent that is not a real constant"
-        return None
-    if isinstance(node, (sympy.Min, sympy.Max)):
-        return None
-    if isinstance(node, sympy.atan2):  # atan2(y, x): the angle of the point (x, y), in (-pi, pi]
-        return None
-    for cls, _ in UNARY.items():
-        if isinstance(node, cls):
-            return None if len(node.args) == 1 else f"'{type(node).__name__}' with several arguments"
-    name = getattr(type(node), "__name__", str(type(node)))
-    return f"function '{name}' is not supported by the interval generator (supported: {SUPPORTED})"
-
-
-def find_unsupported(expr: sympy.Basic) -> tuple[sympy.Basic, str] | None:
-    """The first sub-expression (pre-order) that cannot be printed, with the reason."""
-    return _first_unsupported(expr, {}, {})
-
-
-def _constant(node: sympy.Basic, memo: dict) -> bool:
-    """Whether a sub-tree has no free symbol (memo: per sub-tree, so that the walk stays linear)."""
-    found = memo.get(node)
-    if found is None:
-        found = memo[node] = not isinstance(node, sympy.Symbol) and all(_constant(a, memo) for a in node.args)
-    return found
-
-
-def _first_unsupported(node: sympy.Basic, seen: dict, constant: dict) -> tuple[sympy.Basic, str] | None:
-    """find_unsupported on a sub-tree; `seen` holds the sub-trees already checked (a shared sub-tree is
-    checked once)."""
-    if node in seen:
-        return seen[node]
-    is_constant = _constant(node, constant)
-    why = _unsupported_reason(node, is_constant)
-    found = (node, why) if why is not None else None
-    if found is None and not is_constant:  # a constant sub-tree is enclosed whole
-        for arg in node.args:
-            found = _first_unsupported(arg, seen, constant)
-            if found is not None:
-                break
-    seen[node] = found
-    return found
 
 
 # -- lowering -----------------------------------------------------------------------------------
@@ -210,7 +132,7 @@ class Lowerer:
             method = getattr(self, f"_lower_{cls.__name__}", None)
             if method is not None:
                 return method(expr)
-        why = _unsupported_reason(expr) or "no printer for this node"
+        why = unsupported_reason(expr) or "no printer for this node"
         raise UnsupportedExpressionError(f"{why}: {expr}", item=self.context or None)
 
     # nodes ----------------------------------------------------------------------------------
@@ -304,7 +226,7 @@ class Lowerer:
                 if name in ("sin", "cos") and expr.args[0] in self._sincos:
                     return self._sincos_pair(expr.args[0], name)
                 return self._emit(name, self.lower(expr.args[0]))
-        raise UnsupportedExpressionError(f"{_unsupported_reason(expr)}: {expr}", item=self.context or None)
+        raise UnsupportedExpressionError(f"{unsupported_reason(expr)}: {expr}", item=self.context or None)
 
     def _sincos_pair(self, arg: sympy.Expr, which: str) -> str:
         x = self.lower(arg)

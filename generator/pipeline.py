@@ -72,7 +72,7 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
     arch = load_architecture(file)
     choice = None
     if split_form(form)[0] == "best":  # the choice first (cheap when its tapes are cached): it shapes the C
-        from .build import measured_choice
+        from .choice import measured_choice
 
         choice = measured_choice(arch, cache)
     shape = signature.shape_key(arch, shape_form(form, None if choice is None else choice.forms))
@@ -101,3 +101,16 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
     seconds["compile"] = module.build_seconds or 0.0
     write_shape(cache, shape, module, generated.range_dependent, ranges, extra_cflags)
     return Obtained(module, path, "cache" if module.cache_hit else "built", arch, generated, seconds)
+
+
+def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
+                         extra_cflags: list[str] | tuple[str, ...] = (), form: str = "natural") -> CompiledModule:
+    """Generate the C for an Architecture (its constraints in `form`) and return its compiled module."""
+    from .build import build
+    from .choice import measured_choice
+    from .render import generate
+
+    choice = None
+    if split_form(form)[0] == "best":
+        choice = measured_choice(arch, cache_dir)
+    return build(generate(arch, form, choice=choice), cache_dir=cache_dir, extra_cflags=extra_cflags)

@@ -25,8 +25,9 @@ from dataclasses import dataclass
 import sympy
 
 from .analysis import domain_guards, gradients, guard_argument, smooth_atan2
+from .forms import Selection
 from .program import Inputs, Owned, inputs_of, owned
-from .schedule import Plan, Selection, constraint_labels
+from .schedule import Plan, constraint_labels
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,9 @@ from typing import TYPE_CHECKING, Any
 import sympy
 
 from .errors import UnsupportedExpressionError
-from .lowering import find_unsupported, lower_all
+from .expressions import find_unsupported
+from .forms import Selection
+from .lowering import lower_all
 from .program import (Constant, Group, Inputs, Op, Part, by_users, check_order, closure, grouped, inputs_of,
                       own_and_shared, part, producers, sides)
 
@@ -84,22 +86,6 @@ class Plan:
     def refine_words(self) -> int:
         """64-bit words in a mask of constraints or of guarded sub-expressions."""
         return max(self.words, (self.n_guards + 63) // 64)
-
-
-@dataclass(frozen=True)
-class Selection:
-    """What a module computes for each constraint: the expression of g (the constraint as written, or
-    one of its forms), the original's domain guards (evaluated beside a form so that it keeps the
-    constraint's domain), and which derivative-based refinements are generated ("centered",
-    "monotone", "best" = both, or None)."""
-
-    name: str
-    gs: tuple[sympy.Expr, ...]
-    guards: tuple[tuple[sympy.Expr, ...], ...]
-    derivatives: str | None = None
-    range_dependent: bool = False   # a form accepted or refused at sampled points of the ranges only
-    forms: tuple[str, ...] | None = None  # each constraint's form by name, when they differ (--form best)
-    cut: tuple[tuple[str, str], ...] = ()  # (constraint, rewrite) not tried: over the budget (budget.py)
 
 
 def natural(arch: Architecture) -> Selection:

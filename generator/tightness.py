@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .build import build, measured_choice
+from .build import build
 from .cache import cache_folder
-from .choice import random_boxes
+from .choice import measured_choice, random_boxes
 from .formnames import split_form
 from .forms import REWRITES, find_forms, form_of, selection
 from .processes import fork_map, usable_cpus

@@ -67,7 +67,7 @@ def test_an_edited_constraint_writes_its_own_rewrites_only(tmp_path):
 def test_recalled_rewrites_give_the_same_c(wrist_arch, module_cache, monkeypatch):
     """The wrist's best module written from the verdicts of the cache is byte for byte the one written
     from rewrites found now, and recalling them runs no rewrite."""
-    from generator.build import measured_choice
+    from generator.choice import measured_choice
 
     choice = measured_choice(wrist_arch, module_cache)          # finds and stores the verdicts
     fresh = generate(wrist_arch, "best", choice=choice, with_accuracy=False).files
