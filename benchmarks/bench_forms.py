@@ -11,11 +11,11 @@ from __future__ import annotations
 import argparse
 
 from generator import load_architecture
-from generator.build import build
-from generator.choice import measured_choice
-from generator.formnames import split_form
-from generator.render import generate
-from generator.tightness import measure, render_table
+from generator.build.compile import build
+from generator.emit.render import generate
+from generator.form_option import split_form
+from generator.measure.best_form import measured_choice
+from generator.measure.tightness import measure, render_table
 from kernel.session import Options, solve
 
 FORMS = ("natural", "rationalized", "best", "monotone", "centered", "natural+best", "rationalized+best")

@@ -46,8 +46,8 @@ def _run(code: Path, cache: Path, cwd: Path, args: list[str], timeout: float) ->
 
 def _compile_fixed(code: Path, cache: Path) -> None:
     env = dict(os.environ, IVDESIGN_CACHE_DIR=str(cache), PYTHONPATH=str(code))
-    subprocess.run([sys.executable, "-c", "from generator.build import compile_fixed; compile_fixed()"], env=env,
-                   check=True, capture_output=True)
+    subprocess.run([sys.executable, "-c", "from generator.build.compile import compile_fixed; compile_fixed()"],
+                   env=env, check=True, capture_output=True)
 
 
 def steps(code: Path, work: Path, timeout: float, has_fixed: bool) -> dict:

@@ -53,8 +53,8 @@ def _peak_mb() -> dict:
 
 def _wrist(form: str = "natural"):
     from generator import load_architecture
-    from generator.build import build
-    from generator.render import generate
+    from generator.build.compile import build
+    from generator.emit.render import generate
 
     return build(generate(load_architecture("active_wrist"), form))
 
@@ -194,7 +194,7 @@ def environment() -> dict:
     import sympy
 
     import generator
-    from generator.processes import usable_cpus
+    from generator.cores import usable_cpus
 
     try:
         commit = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, cwd=ROOT).stdout.strip()

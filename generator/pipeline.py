@@ -5,7 +5,7 @@
 2. The file changed, but not what shapes the C (signature.shape_key: only ranges, epsilon, the
    workspace, check points, accuracy bounds, criteria or drawings were edited): the file runs (it is
    Python, with sympy) and its new numbers are used with the module already built. With --form best,
-   the choice of each constraint's form (choice.py: measured in the ranges, from tapes the cache
+   the choice of each constraint's form (best_form.py: measured in the ranges, from tapes the cache
    keeps) is part of what shapes the C: a module is found again when the new ranges choose the same.
 3. Otherwise the C is generated (J^-1's units are taken from the cache when only the constraints or the
    form changed) and compiled: units already compiled are not compiled again.
@@ -19,10 +19,10 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .formnames import shape_form, split_form
-from .cache import cache_folder, find_cached, find_shape, find_units, write_index, write_shape, write_units
-from .locate import resolve, source_digest
-from .module import CompiledModule
+from .build.cache import cache_folder, find_cached, find_shape, find_units, write_index, write_shape, write_units
+from .build.module import CompiledModule
+from .form_option import shape_form, split_form
+from .model.files import resolve, source_digest
 
 WAYS = {
     "index": "cache hit: the file is unchanged, nothing generated",
@@ -62,17 +62,17 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
         module = find_cached(source_digest(path), cache_dir=cache, extra_cflags=extra_cflags, form=form)
         if module is not None:
             return Obtained(module, path, "index", seconds={"load": time.perf_counter() - start})
-    from . import signature
-    from .build import build
-    from .description import describe
-    from .loader import load_architecture
-    from .forms import recall
-    from .render import AccuracyUnits, accuracy_units, generate
+    from .build import signature
+    from .build.compile import build
+    from .emit.render import AccuracyUnits, accuracy_units, generate
+    from .model.description import describe
+    from .model.loader import load_architecture
+    from .symbolic.forms import recall
 
     arch = load_architecture(file)
     choice = None
     if split_form(form)[0] == "best":  # the choice first (cheap when its tapes are cached): it shapes the C
-        from .choice import measured_choice
+        from .measure.best_form import measured_choice
 
         choice = measured_choice(arch, cache)
     shape = signature.shape_key(arch, shape_form(form, None if choice is None else choice.forms))
@@ -106,9 +106,9 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
 def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
                          extra_cflags: list[str] | tuple[str, ...] = (), form: str = "natural") -> CompiledModule:
     """Generate the C for an Architecture (its constraints in `form`) and return its compiled module."""
-    from .build import build
-    from .choice import measured_choice
-    from .render import generate
+    from .build.compile import build
+    from .emit.render import generate
+    from .measure.best_form import measured_choice
 
     choice = None
     if split_form(form)[0] == "best":

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from generator.errors import IvdesignError
-from generator.formnames import DEFAULT_FORM
+from generator.form_option import DEFAULT_FORM
 
 from .errors import UsageError
 
@@ -143,12 +143,12 @@ def _numbers_text(name: str, value) -> str | None:
 
 def _architecture_file(arch) -> str:
     """The file of `arch`: a loaded Architecture (unchanged since), a path or a bundled name."""
-    from generator.locate import resolve, source_digest
+    from generator.model.files import resolve, source_digest
 
     if isinstance(arch, (str, os.PathLike)):  # (first: a path needs no sympy)
         resolve(arch)  # (ArchitectureError: not found, with the bundled names)
         return os.fspath(arch)
-    from generator.architecture import Architecture
+    from generator.model.architecture import Architecture
 
     if isinstance(arch, Architecture):
         if not arch.file:
@@ -237,9 +237,9 @@ def run_solve(args: argparse.Namespace, *, default_out: bool = True) -> Solved:
     """A solve with the options of `ivdesign solve` (an argparse Namespace of its flags): the checks of
     the paths before any work, the resumed or refined problem, the module (built when the cache lacks
     it), the session and the results file. `ivdesign solve` and `solve` both run this."""
-    from generator.formnames import default_form
-    from generator.locate import resolve
-    from generator.processes import usable_cpus
+    from generator.cores import usable_cpus
+    from generator.form_option import default_form
+    from generator.model.files import resolve
     from kernel.contraction import module_form, parse as parse_contract
     from kernel.files import write_results
     from kernel.progress import Progress
@@ -1000,11 +1000,11 @@ class Selection:
 def certified_criteria(arch, designs: np.ndarray, tolerance=None, *, cache_dir=None, cflags=None):
     """Each design's criteria as certified bounds (kernel/criteria.py) over its tolerance box (the design +-
     `tolerance`, one half-width per design parameter; None: epsilon / 2) and the check points: the file's
-    criteria by their own generated interval code (generator.criteria.criteria_architecture), conditioning
+    criteria by their own generated interval code (generator.model.criteria.criteria_architecture), conditioning
     and pose_error from the architecture's module (built or taken from the cache as `solve` does)."""
     from generator import compile_architecture
-    from generator.cache import cache_folder
-    from generator.criteria import criteria_architecture
+    from generator.build.cache import cache_folder
+    from generator.model.criteria import criteria_architecture
     from generator.pipeline import obtain_module
     from kernel.criteria import certify
 
@@ -1038,7 +1038,7 @@ def rank(arch, designs: np.ndarray, fraction: float = 0.1, *, label: str = "desi
     computes. `label` names the designs' origin in errors, `source` in the text. certified: the designs'
     certified_criteria(), to rank by their certified worst cases (the point values are kept beside them);
     None ranks by the point values."""
-    from generator.criteria import evaluate
+    from generator.model.criteria import evaluate
     from kernel import ranking
 
     designs = _designs_array("designs", designs, arch.design_names)

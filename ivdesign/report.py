@@ -333,7 +333,7 @@ def figures(arrays: dict, meta: dict, *, pairs=None, grid: int = 40, arch=None,
                     SLICE_CAPTION.format(design=_design_text(names, x, units), units=axes_text, which=which,
                                          pending=", grey pending (not decided yet: the run stopped)" if pending else "")))
     if arch is not None and arch.criteria and len(boxes["feasible"][0]):
-        from generator.criteria import evaluate
+        from generator.model.criteria import evaluate
         from kernel.ranking import pareto
 
         centres = (boxes["feasible"][0] + boxes["feasible"][1]) / 2

@@ -1,6 +1,6 @@
 """ivdesign's kernel: the bisection engine that drives a compiled module with numpy arrays in batches.
 
-It knows nothing of sympy: it sees a compiled module (`generator.module.CompiledModule`, whose C interface
+It knows nothing of sympy: it sees a compiled module (`generator.build.module.CompiledModule`, whose C interface
 is templates/runtime/ivd_api.h) and numpy arrays. The stages of a solve:
   poses.py, table.py         pose sets and their pieces
   evaluator.py               the verdict on (design box, pose piece) pairs, from the module

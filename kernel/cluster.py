@@ -2,7 +2,7 @@
 `--dask local` for a cluster of local worker processes started for the run).
 
 Workers need ivdesign installed (the same version). They get the compiled module by its cache key: a
-task carries a Recipe (generator/recipe.py), with which a worker loads the module from the cache
+task carries a Recipe (generator/build/workers.py), with which a worker loads the module from the cache
 folder it was built in if it can see it (a shared cache), or else builds it once into its own cache
 from the generated sources. If a worker dies, the scheduler runs its tasks again on another one; if it
 gives up on a task (KilledWorker), the task goes back to our queue; if it cancels tasks because their

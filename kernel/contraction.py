@@ -88,7 +88,7 @@ def check_pose_set(contractors: tuple[str, ...], poses: str, n_pose: int) -> Non
 def module_form(form: str, contractors: tuple[str, ...]) -> str:
     """The form of the module to solve with: `form`, with the derivative programs the gradient step needs
     (FORM+gradient: generated, but the evaluation is not refined by them) when it has none."""
-    from generator.formnames import split_form
+    from generator.form_option import split_form
 
     if "gradient" not in contractors or split_form(form)[1]:
         return form

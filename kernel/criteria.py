@@ -2,7 +2,7 @@
 tolerance box (the design +- a half-width per parameter: epsilon / 2 by default) and over the check points,
 for `ivdesign select` to rank designs by their certified worst case rather than by values at points.
 
-- The file's criteria: enclosed by the compiled code of generator.criteria.criteria_architecture (each
+- The file's criteria: enclosed by the compiled code of generator.model.criteria.criteria_architecture (each
   criterion printed as a constraint's interval program, outward rounded): the upper bound of a criterion
   to minimise, the lower bound of one to maximise, at its worst over the check points when it depends on
   the pose. An enclosure covers the points of the box where the expression is defined.

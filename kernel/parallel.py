@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator.recipe import Recipe, obtain, recipe_of
+from generator.build.workers import Recipe, obtain, recipe_of
 
 from .poses import Pieces, PoseSet
 from .solver import Features, Problem, Solver, Stats, Work  # noqa: F401 (Problem: in Setup)

@@ -130,7 +130,7 @@ def _problem_meta(module, options: Options, poses: PoseSet, problem: Problem) ->
     return {
         "architecture": meta["name"],
         "source_sha256": meta["source_sha256"],
-        # the numbers and the module's shape (generator.description): which edits of the file leave the
+        # the numbers and the module's shape (generator.model.description): which edits of the file leave the
         # problem as it is (select, report and --resume accept those)
         "description": None if module.description is None else module.description.to_json(),
         "source": options.source,
@@ -183,10 +183,10 @@ def engine_name(options: Options) -> str:
 
 
 def _same_numbers(found: dict, expected: dict) -> bool:
-    """Whether a file made from an edited architecture file poses the same problem (generator.description:
+    """Whether a file made from an edited architecture file poses the same problem (generator.model.description:
     the same module shape and numbers; only criteria, drawings or comments changed)."""
-    from generator.description import Description
     from generator.errors import BuildError
+    from generator.model.description import Description
 
     try:
         return Description.from_json(found["description"]).same_problem(Description.from_json(expected["description"]))

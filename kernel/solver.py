@@ -45,7 +45,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from generator.formnames import split_form
+from generator.form_option import split_form
 
 from .errors import SolveError
 from .allocator import raise_thresholds

@@ -13,8 +13,8 @@ from hypothesis import HealthCheck, settings
 # derandomize seeds each test from its own source (and no example database is read), but Hypothesis also
 # mixes into its draws the constants it finds in the project's modules imported so far (its "local
 # constants", hypothesis.internal.conjecture.providers): that pool grows with what the collected files
-# import (test_contract.py brings generator.forms, generator.schedule, ...), and with it the examples
-# changed. It is kept empty; tests/test_reproducible.py checks that the examples no longer depend on it,
+# import (test_contract.py brings generator.symbolic.forms, generator.program.schedule, ...), and with it
+# the examples changed. It is kept empty; tests/test_reproducible.py checks that the examples no longer depend on it,
 # and that every @given test of the suite runs with this profile. (Loaded here, before any test module
 # is imported: a test's @settings(...) inherits the profile in effect when its module is imported.)
 settings.register_profile("ivdesign", derandomize=True, database=None, deadline=None,

@@ -151,9 +151,9 @@ def test_the_wrist_solves_agree_with_an_independent_geometry(wrist_arch, form, c
     check point (a witness pose where contraction recorded one). Round-off of this double-precision
     geometry is allowed for with a relative slack of 1e-9."""
     from conftest import STRICT_CFLAGS
-    from generator.build import build
-    from generator.choice import measured_choice
-    from generator.render import generate
+    from generator.build.compile import build
+    from generator.emit.render import generate
+    from generator.measure.best_form import measured_choice
     from kernel.session import Options, solve
     from kernel.solver import Features
 
@@ -205,9 +205,9 @@ def test_contracted_wrist_solves_hold_on_segments_and_box(wrist_arch, poses, for
     segment, ends included, or at the box's 64 corners and random poses; designs of boxes proved
     infeasible with a witness pose box fail at a random pose of it. The volumes add up."""
     from conftest import STRICT_CFLAGS
-    from generator.build import build
-    from generator.choice import measured_choice
-    from generator.render import generate
+    from generator.build.compile import build
+    from generator.emit.render import generate
+    from generator.measure.best_form import measured_choice
     from kernel.session import Options, solve
     from kernel.solver import Features
 

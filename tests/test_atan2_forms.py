@@ -1,8 +1,8 @@
 """atan2 off its branch cut (issue 26 section 1b): where the interval evaluation of its arguments over the
 allowed box and the workspace proves x > 0, y > 0 or y < 0, its derivative is taken from the arctangent form
-equal to it there (generator.analysis.smooth_atan2), so the derivative-based forms and contraction steps apply;
-the form equals atan2 on the box (40 digits), is not used where the box crosses the cut, and the solve that
-uses it stays sound (an independent numpy reference) while it decides more."""
+equal to it there (generator.symbolic.analysis.smooth_atan2), so the derivative-based forms and contraction
+steps apply; the form equals atan2 on the box (40 digits), is not used where the box crosses the cut, and
+the solve that uses it stays sound (an independent numpy reference) while it decides more."""
 from __future__ import annotations
 
 import textwrap
@@ -13,7 +13,7 @@ import pytest
 import sympy as sp
 
 import ivdesign
-from generator.analysis import smooth_atan2
+from generator.symbolic.analysis import smooth_atan2
 
 u, v, w = sp.symbols("u v w", real=True)
 

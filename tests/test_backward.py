@@ -2,7 +2,7 @@
 templates/runtime/ivruntime.h, against mpmath.
 
 A C harness (tests/c/backward_harness.c) is compiled once per session with the interval flags of
-generator/toolchain.py and -Wall -Wextra -Werror, and loaded with cffi in ABI mode. Each batch of
+generator/build/toolchain.py and -Wall -Wextra -Werror, and loaded with cffi in ABI mode. Each batch of
 hypothesis examples is one C call (plus one for the targets when they are forward images, computed by
 the runtime itself):
 
@@ -38,7 +38,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from mpmath import mp, mpf
 
-from generator.toolchain import INTERVAL_FLAGS, OPTIMIZE_FLAGS, find_compiler
+from generator.build.toolchain import INTERVAL_FLAGS, OPTIMIZE_FLAGS, find_compiler
 
 REPO = Path(__file__).resolve().parent.parent
 RUNTIME = REPO / "templates" / "runtime"

@@ -1,6 +1,6 @@
-"""The rewrite budget (generator/budget.py): which rewrites `best` measures is decided from the expressions
-alone, so that a busy machine, a slow one or a host program's SIGALRM handler builds the same module; a
-large expression is cut before sympy is asked, and `gen` says so."""
+"""The rewrite budget (generator/symbolic/budget.py): which rewrites `best` measures is decided from the
+expressions alone, so that a busy machine, a slow one or a host program's SIGALRM handler builds the same
+module; a large expression is cut before sympy is asked, and `gen` says so."""
 from __future__ import annotations
 
 import signal
@@ -13,14 +13,14 @@ import pytest
 import sympy as sp
 from sympy.core import random as sympy_random
 
-import generator.forms as forms_module
+import generator.symbolic.forms as forms_module
 from generator import load_architecture
-from generator.budget import MAX_TERMS, expanded_terms, over_budget, product_terms, sum_pairs
-from generator.build import spec_of, tape_runner
-from generator.choice import choose
-from generator.forms import REWRITES, find_forms, form_of, over_budget_rewrites
-from generator.render import generate
-from generator.verdicts import Store
+from generator.build.compile import spec_of, tape_runner
+from generator.emit.render import generate
+from generator.measure.best_form import choose
+from generator.symbolic.budget import MAX_TERMS, expanded_terms, over_budget, product_terms, sum_pairs
+from generator.symbolic.forms import REWRITES, find_forms, form_of, over_budget_rewrites
+from generator.symbolic.rewrite_cache import Store
 
 BUNDLED = ("active_wrist", "gough_stewart", "planar_3rpr")
 

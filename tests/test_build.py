@@ -14,7 +14,7 @@ import pytest
 import sympy as sp
 
 from generator import Architecture, generate
-from generator.build import build
+from generator.build.compile import build
 from generator.errors import CompilerError, CompilerNotFoundError
 
 TINY = textwrap.dedent("""\
@@ -186,7 +186,7 @@ def test_flags_that_may_break_ieee_semantics_are_refused(tmp_path, monkeypatch, 
 
 
 def test_flags_that_keep_ieee_semantics_are_accepted():
-    from generator.toolchain import check_flags
+    from generator.build.toolchain import check_flags
 
     check_flags(ACCEPTED, "IVDESIGN_CFLAGS")
 
@@ -230,8 +230,8 @@ def test_flush_to_zero_set_by_another_library_does_not_break_bounds(tmp_path, co
 def test_the_accepted_macros_are_those_the_fixed_c_reads():
     """-D is accepted for the tuning macros of templates/runtime (#ifdef / #ifndef NAME) and no other: not
     the header guards, nor IVCOLD_DEFINE (prims.c's own switch)."""
-    from generator import runtime
-    from generator.toolchain import MACROS
+    from generator.build.toolchain import MACROS
+    from generator.emit import runtime
 
     read = set()
     for path in runtime.folder().iterdir():

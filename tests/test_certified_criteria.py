@@ -12,7 +12,7 @@ import numpy as np
 import sympy as sp
 
 from generator import load_architecture
-from generator.criteria import evaluate
+from generator.model.criteria import evaluate
 from ivdesign.api import certified_criteria
 from test_select import solved_toy
 
@@ -76,7 +76,7 @@ TOY = textwrap.dedent("""\
 
 
 def test_maximised_and_pose_dependent_criteria_are_bounded_at_their_worst_check_point(tmp_path):
-    from generator.loader import load_architecture as load_file
+    from generator.model.loader import load_architecture as load_file
 
     (tmp_path / "toy.py").write_text(TOY)
     arch = load_file(tmp_path / "toy.py")

@@ -1,15 +1,15 @@
-"""`--form best`, the default: each constraint in the form measured tightest (generator/choice.py)."""
+"""`--form best`, the default: each constraint in the form measured tightest (generator/measure/best_form.py)."""
 from __future__ import annotations
 
 import numpy as np
 
-from generator import forms as forms_module
-from generator.build import tape_runner
-from generator.choice import choose
-from generator.forms import selection
-from generator.loader import load_architecture
-from generator.locate import resolve
-from generator.schedule import constraints_tape
+from generator.build.compile import tape_runner
+from generator.measure.best_form import choose
+from generator.model.files import resolve
+from generator.model.loader import load_architecture
+from generator.program.schedule import constraints_tape
+from generator.symbolic import forms as forms_module
+from generator.symbolic.forms import selection
 from test_cli import ivdesign
 from test_solve_cli import load
 

@@ -136,14 +136,14 @@ def test_an_unreachable_scheduler_is_a_clear_error(wrist, monkeypatch, tmp_path)
 def test_a_worker_without_the_cache_builds_the_module_from_its_recipe(wrist, tmp_path):
     """In a fresh process with its own empty cache and the original folder out of reach, the recipe
     gives the same module (same key, same enclosures)."""
-    from generator.recipe import recipe_of
+    from generator.build.workers import recipe_of
 
     recipe = dataclasses.replace(recipe_of(wrist), folder=str(tmp_path / "not-there"))
     assert recipe.files and any(name == 'active_wrist_accuracy.c' for name, _ in recipe.files)
     (tmp_path / "recipe.json").write_text(json.dumps(dataclasses.asdict(recipe)))
     script = (
         "import json, sys, numpy as np\n"
-        "from generator.recipe import Recipe, obtain\n"
+        "from generator.build.workers import Recipe, obtain\n"
         "d = json.load(open(sys.argv[1]))\n"
         "d['files'] = tuple(map(tuple, d['files'])); d['cc'] = tuple(d['cc']); d['cflags'] = tuple(d['cflags'])\n"
         "m = obtain(Recipe(**d))\n"

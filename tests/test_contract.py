@@ -16,8 +16,8 @@ import sympy as sp
 
 from conftest import exact_g
 from generator import Architecture, load_architecture
-from generator.forms import selection
-from generator.schedule import contract_tape
+from generator.program.schedule import contract_tape
+from generator.symbolic.forms import selection
 
 a, b = sp.symbols("a b", real=True)
 q = sp.Symbol("q", real=True)

@@ -12,8 +12,8 @@ import sympy as sp
 
 from generator import Architecture, compile_architecture
 from generator.errors import ArchitectureError
-from generator.forms import candidate_forms, selection
-from generator.tightness import measure
+from generator.measure.tightness import measure
+from generator.symbolic.forms import candidate_forms, selection
 
 x, y = sp.symbols("x y")
 
@@ -66,8 +66,8 @@ def test_generated_rewrites_are_equivalent(wrist_arch):
 
 @pytest.fixture(scope="module")
 def wrist_forms(wrist_arch, compile_strict):
-    from generator.build import build
-    from generator.render import generate
+    from generator.build.compile import build
+    from generator.emit.render import generate
     from conftest import STRICT_CFLAGS
 
     # the constraints' forms only: the accuracy code is the same for every form (tests/test_accuracy.py)

@@ -14,11 +14,11 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from generator import Architecture, generate
-from generator.constants import c_double, enclose, enclose_fraction
+from generator.emit.render import _iv_statement
 from generator.errors import UnsupportedExpressionError
-from generator.lowering import Lowerer, sincos_arguments
-from generator.render import _iv_statement
-from generator.schedule import plan
+from generator.model.constants import c_double, enclose, enclose_fraction
+from generator.program.lowering import Lowerer, sincos_arguments
+from generator.program.schedule import plan
 
 x, y = sp.symbols("x y")
 

@@ -179,7 +179,7 @@ def test_the_checkpoint_of_an_interrupted_run_stops_a_fresh_one(tmp_path, whole)
 
 
 def test_default_names_carry_the_options_that_change_the_paving():
-    from generator.formnames import default_form
+    from generator.form_option import default_form
 
     from ivdesign.commands.outputs import default_results_path
     from ivdesign.commands.resume import DEFAULTS

@@ -10,8 +10,8 @@ import textwrap
 import pytest
 from test_cli import ivdesign
 
-from generator import signature
-from generator.cache import find_units
+from generator.build import signature
+from generator.build.cache import find_units
 from generator.pipeline import obtain_module
 
 BASE = textwrap.dedent("""\

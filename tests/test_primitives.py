@@ -38,7 +38,7 @@ from hypothesis import strategies as st
 from mpmath import mp, mpf
 
 from generator import Architecture, generate
-from generator.module import SATISFIED, VIOLATED
+from generator.build.module import SATISFIED, VIOLATED
 
 DPS = 80
 ULPS = 64

@@ -1,4 +1,4 @@
-"""How many CPUs ivdesign uses (generator/processes.py): those the process may run on, within its cgroup's
+"""How many CPUs ivdesign uses (generator/cores.py): those the process may run on, within its cgroup's
 CPU quota, not os.cpu_count() (which ignores taskset and container limits)."""
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from generator.processes import cgroup_cpus, usable_cpus
+from generator.cores import cgroup_cpus, usable_cpus
 
 
 def cgroups(tmp_path, files: dict[str, str], own: str) -> tuple:
@@ -58,7 +58,7 @@ def test_usable_cpus_takes_the_affinity_within_the_quota(tmp_path, monkeypatch):
 @pytest.mark.skipif(shutil.which("taskset") is None, reason="needs taskset")
 def test_taskset_limits_the_cpus():
     out = subprocess.run(["taskset", "-c", "0", sys.executable, "-c",
-                          "from generator.processes import usable_cpus; print(usable_cpus())"],
+                          "from generator.cores import usable_cpus; print(usable_cpus())"],
                          capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "1"

@@ -15,8 +15,8 @@ import pytest
 import sympy as sp
 
 from generator import Architecture, load_architecture
-from generator.criteria import evaluate
 from generator.errors import ArchitectureError
+from generator.model.criteria import evaluate
 from kernel import ranking
 
 a, b, q = sp.symbols("a b q")

@@ -7,8 +7,8 @@ import pytest
 from test_primitives import _architecture
 
 from generator import load_architecture
-from generator.forms import selection
-from generator.schedule import constraints_tape
+from generator.program.schedule import constraints_tape
+from generator.symbolic.forms import selection
 
 
 def _boxes(arch, n: int, seed: int):

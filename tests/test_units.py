@@ -37,7 +37,7 @@ def test_units_load_by_symbol_or_name_in_the_order_of_the_parameters():
     arch = toy(units={"size": "mm", alpha: "rad", "R": "mm", x: " mm "})
     assert arch.units == {"R": "mm", "alpha": "rad", "x": "mm", "size": "mm"}
     assert toy().units == {}
-    from generator.description import describe
+    from generator.model.description import describe
 
     assert describe(arch).units == arch.units and describe(toy()).units is None
 
@@ -65,7 +65,7 @@ def test_a_misspelt_unit_key_is_one_line_naming_the_file_and_its_line(tmp_path):
 
 
 def test_adding_units_compiles_nothing_and_keeps_the_results_and_checkpoints(tmp_path):
-    """The units do not shape the C (generator/signature.py): the module is found again by its shape; an
+    """The units do not shape the C (generator/build/signature.py): the module is found again by its shape; an
     unchanged file then finds it by its bytes, units and all; a results file and a checkpoint of the file
     without units are still accepted by report and --resume."""
     import ivdesign as api

@@ -1,18 +1,18 @@
-"""The rewrites' verdicts kept in the cache (generator/verdicts.py): an edited constraint costs its own
-rewrites only, what is recalled is the same expression, and nothing in the cache is run as code."""
+"""The rewrites' verdicts kept in the cache (generator/symbolic/rewrite_cache.py): an edited constraint costs
+its own rewrites only, what is recalled is the same expression, and nothing in the cache is run as code."""
 from __future__ import annotations
 
 import json
 
 import sympy as sp
 
-import generator.forms as forms_module
+import generator.symbolic.forms as forms_module
 from generator import load_architecture
-from generator.forms import find_forms, form_of, recall
-from generator.locate import resolve
+from generator.emit.render import generate
+from generator.model.files import resolve
 from generator.pipeline import obtain_module
-from generator.render import generate
-from generator.verdicts import Store, from_tree, to_tree
+from generator.symbolic.forms import find_forms, form_of, recall
+from generator.symbolic.rewrite_cache import Store, from_tree, to_tree
 
 a, b, c = sp.symbols("a b c", positive=True)
 t = sp.Symbol("t", real=True)
@@ -67,7 +67,7 @@ def test_an_edited_constraint_writes_its_own_rewrites_only(tmp_path):
 def test_recalled_rewrites_give_the_same_c(wrist_arch, module_cache, monkeypatch):
     """The wrist's best module written from the verdicts of the cache is byte for byte the one written
     from rewrites found now, and recalling them runs no rewrite."""
-    from generator.choice import measured_choice
+    from generator.measure.best_form import measured_choice
 
     choice = measured_choice(wrist_arch, module_cache)          # finds and stores the verdicts
     fresh = generate(wrist_arch, "best", choice=choice, with_accuracy=False).files

@@ -5,7 +5,7 @@ import argparse
 import time
 from pathlib import Path
 
-from generator.formnames import BOX_FORM, DEFAULT_FORM
+from generator.form_option import BOX_FORM, DEFAULT_FORM
 
 from .common import (FORM_HELP, add_file_arguments, compiled_module, cut_text, obtained, parse_box, say, shown,
                      warn_check_points, warn_pose_outside, warn_wide_epsilon)
@@ -47,7 +47,7 @@ def add_parser(subparsers) -> None:
 
 
 def run_list(args: argparse.Namespace) -> int:
-    from generator.loader import bundled_architectures
+    from generator.model.loader import bundled_architectures
 
     for name, path in bundled_architectures().items():
         print(f"{name:20s} {path}")
@@ -56,7 +56,7 @@ def run_list(args: argparse.Namespace) -> int:
 
 def run_gen(args: argparse.Namespace) -> int:
     from generator import pipeline
-    from generator.build import module_sources, write_sources
+    from generator.build.compile import module_sources, write_sources
 
     start = time.perf_counter()
     got = obtained(args, regenerate=args.regenerate)
@@ -79,7 +79,7 @@ def run_gen(args: argparse.Namespace) -> int:
             chosen.setdefault(f, []).append(c)
         for k, (f, cs) in enumerate(sorted(chosen.items(), key=lambda item: -len(item[1]))):
             say(q, f"  {'forms' if k == 0 else '':15s}{f} ({len(cs)}): {', '.join(cs)}")
-    if meta.get("cut"):  # rewrites that were not tried: the same on every machine (generator/budget.py)
+    if meta.get("cut"):  # rewrites that were not tried: the same on every machine (generator/symbolic/budget.py)
         say(q, f"  not tried      {cut_text(meta['cut'])} (over the rewrite budget)")
     say(q, f"  operations     {meta['operations']} after common-subexpression elimination"
            + (f" (and {meta['accuracy']['operations']} for J^-1)" if module.has_accuracy else ""))
@@ -101,7 +101,7 @@ def run_gen(args: argparse.Namespace) -> int:
 def run_eval(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from generator.module import SATISFIED, UNDECIDED, VIOLATED
+    from generator.build.module import SATISFIED, UNDECIDED, VIOLATED
 
     from .. import units as unit_text
 

@@ -6,7 +6,7 @@ import sys
 from pathlib import Path
 
 from generator import __version__
-from generator.formnames import DEFAULT_FORM
+from generator.form_option import DEFAULT_FORM
 
 from ..designs import read_designs, write_csv
 from ..errors import UsageError

@@ -9,7 +9,7 @@ import tempfile
 from pathlib import Path
 
 from generator.errors import IvdesignError
-from generator.formnames import DEFAULT_FORM, shape_form
+from generator.form_option import DEFAULT_FORM, shape_form
 
 from ..errors import UsageError
 
@@ -31,8 +31,8 @@ def add_results_arguments(p: argparse.ArgumentParser, *, arch: bool) -> None:
 
 
 def cflags(args: argparse.Namespace) -> list[str]:
-    """--cflags, each flag checked (generator/toolchain.py: only flags that keep IEEE semantics)."""
-    from generator.toolchain import check_flags
+    """--cflags, each flag checked (generator/build/toolchain.py: only flags that keep IEEE semantics)."""
+    from generator.build.toolchain import check_flags
 
     flags = args.cflags.split() if getattr(args, "cflags", None) else []
     check_flags(flags, "--cflags")
@@ -171,7 +171,7 @@ def warn_pose_outside(module, qlo, qhi, status, command: str) -> None:
     the evaluation's status per constraint)."""
     import sys
 
-    from generator.module import VIOLATED
+    from generator.build.module import VIOLATED
 
     out = [f"{p['name']} [{a:g}, {b:g}] beyond [{p['lo']:g}, {p['hi']:g}]"
            for p, a, b in zip(module.meta["pose"], qlo, qhi) if a < p["lo"] or b > p["hi"]]
@@ -283,7 +283,7 @@ def results_architecture(results: Path, meta: dict, arch_option: str | None):
     """The architecture a results file was made from: the file its meta records (or --arch), checked
     against the recorded source hash."""
     from generator import load_architecture
-    from generator.locate import resolve, source_digest
+    from generator.model.files import resolve, source_digest
 
     recorded = (meta.get("source") or {}).get("file")
     where = arch_option or recorded
@@ -315,9 +315,9 @@ def _same_problem(arch, meta: dict) -> bool:
     comments changed): the same module shape and the same numbers."""
     import dataclasses
 
-    from generator import signature
-    from generator.description import Description, describe
+    from generator.build import signature
     from generator.errors import BuildError
+    from generator.model.description import Description, describe
 
     try:
         recorded = Description.from_json(meta["description"])

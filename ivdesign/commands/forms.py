@@ -30,9 +30,9 @@ def add_parser(subparsers) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from generator import load_architecture
-    from generator.formnames import split_form
-    from generator.forms import over_budget_rewrites
-    from generator.tightness import SIZES, form_names, measure, plot, render_table
+    from generator.form_option import split_form
+    from generator.measure.tightness import SIZES, form_names, measure, plot, render_table
+    from generator.symbolic.forms import over_budget_rewrites
 
     refuse_other_kind(args.file, "architecture")
     arch = load_architecture(args.file)

@@ -221,7 +221,7 @@ def _num(value) -> str:
 def tags(problem: dict, vpb: str = "simultaneous", *, skip: tuple[str, ...] = ()) -> list[str]:
     """The parts of a default results name after the architecture's name: the pose set, then each option
     that changes the paving and is not at its default (problem: the solve options, defaults applied)."""
-    from generator.formnames import default_form
+    from generator.form_option import default_form
     from kernel.contraction import parse
     from kernel.poses import DEFAULT_VARPI
 
@@ -277,8 +277,8 @@ def architecture_name(file: str) -> str | None:
     """The name= of an architecture file read from its text, without running it (the literal string of
     its one `Architecture(name=...)` call); None when it is not written so. A guess to check the default
     results path before compiling: the compiled module's name decides."""
-    from generator.locate import resolve
     from generator.errors import IvdesignError
+    from generator.model.files import resolve
 
     try:
         tree = ast.parse(resolve(file).read_text())

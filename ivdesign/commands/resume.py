@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from generator.formnames import BOX_FORM, DEFAULT_FORM
+from generator.form_option import BOX_FORM, DEFAULT_FORM
 
 from ..errors import UsageError
 from .common import positive

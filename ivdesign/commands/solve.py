@@ -6,8 +6,8 @@ import sys
 import time
 from pathlib import Path
 
-from generator.formnames import BOX_FORM, DEFAULT_FORM
-from generator.processes import usable_cpus
+from generator.cores import usable_cpus
+from generator.form_option import BOX_FORM, DEFAULT_FORM
 
 from ..errors import UsageError
 from .common import FORM_HELP, add_file_arguments, refuse_other_kind, shown

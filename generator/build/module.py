@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import BuildError, IvdesignError
+from ..errors import BuildError, IvdesignError
 
 VIOLATED, UNDECIDED, SATISFIED, SKIPPED = -1, 0, 1, 2
 
@@ -118,7 +118,7 @@ def _pairing(nd: int, nq: int):
 
 
 def run_tape(lib, ffi, tape, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A tape (generator/tape.py) run by the fixed C of `lib` (a module, or a TapeRunner's library)."""
+    """A tape (generator/program/tape.py) run by the fixed C of `lib` (a module, or a TapeRunner's library)."""
     lo = _as_boxes(lo, len(tape.inputs), "lo")
     hi = _as_boxes(hi, len(tape.inputs), "hi")
     n = lo.shape[0]
@@ -138,7 +138,7 @@ def run_tape(lib, ffi, tape, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray
 
 
 class TapeRunner:
-    """The fixed C's tape runner alone (prims.c and tape.c, linked once per toolchain: build.tape_runner),
+    """The fixed C's tape runner alone (prims.c and tape.c, linked once per toolchain: compile.tape_runner),
     for measuring forms before any module of the architecture is compiled."""
 
     def __init__(self, lib, ffi, path: Path):
@@ -151,7 +151,7 @@ class TapeRunner:
 class CompiledModule:
     """The compiled evaluator of one architecture. `meta` is what the C says about itself (names,
     constraints, form) merged with the numbers of its `description` (ranges, epsilon, workspace, check
-    points, accuracy bounds: generator/description.py), which a module is used with (`with_description`):
+    points, accuracy bounds: generator/model/description.py), which a module is used with (`with_description`):
     the kernel reads both from `meta`."""
 
     def __init__(self, lib, ffi, path: Path, key: str | None):
@@ -375,14 +375,14 @@ class CompiledModule:
 
     # -- programs given as data ----------------------------------------------------------------------
     def run_tape(self, tape, lo, hi) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(lo, hi, domain flags), each (n, n_outputs), of a tape (generator/tape.py) over n boxes of its
+        """(lo, hi, domain flags), each (n, n_outputs), of a tape (generator/program/tape.py) over n boxes of its
         inputs (rows of lo, hi); NaN bounds where an output is defined nowhere."""
         return run_tape(self.lib, self.ffi, tape, lo, hi)
 
     def contract(self, plo, phi, owner, qlo, qhi, mask, outer, no_inner, passes: int = 4, enough: float = 0.1,
                  tape=None, gradient: bool = False, shave_below=None, cuts: bool = False) -> tuple:
         """Contraction of design boxes (templates/runtime/contract.c) on the module's own tape of its
-        constraints, or on `tape` (a generator.tape.ContractTape): boxes plo, phi (n_design, m) in C
+        constraints, or on `tape` (a generator.program.tape.ContractTape): boxes plo, phi (n_design, m) in C
         layout, n items sorted by box (owner (n,)) with their pose boxes qlo, qhi (n_pose, n), masks
         (constraint words, n) uint64, outer (n,) bool (the piece lies inside the workspace: its
         violations prove infeasibility), no_inner (n,) uint8 (1: an undecided test the tape does not hold,
@@ -432,7 +432,7 @@ class CompiledModule:
 
     def _ctape(self, ct):
         """An ivd_ctape struct for a ContractTape made in Python, and the arrays it points into."""
-        from .tape import c_arrays_of
+        from ..program.tape import c_arrays_of
 
         sizes, arrays = c_arrays_of(ct)
         s = self.ffi.new("ivd_ctape *")
@@ -483,7 +483,7 @@ def _interface():
     if _ffi is None:
         import cffi
 
-        from .runtime import cdef
+        from ..emit.runtime import cdef
 
         ffi = cffi.FFI()
         ffi.cdef(cdef())
@@ -519,6 +519,6 @@ def load_module(folder: str | Path, module_name: str, key: str | None = None) ->
 
 
 def load_tape_runner(folder: str | Path, module_name: str, key: str) -> TapeRunner:
-    """Load a tape runner (build.tape_runner); BuildError as load_module."""
+    """Load a tape runner (compile.tape_runner); BuildError as load_module."""
     lib, ffi, path, _ = _open(Path(folder), module_name, key)
     return TapeRunner(lib, ffi, path)

@@ -16,7 +16,7 @@ import json
 
 import sympy
 
-from . import __version__
+from .. import __version__
 from .cache import generator_digest
 
 
@@ -51,7 +51,7 @@ def shape_key(arch, form: str) -> str:
 
 
 def candidates_key(arch, candidates: list[str]) -> str:
-    """What shapes the tapes of --form best's candidates (choice.py): the code that writes them, the
+    """What shapes the tapes of --form best's candidates (best_form.py): the code that writes them, the
     parameters, the constraints, the file's forms; not the ranges."""
     return _hash({"ivdesign": __version__, "generator": generator_digest(), "candidates": candidates,
                   "parameters": _parameters(arch), "constraints": [sympy.srepr(c.g) for c in arch.constraints],

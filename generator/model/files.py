@@ -6,7 +6,7 @@ import os
 from importlib import resources
 from pathlib import Path
 
-from .errors import ArchitectureError
+from ..errors import ArchitectureError
 
 
 def bundled_architectures() -> dict[str, Path]:

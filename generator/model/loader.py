@@ -11,9 +11,9 @@ import sys
 import traceback
 from pathlib import Path
 
+from ..errors import ArchitectureError
 from .architecture import Architecture
-from .errors import ArchitectureError
-from .locate import bundled_architectures, resolve  # noqa: F401  (re-exported)
+from .files import bundled_architectures, resolve  # noqa: F401  (re-exported)
 
 
 def _line_in(tb, filename: str) -> int | None:

@@ -8,9 +8,9 @@ import os
 from dataclasses import dataclass
 from pathlib import Path
 
+from ..errors import BuildError
+from ..model.description import Description
 from .cache import default_cache_dir
-from .description import Description
-from .errors import BuildError
 from .module import CompiledModule, load_module
 
 
@@ -61,7 +61,7 @@ def _module_of(recipe: Recipe, cache_dir) -> CompiledModule:
             raise BuildError(f"{exc}; and the recipe carries no sources to build it here (the cache entry "
                              f"{recipe.folder} predates this version: run `ivdesign gen` with a fresh "
                              f"IVDESIGN_CACHE_DIR)") from None
-    from .build import obtain_spec, spec_of  # only now: building needs the compiler
+    from .compile import obtain_spec, spec_of  # only now: building needs the compiler
 
     spec = spec_of(recipe.name, dict(recipe.files), cc=recipe.cc, cflags=recipe.cflags, key=recipe.key)
     if spec.module_name != recipe.module_name:

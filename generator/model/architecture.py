@@ -16,8 +16,8 @@ from typing import Any, Mapping
 import sympy
 from sympy.core.relational import Relational
 
+from ..errors import ArchitectureError
 from .constants import NotAConstantError, enclose
-from .errors import ArchitectureError
 from .expressions import NOT_SMOOTH, find_unsupported
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
@@ -152,7 +152,7 @@ class Architecture:
         """J^-1 (rows: actuators, columns: error coordinates): the explicit one, else d rho / d X;
         None without actuators."""
         if self._inverse_jacobian is None and self.has_accuracy:
-            from .analysis import inverse_jacobian
+            from ..symbolic.analysis import inverse_jacobian
 
             self._inverse_jacobian = inverse_jacobian(self)
         return self._inverse_jacobian
@@ -330,7 +330,7 @@ def _forms(forms: Any, constraints: list[Constraint], design: list[Parameter],
            pose: list[Parameter]) -> dict[str, dict[str, sympy.Expr]]:
     """Alternative ways of writing constraints: {constraint name: {form name: relation or expression}},
     each written like its constraint (the same relation, or an expression meaning expr <= 0). They are
-    checked for equivalence when used (generator.forms)."""
+    checked for equivalence when used (generator.symbolic.forms)."""
     if forms is None:
         return {}
     if not isinstance(forms, Mapping):

@@ -13,7 +13,7 @@ import dataclasses
 import json
 from dataclasses import asdict, dataclass
 
-from .errors import BuildError
+from ..errors import BuildError
 
 
 @dataclass(frozen=True)

@@ -13,14 +13,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .build import build
-from .cache import cache_folder
-from .choice import measured_choice, random_boxes
-from .formnames import split_form
-from .forms import REWRITES, find_forms, form_of, selection
-from .processes import fork_map, usable_cpus
-from .render import generate
-from .schedule import constraints_tape
+from ..build.cache import cache_folder
+from ..build.compile import build
+from ..cores import fork_map, usable_cpus
+from ..emit.render import generate
+from ..form_option import split_form
+from ..program.schedule import constraints_tape
+from ..symbolic.forms import REWRITES, find_forms, form_of, selection
+from .best_form import measured_choice, random_boxes
 
 SIZES = (1.0, 1 / 4, 1 / 16, 1 / 64)
 
@@ -117,7 +117,7 @@ _JOB: list = []  # (architecture, constraints) for _prepare in forked workers
 
 def _prepare(spec: str):
     """One form's part of the table: (spec, derivative forms or not, {constraint: how it is equivalent}
-    for the constraints it changes, and the tape (generator/tape.py) of its constraints, or for a
+    for the constraints it changes, and the tape (generator/program/tape.py) of its constraints, or for a
     derivative form the generated C of its module (constraints only)."""
     arch, constraints, choice = _JOB[0]
     base, deriv = split_form(spec)

@@ -15,7 +15,7 @@ import shlex
 import shutil
 import subprocess
 
-from .errors import BuildError, CompilerNotFoundError
+from ..errors import BuildError, CompilerNotFoundError
 
 OPTIMIZE_FLAGS = ("-O2",)
 # Generated code that is long and run less often (J^-1 and its derivative programs, which also call the

@@ -2,7 +2,7 @@
 affects the binary.
 
 A module is linked from object files, each compiled once and cached by its own key, several at a time:
-- the fixed C (generator/runtime.py: bookkeeping, derivative forms, accuracy tests), the same for every
+- the fixed C (generator/emit/runtime.py: bookkeeping, derivative forms, accuracy tests), the same for every
   architecture: compiled once per toolchain and flags;
 - the generated translation units of the architecture (render.py): the constraints in their form, J^-1
   and, one per parameter, its derivative programs. A unit that does not change (J^-1 when only a form or
@@ -33,11 +33,12 @@ from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
-from . import __version__, runtime
+from .. import __version__
+from ..cores import usable_cpus
+from ..emit import runtime
+from ..errors import BuildError, CompilerError, CompilerNotFoundError
 from .cache import default_cache_dir, locked, write_index
-from .errors import BuildError, CompilerError, CompilerNotFoundError
 from .module import CompiledModule, TapeRunner, library_name, load_module, load_tape_runner
-from .processes import usable_cpus
 from .toolchain import COLD_FLAGS, INTERVAL_FLAGS, OPTIMIZE_FLAGS, check_flags, compiler_identity, find_compiler, user_cflags
 
 

@@ -14,15 +14,15 @@ from typing import TYPE_CHECKING, Any
 
 import sympy
 
-from .errors import UnsupportedExpressionError
-from .expressions import find_unsupported
-from .forms import Selection
+from ..errors import UnsupportedExpressionError
+from ..model.expressions import find_unsupported
+from ..symbolic.forms import Selection
 from .lowering import lower_all
-from .program import (Constant, Group, Inputs, Op, Part, by_users, check_order, closure, grouped, inputs_of,
-                      own_and_shared, part, producers, sides)
+from .structure import (Constant, Group, Inputs, Op, Part, by_users, check_order, closure, grouped, inputs_of,
+                        own_and_shared, part, producers, sides)
 
 if TYPE_CHECKING:
-    from .architecture import Architecture
+    from ..model.architecture import Architecture
 
 
 @dataclass(frozen=True)
@@ -107,7 +107,7 @@ def plan(arch: Architecture, selection: Selection | None = None) -> Plan:
 
 
 def constraints_tape(arch: Architecture, selection: Selection):
-    """The constraints of `selection` as a tape (generator/tape.py: run without compiling), with the same
+    """The constraints of `selection` as a tape (generator/program/tape.py: run without compiling), with the same
     enclosures and domain flags as the plan's module; its inputs are the design, then the pose parameters."""
     from .tape import tape_of
 
@@ -119,7 +119,7 @@ def constraints_tape(arch: Architecture, selection: Selection):
 
 
 def contract_tape(arch: Architecture, selection: Selection):
-    """The constraints of `selection` as a contraction tape (generator/tape.py ContractTape), inputs the
+    """The constraints of `selection` as a contraction tape (generator/program/tape.py ContractTape), inputs the
     design, then the pose parameters."""
     from .tape import contract_tape_of
 

@@ -1,10 +1,11 @@
-"""The names of the forms, without sympy (the command line and the kernel read them on a cached solve,
-which never imports sympy)."""
+"""The --form option: the names of the forms, the defaults and how a specification splits into a base form
+and a refinement, without sympy (the command line and the kernel read them on a cached solve, which never
+imports sympy)."""
 
 DERIVATIVE_FORMS = ("centered", "monotone", "best")
 # NAME+gradient: the derivative programs without refining the evaluation (for contraction's gradient step)
 DERIVATIVE_PROGRAMS = DERIVATIVE_FORMS + ("gradient",)
-# The default of every command: per constraint, the form measured tightest (choice.py). It is the active
+# The default of every command: per constraint, the form measured tightest (best_form.py). It is the active
 # wrist's rationalized form (tighter and faster than natural), and natural where no rewrite is tighter.
 DEFAULT_FORM = "best"
 # solve's default on the whole workspace box (--poses box): best refined by monotonicity. There a pose

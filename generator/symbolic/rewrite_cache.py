@@ -28,7 +28,7 @@ from pathlib import Path
 
 import sympy
 
-from . import __version__
+from .. import __version__
 
 _CLASSES = {cls.__name__: cls for cls in (
     sympy.Add, sympy.Mul, sympy.Pow, sympy.sin, sympy.cos, sympy.tan, sympy.asin, sympy.acos, sympy.atan,
@@ -43,7 +43,7 @@ class Unstorable(ValueError):
 @functools.lru_cache(maxsize=1)
 def _code_digest() -> str:
     h = hashlib.sha256()
-    for name in ("forms.py", "verdicts.py"):
+    for name in ("forms.py", "rewrite_cache.py"):
         h.update((Path(__file__).parent / name).read_bytes())
     return h.hexdigest()
 

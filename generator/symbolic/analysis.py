@@ -13,9 +13,9 @@ from __future__ import annotations
 
 import sympy
 
-from .errors import ArchitectureError
-from .expressions import NOT_SMOOTH, find_unsupported
-from .processes import fork_map
+from ..cores import fork_map
+from ..errors import ArchitectureError
+from ..model.expressions import NOT_SMOOTH, find_unsupported
 
 
 def smooth(expr: sympy.Expr) -> bool:
@@ -42,7 +42,7 @@ def _gradient(task) -> tuple[list, list, bool]:
 
 
 # Expressions with more operations than this in all (sympy.count_ops) are differentiated by one process
-# per core (processes.fork_map); fewer are not worth the processes.
+# per core (cores.fork_map); fewer are not worth the processes.
 PARALLEL_OPS = 1000
 
 

@@ -1,6 +1,7 @@
-"""Tapes: a straight-line program (generator/program.py) as arrays, run by the fixed C (templates/runtime/
-tape.c) without compiling anything. The same primitives in the same order as the generated C, so the
-same enclosures: `ivdesign forms` measures rewritten forms this way. No sympy is needed to run one.
+"""Tapes: a straight-line program (generator/program/structure.py) as arrays, run by the fixed C
+(templates/runtime/tape.c) without compiling anything. The same primitives in the same order as the
+generated C, so the same enclosures: `ivdesign forms` measures rewritten forms this way. No sympy is
+needed to run one.
 """
 from __future__ import annotations
 
@@ -110,7 +111,7 @@ def contract_tape_of(program: Program, inputs: list[str], n_design: int, owner_r
     """The contraction tape of `program`: constraint k's value is owner_roots[k][0], the others of its
     roots (the domain guards a rewritten form keeps evaluating) are part of its relation too; `strict[k]`:
     constraint k is g < 0 (default: none is)."""
-    from .program import closure, producers
+    from .structure import closure, producers
 
     ops = program.ops
     producer = producers(ops)
@@ -160,7 +161,7 @@ def c_arrays_of(ct: ContractTape) -> tuple[list[int], list[tuple[str, str, np.nd
 
 def c_arrays(ct: ContractTape) -> tuple[list[int], list[dict]]:
     """The sizes and the arrays of `ct` as C initialisers (templates/contract_tape.c.j2)."""
-    from .constants import c_double
+    from ..model.constants import c_double
 
     sizes, arrays = c_arrays_of(ct)
     out = []

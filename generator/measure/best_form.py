@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .tape import Tape
+from ..program.tape import Tape
 
 CANDIDATES = ("rationalized", "factored", "expanded", "collected", "trig-contracted")
 SIZES = (1 / 4, 1 / 16, 1 / 64)
@@ -71,9 +71,9 @@ def _tapes(arch, cache: Path | None = None) -> list[tuple[str, list[int], Tape]]
     their equivalence checks (sympy, one process per core). Only a form proved equivalent (symbolically)
     is a candidate: one that agrees at sampled points only may differ elsewhere, and which forms are
     candidates must not depend on the ranges (the tapes are kept across edits of the numbers). With
-    `cache`, each constraint's rewrites are kept there too (verdicts.py)."""
-    from .forms import find_forms, proved_form, selection
-    from .schedule import constraints_tape
+    `cache`, each constraint's rewrites are kept there too (rewrite_cache.py)."""
+    from ..program.schedule import constraints_tape
+    from ..symbolic.forms import find_forms, proved_form, selection
 
     names = candidates(arch)
     find_forms(arch, arch.constraints, names[1:], cache)
@@ -114,11 +114,11 @@ def _load(path: Path):
 
 
 def choose(arch, runner, cache: Path | None = None) -> Choice:
-    """The choice for `arch`, its enclosures computed by `runner` (a module, or build.tape_runner()). With
+    """The choice for `arch`, its enclosures computed by `runner` (a module, or compile.tape_runner()). With
     `cache` (a cache folder), the candidates' tapes are kept there (`forms/`), so that after an edit of
     the numbers only the measurement runs. measured_choice gives both from a cache folder."""
-    from .forms import over_budget_rewrites
-    from .signature import candidates_key
+    from ..build.signature import candidates_key
+    from ..symbolic.forms import over_budget_rewrites
 
     path = None if cache is None else Path(cache) / "forms" / f"{candidates_key(arch, candidates(arch))[:32]}.npz"
     tapes = None if path is None or not path.is_file() else _load(path)
@@ -155,7 +155,7 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
 def measured_choice(arch, cache_dir: str | os.PathLike | None = None):
     """--form best's choice for `arch` (`choose`), measured by the tape runner of the cache folder
     `cache_dir` (default the user's), which keeps the candidates' tapes."""
-    from .build import tape_runner
-    from .cache import cache_folder
+    from ..build.cache import cache_folder
+    from ..build.compile import tape_runner
 
     return choose(arch, tape_runner(cache_dir), cache_folder(cache_dir))

@@ -13,16 +13,16 @@ from importlib import resources
 
 import jinja2
 
-from . import __version__
-from .architecture import Architecture
-from .constants import c_double
-from .description import Description, describe
-from .accuracy import accuracy_plan
-from .forms import selection
-from .lowering import Op
-from .refinement import refined
-from .schedule import Plan, contract_tape, plan
-from .tape import c_arrays
+from .. import __version__
+from ..model.architecture import Architecture
+from ..model.constants import c_double
+from ..model.description import Description, describe
+from ..program.accuracy import accuracy_plan
+from ..program.lowering import Op
+from ..program.refinement import refined
+from ..program.schedule import Plan, contract_tape, plan
+from ..program.tape import c_arrays
+from ..symbolic.forms import selection
 
 _WORDS = 8  # declarations per line
 
@@ -30,7 +30,7 @@ _WORDS = 8  # declarations per line
 @dataclass(frozen=True)
 class Generated:
     """The generated C of one module, ready to be written and compiled: its translation units (the fixed C
-    they include and link with is generator/runtime.py's)."""
+    they include and link with is generator/emit/runtime.py's)."""
 
     name: str
     files: dict[str, str]  # file name -> text: the constraints (name.c), J^-1 and its derivative programs
@@ -199,7 +199,7 @@ def generate(arch: Architecture, form: str = "natural", *, accuracy: AccuracyUni
     """The C sources for `arch`, its constraints written in `form` (see forms.selection); raises
     UnsupportedExpressionError for an unprintable expression. `accuracy`: J^-1's units when already
     generated (else generated here); `with_accuracy=False`: a module of the constraints only; `choice`:
-    what --form best chose (choice.choose), for that form."""
+    what --form best chose (best_form.choose), for that form."""
     start = time.perf_counter()
     chosen = selection(arch, form, choice)
     plan_ = refined(arch, chosen, plan(arch, chosen))

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import sympy
 
-from .analysis import domain_guards, gradients, guard_argument, smooth_atan2
-from .forms import Selection
-from .program import Inputs, Owned, inputs_of, owned
+from ..symbolic.analysis import domain_guards, gradients, guard_argument, smooth_atan2
+from ..symbolic.forms import Selection
 from .schedule import Plan, constraint_labels
+from .structure import Inputs, Owned, inputs_of, owned
 
 
 @dataclass(frozen=True)

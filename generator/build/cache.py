@@ -1,7 +1,7 @@
 """The cache folder and its indexes (no sympy: cheap to import).
 
 The cache holds compiled modules (`<name>-<digest>/`, named by the hash of their C, compiler and flags:
-build.py), compiled objects (`objects/`) and three indexes, which find a module without generating its
+compile.py), compiled objects (`objects/`) and three indexes, which find a module without generating its
 C (sympy work):
 - `index/`: by the architecture file's bytes (with the form, the compiler and the flags): the module
   and the description it is used with. An unchanged file is found here without running it.
@@ -25,9 +25,10 @@ from contextlib import contextmanager
 from importlib import resources
 from pathlib import Path
 
-from . import __version__, runtime
-from .description import Description
-from .errors import BuildError
+from .. import __version__
+from ..emit import runtime
+from ..errors import BuildError
+from ..model.description import Description
 from .module import CompiledModule, load_module
 from .toolchain import check_flags, compiler_identity, find_compiler, user_cflags
 
@@ -56,14 +57,24 @@ def locked(path: Path):
             fcntl.flock(handle, fcntl.LOCK_UN)
 
 
+def generator_sources() -> list[tuple[str, Path]]:
+    """(name, path) of the Python sources and templates that write the C: every module of the generator's
+    stages (its subfolders too), then the templates (the fixed C of templates/runtime/ is runtime.digest()'s);
+    each named by its path from the folder above the package."""
+    out = []
+    for folder, files in ((Path(__file__).parents[1], "**/*"), (Path(str(resources.files("templates"))), "*")):
+        found = [(path.relative_to(folder.parent).as_posix(), path) for path in folder.glob(files)
+                 if path.suffix in (".py", ".j2") and path.is_file()]
+        out += sorted(found)
+    return out
+
+
 @functools.lru_cache(maxsize=None)
 def generator_digest() -> str:
     """sha256 over the code that writes the C: the generator's Python sources, the templates, the fixed C."""
     h = hashlib.sha256()
-    for folder in (Path(__file__).parent, Path(str(resources.files("templates")))):
-        for path in sorted(folder.iterdir(), key=lambda p: p.name):
-            if path.suffix in (".py", ".j2"):
-                h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    for name, path in generator_sources():
+        h.update(name.encode() + b"\0" + path.read_bytes() + b"\0")
     h.update(runtime.digest().encode())
     return h.hexdigest()
 

@@ -18,9 +18,9 @@ from fractions import Fraction
 
 import sympy
 
-from .constants import enclose, nearest
-from .errors import UnsupportedExpressionError
-from .expressions import UNARY, unsupported_reason
+from ..errors import UnsupportedExpressionError
+from ..model.constants import enclose, nearest
+from ..model.expressions import UNARY, unsupported_reason
 
 # Runtime functions that may be undefined on part of their argument (they set a domain flag).
 DOMAIN_FUNCS = frozenset({"sqrt", "log", "asin", "acos", "tan", "inv", "div", "powr", "atan2"})

@@ -19,9 +19,9 @@ from dataclasses import dataclass
 
 import sympy
 
-from .analysis import inverse_jacobian, smooth
-from .processes import fork_map
-from .program import Inputs, SidedProgram, inputs_of, sided_program
+from ..cores import fork_map
+from ..symbolic.analysis import inverse_jacobian, smooth
+from .structure import Inputs, SidedProgram, inputs_of, sided_program
 
 
 @dataclass(frozen=True)

@@ -26,12 +26,12 @@ import sympy
 from sympy.core import random as sympy_random
 from sympy.simplify.fu import TR8, TR10i
 
+from ..cores import fork_map
+from ..errors import ArchitectureError
+from ..form_option import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS, split_form
 from .analysis import domain_guards
 from .budget import over_budget
-from .errors import ArchitectureError
-from .formnames import DERIVATIVE_FORMS, DERIVATIVE_PROGRAMS, split_form
-from .processes import fork_map
-from .verdicts import Store
+from .rewrite_cache import Store
 
 # A rewrite that grows the expression beyond this many times its operation count is not offered.
 MAX_GROWTH = 8
@@ -273,7 +273,7 @@ def find_forms(arch, constraints, names: list[str], cache_dir=None) -> None:
     """Find every constraint's form of each name (rewrites and equivalence checks: seconds each), by one
     process per core, and remember them for form_of and selection. The longest kinds first. With
     `cache_dir`, the generated rewrites' verdicts are kept in that cache folder and taken from it
-    (verdicts.py): an edited file costs the rewrites of its edited constraints only."""
+    (rewrite_cache.py): an edited file costs the rewrites of its edited constraints only."""
     known = _VERDICTS.setdefault(arch, {})
     slow = ("trig-product-to-sum", "trig-expanded", "rationalized", "factored")
     order = sorted(names, key=lambda n: slow.index(n) if n in slow else len(slow))
@@ -358,7 +358,7 @@ class Selection:
 
 def selection(arch, spec: str = "natural", choice=None):
     """What to generate for a form specification: 'natural', 'best' (per constraint, the form measured
-    tightest: `choice`, from choice.choose), a form name (the file's alternatives, or a generated rewrite
+    tightest: `choice`, from best_form.choose), a form name (the file's alternatives, or a generated rewrite
     such as 'rationalized'), 'centered' or 'monotone' (natural, refined by derivatives), or
     NAME+DERIVATIVE (a form, refined by derivatives: centered, monotone, best = both, gradient = the
     programs only). A constraint without the named form keeps its natural form. The selection records the
@@ -375,7 +375,7 @@ def selection(arch, spec: str = "natural", choice=None):
                                 f"({', '.join(sorted(known_user)) or 'none'})", item=f"form '{spec}'")
     if base == "best":
         if choice is None:
-            raise ValueError("form 'best': give the choice measured for it (choice.choose)")
+            raise ValueError("form 'best': give the choice measured for it (best_form.choose)")
         names, dependent, cut = [choice.forms[c.name] for c in arch.constraints], False, choice.cut
         for name in sorted(set(names) - {"natural"}):  # the chosen rewrites (in parallel; known when measured here)
             find_forms(arch, [c for c, n in zip(arch.constraints, names) if n == name], [name])
