@@ -1,7 +1,7 @@
 /* contract.c: contraction of design boxes by forward-backward propagation (HC4Revise) on a constraint
  * tape, the same for every architecture.
  *
- * generator/tape.py writes the constraints' program as a tape whose operations carry their owners: the
+ * generator/program/tape.py writes the constraints' program as a tape whose operations carry their owners: the
  * constraints, and the domain guards (the argument of each square root, logarithm, division, ... that may
  * leave its domain). For one design box P and one pose box Q (a pose piece):
  *
@@ -83,7 +83,7 @@ static inline int ct_same(const iv *W, const iv *S, int k)
  * sincos) still holds its forward value S, which contains the image of the arguments as they are
  * now (they only narrow): nothing would be removed. The functions with a domain (division, inverse,
  * roots, logarithms, ...) are always run: they also remove where they are undefined. (powi's power is
- * always 3 or more: generator/lowering.py writes x^-n as the inverse of x^n.) */
+ * always 3 or more: generator/program/lowering.py writes x^-n as the inverse of x^n.) */
 static inline int ct_unchanged(const int32_t *op, const iv *W, const iv *S)
 {
     switch (op[0]) {

@@ -1,5 +1,5 @@
 /* ivcontract.h: the backward (projection) operators of the interval runtime, for HC4Revise-style
- * contraction (plain C, header only; compiled with the interval flags of generator/toolchain.py, in
+ * contraction (plain C, header only; compiled with the interval flags of generator/build/toolchain.py, in
  * upward rounding as set by iv_enter(FE_UPWARD), like everything in ivruntime.h).
  *
  * A node z = f(x[, y]) has been evaluated forward; the constraint then restricts z to an interval Z.

@@ -1,7 +1,7 @@
 /* ivd_api.h: the C interface of every module ivdesign builds (plain C, the same for every architecture).
  *
  * A module is a shared library exporting the functions below (and nothing else: everything else is
- * hidden). Python loads it with cffi in ABI mode (generator/module.py) from the declarations between
+ * hidden). Python loads it with cffi in ABI mode (generator/build/module.py) from the declarations between
  * the two markers below, which carry no preprocessor line.
  *
  * Layout: structure of arrays. A batch holds n (design box, pose box) pairs. Design boxes are given as
@@ -30,7 +30,7 @@
  * is monotone over the pair (0 without derivative forms).
  *
  * ivd_meta() is a JSON text describing what shapes the module (names, constraints, form); ivd_key() the
- * key the module was built under (generator/build.py).
+ * key the module was built under (generator/build/compile.py).
  *
  * Accuracy and singularity (modules of architectures that declare actuators or an inverse Jacobian; the
  * others do not export ivd_accuracy). J^-1 has NA rows (actuators) and NX = NA columns (error
@@ -52,10 +52,10 @@
  * masks of `words` rows.
  *
  * ivd_contract narrows design boxes by forward-backward propagation on a constraint tape
- * (templates/runtime/contract.c, generator/tape.py); ivd_contract_tape is the module's own (the
+ * (templates/runtime/contract.c, generator/program/tape.py); ivd_contract_tape is the module's own (the
  * constraints in the module's form, generated in <name>_contract.c).
  *
- * ivd_tape runs a program given as data (templates/runtime/tape.c, generator/tape.py) on n boxes of its
+ * ivd_tape runs a program given as data (templates/runtime/tape.c, generator/program/tape.py) on n boxes of its
  * n_in inputs (xlo, xhi: n_in rows of n): glo, ghi, dom (n_out rows of n) receive each output's enclosure
  * and domain flags, as ivd_eval's for the same program.
  */
@@ -114,7 +114,7 @@ IVD_EXPORT void ivd_tape(size_t n_ops, const int32_t *ops, size_t n_slots, size_
               const double *khi, size_t nk, size_t n_flags, size_t n_out, const int32_t *out_slot,
               const int32_t *flag_start, const int32_t *flag_index, size_t n, const double *xlo,
               const double *xhi, double *glo, double *ghi, unsigned *dom);
-/* A constraints tape with owners, for contraction (generator/tape.py ContractTape): each module's own in
+/* A constraints tape with owners, for contraction (generator/program/tape.py ContractTape): each module's own in
  * <name>_contract.c (ivd_contract_tape), or one made by Python (tests). */
 typedef struct {
     size_t n_ops, words, n_slots, n_in, nk, n_flags, nc, ng, n_design;

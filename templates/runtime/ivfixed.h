@@ -2,7 +2,7 @@
  * which is the same for every architecture: compiled once per toolchain and linked into every module.
  *
  * The generated code describes an architecture to the fixed C by tables of sizes and function pointers:
- * its interval programs (printed from the straight-line programs of generator/program.py) and, for the
+ * its interval programs (printed from the straight-line programs of generator/program/structure.py) and, for the
  * accuracy tests, the programs of J^-1. Everything here is hidden from the module's interface
  * (ivd_api.h).
  */
@@ -23,8 +23,9 @@
 #define IVD_MAX1(n) ((n) > 0 ? (n) : 1)
 
 /* ---- derivative-based forms (refine.c) ----------------------------------------------------------------
- * A program with outputs per owner (generator/program.py `Owned`): for each owner o in mask, OUT[o * stride
- * + slot] encloses its outputs over the box X, OF[o] their domain flags (not 0: not to be used). */
+ * A program with outputs per owner (generator/program/structure.py `Owned`): for each owner o in mask,
+ * OUT[o * stride + slot] encloses its outputs over the box X, OF[o] their domain flags (not 0: not to be
+ * used). */
 typedef void (*ivd_owned)(const iv *X, const uint64_t *mask, iv *OUT, unsigned *OF);
 
 typedef struct {
@@ -35,7 +36,7 @@ typedef struct {
     ivd_owned value;         /* every constraint of mask over X = (design, pose), owner by owner */
     ivd_owned gradient;      /* d g_j / d x_v (stride np + nq) */
     ivd_owned gradient_design;  /* the same with the pose slots 0: for a pose that is a point */
-    /* the guarded forms (nk = 0: none), see generator/refinement.py */
+    /* the guarded forms (nk = 0: none), see generator/program/refinement.py */
     int nk;                  /* guarded sub-expressions w_k = f_k(b_k) */
     int refine_words;        /* words of a mask of constraints or of guarded sub-expressions */
     const uint64_t *guards_of;  /* nc rows of refine_words: constraint j's guarded sub-expressions */
@@ -57,7 +58,7 @@ IVD_HIDDEN void ivd_refine_guarded(const ivd_refine_spec *s, const iv *P, const 
 
 /* ---- accuracy and singularity (accuracy.c) ------------------------------------------------------------
  * A program of J^-1's entries (or of their derivatives by one parameter) in three parts, as
- * generator/program.py `SidedProgram`: the design part once per design box, the pose part once per pose
+ * generator/program/structure.py `SidedProgram`: the design part once per design box, the pose part once per pose
  * box, the pair function A[i * NX + k] for the entries (0 where not written), *dom their domain flags. */
 typedef void (*ivd_part)(const iv *X, iv *T, unsigned *F);
 typedef void (*ivd_entries)(const iv *P, const iv *Q, const iv *DT, const unsigned *DF, const iv *PT,

@@ -1,5 +1,5 @@
 /* ivruntime.h: the interval runtime of ivdesign, shared by every generated module and by the fixed C
- * (plain C: the same for every architecture; compiled with the interval flags of generator/toolchain.py).
+ * (plain C: the same for every architecture; compiled with the interval flags of generator/build/toolchain.py).
  *
  * An interval is a pair of doubles [lo, hi] with lo <= hi, lo < +inf and hi > -inf; it stands for the
  * closed set of reals between its bounds (infinite bounds mean unbounded). Every function returns an

@@ -1,4 +1,4 @@
-/* ivtape.h: one operation of a tape (generator/tape.py), for the tape runner (tape.c) and the
+/* ivtape.h: one operation of a tape (generator/program/tape.py), for the tape runner (tape.c) and the
  * contractors (contract.c): the same primitives in the same order as the generated C.
  */
 #ifndef IVTAPE_H
@@ -6,7 +6,7 @@
 
 #include "ivfixed.h"
 
-/* The operation codes (generator/tape.py OPS, in this order). */
+/* The operation codes (generator/program/tape.py OPS, in this order). */
 enum {
     T_ADD, T_SUB, T_NEG, T_MUL, T_DIV, T_INV, T_SQR, T_POWI, T_POWR, T_SQRT, T_EXP, T_LOG,
     T_SIN, T_COS, T_SINCOS, T_TAN, T_ASIN, T_ACOS, T_ATAN, T_ABS, T_MIN, T_MAX, T_ATAN2, T_COUNT

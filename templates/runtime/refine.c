@@ -2,7 +2,7 @@
  *
  * A module generated with these forms hands its programs to this code (ivd_refine_spec, ivfixed.h): the
  * value of every constraint over a box X of design and pose parameters, its interval gradient, and the
- * programs of the guarded forms (generator/refinement.py). Here:
+ * programs of the guarded forms (generator/program/refinement.py). Here:
  *   - the mean-value form g(m) + sum_v g_v(X) (x_v - m_v), intersected with the natural enclosure (bit 1
  *     of form_bits), the pose held as it is where it is a point (`rf_held`);
  *   - monotonicity (bit 2): where d g / d x_v keeps one sign over X, g's minimum (maximum) lies at one end

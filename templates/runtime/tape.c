@@ -1,10 +1,10 @@
 /* tape.c: a straight-line interval program run from data (a tape) instead of compiled code.
  *
- * generator/tape.py writes a program of generator/program.py as arrays: each operation one runtime call,
- * as in the generated C, with its operands as slots of one array of intervals (the inputs, then the
- * constants, then the temporaries). Running a tape calls the same primitives in the same order as the
- * compiled code, so it gives the same enclosures, bit for bit (tests/test_tape.py), with nothing to
- * compile: `ivdesign forms` measures the rewritten forms of a constraint this way.
+ * generator/program/tape.py writes a program of generator/program/structure.py as arrays: each operation
+ * one runtime call, as in the generated C, with its operands as slots of one array of intervals (the
+ * inputs, then the constants, then the temporaries). Running a tape calls the same primitives in the same
+ * order as the compiled code, so it gives the same enclosures, bit for bit (tests/test_tape.py), with
+ * nothing to compile: `ivdesign forms` measures the rewritten forms of a constraint this way.
  */
 #include "ivd_api.h"
 #include "ivfixed.h"
