@@ -16,9 +16,9 @@ from typing import Any, Mapping
 import sympy
 from sympy.core.relational import Relational
 
+from ..errors import ArchitectureError
 from .constants import NotAConstantError, enclose
-from .errors import ArchitectureError
-from .lowering import find_unsupported
+from .expressions import NOT_SMOOTH, find_unsupported
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
 _KIND_DESIGN, _KIND_POSE, _KIND_MIXED = "design", "pose", "mixed"
@@ -152,7 +152,7 @@ class Architecture:
         """J^-1 (rows: actuators, columns: error coordinates): the explicit one, else d rho / d X;
         None without actuators."""
         if self._inverse_jacobian is None and self.has_accuracy:
-            from .analysis import inverse_jacobian
+            from ..symbolic.analysis import inverse_jacobian
 
             self._inverse_jacobian = inverse_jacobian(self)
         return self._inverse_jacobian
@@ -330,7 +330,7 @@ def _forms(forms: Any, constraints: list[Constraint], design: list[Parameter],
            pose: list[Parameter]) -> dict[str, dict[str, sympy.Expr]]:
     """Alternative ways of writing constraints: {constraint name: {form name: relation or expression}},
     each written like its constraint (the same relation, or an expression meaning expr <= 0). They are
-    checked for equivalence when used (generator.forms)."""
+    checked for equivalence when used (generator.symbolic.forms)."""
     if forms is None:
         return {}
     if not isinstance(forms, Mapping):
@@ -637,8 +637,6 @@ def _check_jacobian_shape(actuators: list[sympy.Expr], coords: list[sympy.Symbol
         raise ArchitectureError(f"{len(actuators)} actuators and {len(coords)} error coordinates: J^-1 = "
                                 f"d rho / d X would be {len(actuators)} x {len(coords)}, not square (choose "
                                 "error_coordinates, one per actuator)", item="actuators")
-    from .analysis import NOT_SMOOTH
-
     for i, rho in enumerate(actuators):
         for node in sympy.preorder_traversal(rho):
             if isinstance(node, NOT_SMOOTH):

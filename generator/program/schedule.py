@@ -14,13 +14,15 @@ from typing import TYPE_CHECKING, Any
 
 import sympy
 
-from .errors import UnsupportedExpressionError
-from .lowering import find_unsupported, lower_all
-from .program import (Constant, Group, Inputs, Op, Part, by_users, check_order, closure, grouped, inputs_of,
-                      own_and_shared, part, producers, sides)
+from ..errors import UnsupportedExpressionError
+from ..model.expressions import find_unsupported
+from ..symbolic.forms import Selection
+from .lowering import lower_all
+from .structure import (Constant, Group, Inputs, Op, Part, by_users, check_order, closure, grouped, inputs_of,
+                        own_and_shared, part, producers, sides)
 
 if TYPE_CHECKING:
-    from .architecture import Architecture
+    from ..model.architecture import Architecture
 
 
 @dataclass(frozen=True)
@@ -86,22 +88,6 @@ class Plan:
         return max(self.words, (self.n_guards + 63) // 64)
 
 
-@dataclass(frozen=True)
-class Selection:
-    """What a module computes for each constraint: the expression of g (the constraint as written, or
-    one of its forms), the original's domain guards (evaluated beside a form so that it keeps the
-    constraint's domain), and which derivative-based refinements are generated ("centered",
-    "monotone", "best" = both, or None)."""
-
-    name: str
-    gs: tuple[sympy.Expr, ...]
-    guards: tuple[tuple[sympy.Expr, ...], ...]
-    derivatives: str | None = None
-    range_dependent: bool = False   # a form accepted or refused at sampled points of the ranges only
-    forms: tuple[str, ...] | None = None  # each constraint's form by name, when they differ (--form best)
-    cut: tuple[tuple[str, str], ...] = ()  # (constraint, rewrite) not tried: over the budget (budget.py)
-
-
 def natural(arch: Architecture) -> Selection:
     return Selection("natural", tuple(c.g for c in arch.constraints), tuple(() for _ in arch.constraints))
 
@@ -121,7 +107,7 @@ def plan(arch: Architecture, selection: Selection | None = None) -> Plan:
 
 
 def constraints_tape(arch: Architecture, selection: Selection):
-    """The constraints of `selection` as a tape (generator/tape.py: run without compiling), with the same
+    """The constraints of `selection` as a tape (generator/program/tape.py: run without compiling), with the same
     enclosures and domain flags as the plan's module; its inputs are the design, then the pose parameters."""
     from .tape import tape_of
 
@@ -133,7 +119,7 @@ def constraints_tape(arch: Architecture, selection: Selection):
 
 
 def contract_tape(arch: Architecture, selection: Selection):
-    """The constraints of `selection` as a contraction tape (generator/tape.py ContractTape), inputs the
+    """The constraints of `selection` as a contraction tape (generator/program/tape.py ContractTape), inputs the
     design, then the pose parameters."""
     from .tape import contract_tape_of
 

@@ -1,6 +1,7 @@
 """Symbolic analyses of an architecture's expressions (sympy): what the plans need to know about them.
 
-- NOT_SMOOTH: the one definition of "a derivative formula does not prove differentiability here".
+- `smooth`: whether an expression has none of the functions of expressions.NOT_SMOOTH (the one definition
+  of "a derivative formula does not prove differentiability here").
 - `gradients`: the partial derivatives of expressions, or none where they cannot be enclosed.
 - `domain_guards`: the sub-expressions that may leave the real domain (square roots, logarithms,
   divisions, ...), which a rewritten form keeps evaluating beside it and the guarded forms split at.
@@ -12,15 +13,9 @@ from __future__ import annotations
 
 import sympy
 
-from .errors import ArchitectureError
-from .lowering import find_unsupported
-from .processes import fork_map
-
-# Functions whose derivative formula does not prove differentiability where the function is defined
-# (|x|, min, max, the piecewise functions, and atan2, which jumps by 2 pi across its branch cut): an
-# expression with any of them gets no derivative form.
-NOT_SMOOTH = (sympy.Abs, sympy.Min, sympy.Max, sympy.atan2, sympy.sign, sympy.Heaviside, sympy.floor, sympy.ceiling,
-              sympy.Piecewise, sympy.Derivative, sympy.Subs)
+from ..cores import fork_map
+from ..errors import ArchitectureError
+from ..model.expressions import NOT_SMOOTH, find_unsupported
 
 
 def smooth(expr: sympy.Expr) -> bool:
@@ -47,7 +42,7 @@ def _gradient(task) -> tuple[list, list, bool]:
 
 
 # Expressions with more operations than this in all (sympy.count_ops) are differentiated by one process
-# per core (processes.fork_map); fewer are not worth the processes.
+# per core (cores.fork_map); fewer are not worth the processes.
 PARALLEL_OPS = 1000
 
 
