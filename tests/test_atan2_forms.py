@@ -58,6 +58,18 @@ ARM = textwrap.dedent("""\
     """)
 
 
+def _violates_at(designs, poses):
+    """Per design (l1, l2), whether it violates a constraint at its own pose (x, y) (rows of poses): the
+    numpy reference of _violates at one pose each."""
+    l1, l2, x, y = designs[:, 0], designs[:, 1], poses[:, 0], poses[:, 1]
+    d2 = x ** 2 + y ** 2
+    d = np.sqrt(d2)
+    with np.errstate(invalid="ignore"):
+        shoulder = np.arctan2(y, x) + np.arccos((d2 + l1 ** 2 - l2 ** 2) / (2 * l1 * d))
+    ok = (d <= l1 + l2) & (np.abs(l1 - l2) <= d) & (shoulder <= np.radians(75))
+    return ~ok
+
+
 def _violates(designs, rng):
     """For each design (l1, l2), whether some sampled pose of the rectangle violates a constraint (numpy,
     written here: the shoulder angle of the elbow-up solution)."""
@@ -82,14 +94,19 @@ def test_the_arm_with_an_atan2_limit_is_sound_and_decides_more_with_its_derivati
     assert derived.shares["neglected"] < plain.shares["neglected"], (plain.shares, derived.shares)
     rng = np.random.default_rng(11)
     res = ivdesign.solve(path)
-    for category, expect in (("feasible", False), ("infeasible", True)):
+    wlo, whi = res.witnesses()
+    for category in ("feasible", "infeasible"):
         lo, hi = res.arrays[f"{category}_lo"], res.arrays[f"{category}_hi"]
         pick = rng.choice(len(lo), min(len(lo), 150), replace=False)
         corners = [np.where([a, b], hi[pick], lo[pick]) for a in (0, 1) for b in (0, 1)]
         inner = lo[pick] + (hi[pick] - lo[pick]) * rng.random((len(pick), 2))
         for designs in corners + [inner]:
-            got = _violates(designs, rng)
-            if expect:  # an infeasible box fails at some pose: the sampled ones may miss it, but not all
-                assert got.mean() > 0.9, category
-            else:
-                assert not got.any(), "a design of a feasible box violates at a sampled pose"
+            if category == "feasible":
+                assert not _violates(designs, rng).any(), "a design of a feasible box violates at a sampled pose"
+                continue
+            # an infeasible box fails at every pose of its witness pose box (which may be small: a random
+            # pose of the rectangle may miss it)
+            assert np.all(np.isfinite(wlo[pick])), "every infeasible box has a pose witness here"
+            for u in (0.0, 1.0, *rng.random(6)):
+                q = wlo[pick] + (whi[pick] - wlo[pick]) * np.array([u, 1 - u])
+                assert np.all(_violates_at(designs, q)), "a design of an infeasible box meets its witness pose"
