@@ -97,25 +97,34 @@ SLICE_CAPTION = (
     "boxes on both sides are drawn. {units}")
 
 
-def _share_matrix(sh: dict, names, labels, apb_lo, apb_hi, grid: int):
+def _pair_matrix(d: int, extra_height: float = 0.0):
+    """(figure, axes, panels): the lower-triangular matrix of panels of every pair of d design parameters
+    (the panels above the diagonal switched off); panels: (axes, c, r) of each pair c < r."""
     import matplotlib.pyplot as plt
 
-    d = len(names)
-    fig, axes = plt.subplots(d - 1, d - 1, figsize=(2.4 * (d - 1) + 1.2, 2.4 * (d - 1)), squeeze=False,
-                             constrained_layout=True)
-    im = None
+    fig, axes = plt.subplots(d - 1, d - 1, figsize=(2.4 * (d - 1) + 1.2, 2.4 * (d - 1) + extra_height),
+                             squeeze=False, constrained_layout=True)
+    panels = []
     for r in range(1, d):
         for c in range(d - 1):
-            ax = axes[r - 1][c]
             if c >= r:
-                ax.axis("off")
-                continue
-            im = _share_panel(ax, sh[(c, r)]["feasible"], c, r, labels, apb_lo, apb_hi, "Greens")
-            _contours(ax, sh[(c, r)]["infeasible"], c, r, apb_lo, apb_hi)
-            if r != d - 1:
-                ax.set_xlabel("")
-            if c != 0:
-                ax.set_ylabel("")
+                axes[r - 1][c].axis("off")
+            else:
+                panels.append((axes[r - 1][c], c, r))
+    return fig, axes, panels
+
+
+def _share_matrix(sh: dict, names, labels, apb_lo, apb_hi, grid: int):
+    d = len(names)
+    fig, axes, panels = _pair_matrix(d)
+    im = None
+    for ax, c, r in panels:
+        im = _share_panel(ax, sh[(c, r)]["feasible"], c, r, labels, apb_lo, apb_hi, "Greens")
+        _contours(ax, sh[(c, r)]["infeasible"], c, r, apb_lo, apb_hi)
+        if r != d - 1:
+            ax.set_xlabel("")
+        if c != 0:
+            ax.set_ylabel("")
     label = "feasible share of the designs with these two values"
     if d >= 3:  # the colour scale and the lines' legend in the empty upper-right panel
         key = axes[0][d - 2]
@@ -188,15 +197,9 @@ def _slice_figure(cut: dict, pairs, matrix: bool, names, labels, units: dict, ap
     shown = [c for c in CATEGORIES if c != "pending" or any(len(cut[p]["pending"][0]) for p in cut)]
     handles = [Patch(facecolor=COLOURS[c], label=c) for c in shown]
     if matrix and d >= 3:
-        fig, axes = plt.subplots(d - 1, d - 1, figsize=(2.4 * (d - 1) + 1.2, 2.4 * (d - 1) + 0.4), squeeze=False,
-                                 constrained_layout=True)
-        for r in range(1, d):
-            for c in range(d - 1):
-                ax = axes[r - 1][c]
-                if c >= r:
-                    ax.axis("off")
-                    continue
-                _slice_panel(ax, cut[(c, r)], c, r, labels, units, names, apb_lo, apb_hi, design)
+        fig, axes, panels = _pair_matrix(d, extra_height=0.4)
+        for ax, c, r in panels:
+            _slice_panel(ax, cut[(c, r)], c, r, labels, units, names, apb_lo, apb_hi, design)
         axes[0][d - 2].legend(handles=handles, loc="center", frameon=False, title="the boxes cut")
     else:
         fig, axes = plt.subplots(1, len(pairs), figsize=(4.6 * len(pairs), 4.4), squeeze=False,
