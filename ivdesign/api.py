@@ -480,9 +480,12 @@ class Results:
             pose_names = [q["name"] for q in json.loads(self.meta["description"])["pose"]]
         except (KeyError, TypeError, ValueError):
             pass
+        from .units import of
+
         return Location(x, names, pose_names, found, inside, robust,
                         self.epsilon / 2, self.meta.get("requirements", []), self.meta["poses"]["kind"],
-                        self._label(), fails, self._error_names(), (self.meta.get("accuracy_bounds") or [[]] * 2)[1])
+                        self._label(), fails, self._error_names(), (self.meta.get("accuracy_bounds") or [[]] * 2)[1],
+                        of(self.meta))
 
     def slice(self, design, a: str, b: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """The paving cut by the plane of the design parameters a and b through a design (every other
@@ -648,6 +651,11 @@ class Results:
                 "seed": seed if how == "random" else None,
                 "tolerance": None if tol is None else dict(zip(names, tol.tolist())), "drawn": drawn,
                 "kept": len(designs), "design_names": names}
+        from .units import declared, of
+
+        units = declared(names, of(self.meta))
+        if units:  # (as kernel.sample.sample records them)
+            info["units"] = units
         samples = Samples(designs, box, names, info)
         if out is not None:
             samples.save(out, results=self, overwrite=True)
@@ -828,6 +836,7 @@ class Location:
     fails: dict = field(default_factory=dict)  # infeasible box row -> what the design fails at its witness
     error_names: list = field(default_factory=list)
     delta_x: list = field(default_factory=list)
+    units: dict = field(default_factory=dict)  # {parameter: unit} the results record (shown, not converted)
 
     def accuracy_line(self, acc: dict) -> str | None:
         """What a results file records that the accuracy test proved at an infeasible box's witness."""
@@ -842,11 +851,15 @@ class Location:
                 -3: "    the accuracy requirement fails there: J^-1 is undefined (a leg cannot be assembled)"}.get(k)
 
     def lines(self) -> list[str]:
-        fmt = (lambda names, a, b: ", ".join(f"{n} [{x:.6g}, {y:.6g}]" for n, x, y in zip(names, a, b)))
+        from .units import after
+
+        units = self.units
+        fmt = (lambda names, a, b: ", ".join(after(f"{n} [{x:.6g}, {y:.6g}]", n, units)
+                                             for n, x, y in zip(names, a, b)))
         where = {"box": "every pose of the workspace box", "points": "every check point",
                  "segments": "every pose of the check segments"}.get(self.poses, "every pose of the run")
-        out = ["ivdesign which: " + ", ".join(f"{n}={v:.6g}" for n, v in zip(self.names, self.design))
-               + f" in {self.source}"]
+        out = ["ivdesign which: " + ", ".join(f"{n}={after(f'{v:.6g}', n, units)}"
+                                              for n, v in zip(self.names, self.design)) + f" in {self.source}"]
         if not self.inside:
             out.append("  outside the allowed box: no box of the paving holds it")
         what = {"feasible": f"proved to meet {', '.join(self.requirements) or 'every requirement'} at {where}, "
@@ -869,7 +882,7 @@ class Location:
             else:
                 out.append(f"    {what[c]}")
         if self.robust is not None:
-            tol = ", ".join(f"{n} {t:.4g}" for n, t in zip(self.names, self.tolerance))
+            tol = ", ".join(f"{n} {after(f'{t:.4g}', n, units)}" for n, t in zip(self.names, self.tolerance))
             out.append(f"  its tolerance box (+- {tol}) {'lies' if self.robust else 'does not lie'} inside the "
                        "feasible boxes")
         return out

@@ -2,7 +2,8 @@
 (and the atomic writer that `report` uses too).
 
 A design file is one line `# ivdesign <command> {json}` saying what made it, a header of column names,
-then one design per row (angles in radians), so that it loads with plain numpy:
+then one design per row (in the units the architecture file declares, which `sample` records; angles in
+radians where it declares none), so that it loads with plain numpy:
 `numpy.loadtxt(path, delimiter=",", skiprows=2)`. Files are written atomically (a temporary file in the
 same folder, then one rename): a failed command leaves an earlier file as it was. Readers find the
 columns by the header, so any CSV with those names works (a hand-written one too).

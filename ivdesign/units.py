@@ -46,15 +46,37 @@ def product(names, units: dict) -> str | None:
     return " ".join(words)
 
 
+def _groups(names, units: dict) -> dict[str, list[str]]:
+    """{unit: the parameters of `names` declared in it}, in the order they first come."""
+    groups: dict[str, list[str]] = {}
+    for n in names:
+        if units.get(n):
+            groups.setdefault(units[n], []).append(n)
+    return groups
+
+
+def declared(names, units: dict) -> dict[str, str]:
+    """{name: unit} of the parameters `names` that have a declared unit, in their order."""
+    return {n: units[n] for n in names if units.get(n)}
+
+
+def columns_text(names, units: dict) -> str:
+    """In which units the values of the parameters `names` are written (a CSV's columns): 'R, r in mm and
+    alpha in rad'; 'angles in radians' when none is declared."""
+    groups = _groups(names, units)
+    if not groups:
+        return "angles in radians"
+    said = " and ".join(f"{', '.join(ns)} in {unit}" for unit, ns in groups.items())
+    missing = [n for n in names if not units.get(n)]
+    return said + (f"; {', '.join(missing)} without a declared unit (angles in radians)" if missing else "")
+
+
 def axes_text(names, units: dict) -> str:
     """One sentence saying in which units the design parameters `names` are drawn."""
-    declared = [n for n in names if units.get(n)]
-    if not declared:
+    groups = _groups(names, units)
+    if not groups:
         return ("Axes: the design parameters in the architecture file's own units; angles in radians (the file "
                 "declares no units, so none is shown or converted).")
-    groups: dict[str, list[str]] = {}
-    for n in declared:
-        groups.setdefault(units[n], []).append(n)
     said = "; ".join(f"{', '.join(ns)} in {unit}" for unit, ns in groups.items())
     missing = [n for n in names if not units.get(n)]
     rest = (f"; {', '.join(missing)} {'has' if len(missing) == 1 else 'have'} no declared unit (angles in radians)"

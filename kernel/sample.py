@@ -285,4 +285,7 @@ def sample(path, *, how: str = "centres", per_box: int = 1, grid: int = 3, seed:
             "grid": grid if how == "grid" else None, "seed": seed if how == "random" else None,
             "tolerance": None if tol is None else dict(zip(names, tol.tolist())), "drawn": drawn,
             "kept": len(designs), "design_names": names}
+    units = meta.get("units") or {}
+    if any(units.get(n) for n in names):  # (the units the file declares for the columns: recorded, not converted)
+        info["units"] = {n: units[n] for n in names if units.get(n)}
     return designs, box, info

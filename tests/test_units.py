@@ -1,9 +1,10 @@
 """Units in architecture files (`units=`): declared per design or pose parameter and criterion, checked
-like every other field, shown where a user reads values (eval, solve's volumes, select, the report's
-axes and captions), and metadata only: adding them to a file compiles nothing and leaves its results
+like every other field, shown where a user reads values (eval, solve's volumes, select, which, sample's
+columns, the report's axes and captions), and metadata only: adding them to a file compiles nothing and leaves its results
 files, and a checkpoint of a run stopped before, usable."""
 from __future__ import annotations
 
+import json
 import re
 
 import pytest
@@ -107,6 +108,47 @@ def test_the_commands_show_the_units(tmp_path):
     assert chosen.returncode == 0, chosen.stderr
     assert "criteria total_length (min, in m), dexterity (max, in m^2)" in chosen.stdout
     assert "tolerance box (+- l1 0.005 m, l2 0.005 m)" in chosen.stdout
+
+
+def test_which_and_sample_show_the_units(tmp_path):
+    """On the wrist (mm, rad): `which` writes the design, its boxes, the witness pose box and the tolerance
+    with their units, `sample` says the CSV's columns are in them and records them; a file without units
+    shows bare values and angles in radians, as before."""
+    solved = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", "-q", "--out", "w.npz",
+                      cwd=tmp_path)
+    assert solved.returncode == 0, solved.stderr
+    good = ivdesign("which", "w.npz", "--design", "R=525,r=155,alpha=15deg,beta=15deg,l=1025,s=2000", cwd=tmp_path)
+    assert good.returncode == 0, good.stdout + good.stderr
+    lines = good.stdout.splitlines()
+    assert lines[0] == ("ivdesign which: R=525 mm, r=155 mm, alpha=0.261799 rad, beta=0.261799 rad, l=1025 mm, "
+                        "s=2000 mm in w.npz")
+    interval = r"\[[-\d.e+]+, [-\d.e+]+\]"
+    assert re.fullmatch(rf"  feasible box \d+: R {interval} mm, r {interval} mm, alpha {interval} rad, "
+                        rf"beta {interval} rad, l {interval} mm, s {interval} mm", lines[1]), lines[1]
+    assert ("  its tolerance box (+- R 10 mm, r 10 mm, alpha 0.04887 rad, beta 0.04887 rad, l 100 mm, s 100 mm) "
+            "lies inside the feasible boxes") in lines
+    short = ivdesign("which", "w.npz", "--design", "R=525,r=155,alpha=15deg,beta=20deg,l=502,s=1600", cwd=tmp_path)
+    assert short.returncode == 1 and "infeasible box" in short.stdout, short.stdout + short.stderr
+    assert re.search(rf"every design of the box fails a requirement, at every pose of x {interval} mm, y {interval} "
+                     rf"mm, z_r {interval} mm, phi1 {interval} rad, phi2 {interval} rad, phi3 {interval} rad\n",
+                     short.stdout), short.stdout
+    drawn = ivdesign("sample", "w.npz", "--tolerance", "default", cwd=tmp_path)
+    assert drawn.returncode == 0, drawn.stderr
+    assert ("  samples  w-samples.csv  (one design per row; R, r, l, s in mm and alpha, beta in rad; loads with "
+            "numpy.loadtxt(..., delimiter=',', skiprows=2))") in drawn.stdout.splitlines()
+    first = (tmp_path / "w-samples.csv").read_text().splitlines()[0]
+    assert json.loads(first[len("# ivdesign sample "):])["units"] == {
+        "R": "mm", "r": "mm", "alpha": "rad", "beta": "rad", "l": "mm", "s": "mm"}
+    # the same commands on a file that declares no units
+    (tmp_path / "bare.py").write_text(without_units())
+    assert ivdesign("solve", "bare.py", "--poses", "points", "-q", "--out", "b.npz", cwd=tmp_path).returncode == 0
+    bare = ivdesign("which", "b.npz", "--design", "l1=0.4,l2=0.35", cwd=tmp_path)
+    assert bare.stdout.startswith("ivdesign which: l1=0.4, l2=0.35 in b.npz\n"), bare.stdout + bare.stderr
+    assert re.search(rf"box \d+: l1 {interval}, l2 {interval}\n", bare.stdout) and " m," not in bare.stdout
+    assert "(+- l1 0.005, l2 0.005)" in bare.stdout
+    plain = ivdesign("sample", "b.npz", cwd=tmp_path)
+    assert "(one design per row; angles in radians; loads with" in plain.stdout, plain.stdout + plain.stderr
+    assert "units" not in json.loads((tmp_path / "b-samples.csv").read_text().splitlines()[0][len("# ivdesign sample "):])
 
 
 def test_the_report_labels_its_axes_and_volumes_with_the_units(tmp_path):

@@ -143,7 +143,10 @@ def run_sample(args: argparse.Namespace) -> int:
         kept = f"{info['kept']:,} of {info['drawn']:,} designs"
         why = " (whole tolerance box inside the valid boxes)" if info["tolerance"] else ""
         print(f"ivdesign sample: {kept}{why} from the {args.category} boxes of {shown(results)}")
-        print(f"  samples  {shown(out)}  (one design per row; angles in radians; loads with "
+        from ..units import columns_text
+
+        written = columns_text(info["design_names"], info.get("units") or {})  # (angles in radians, or the units)
+        print(f"  samples  {shown(out)}  (one design per row; {written}; loads with "
               "numpy.loadtxt(..., delimiter=',', skiprows=2))")
     return 0
 
