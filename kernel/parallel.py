@@ -234,7 +234,17 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
             while pending and not stopping and len(inflight) < engine.slots:
                 task = pending.popleft()
                 short = len(pending) < engine.slots  # the end is near: keep every process busy to it
-                inflight[engine.submit(task, TAIL_SLICE_SECONDS if short else SLICE_SECONDS)] = task
+                try:
+                    future = engine.submit(task, TAIL_SLICE_SECONDS if short else SLICE_SECONDS)
+                except Exception as exc:  # noqa: BLE001 - a worker died since the last wait: the pool is broken
+                    if engine.lost(exc) != "all":
+                        raise
+                    pending.appendleft(task)  # (with every task in flight: none of their results is taken)
+                    pending.extendleft(inflight.values())
+                    inflight.clear()
+                    engine.recover()
+                    continue
+                inflight[future] = task
             if not inflight:
                 break
             lost_all = False

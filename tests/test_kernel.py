@@ -292,6 +292,33 @@ def test_a_worker_that_dies_loses_no_box(wrist, monkeypatch):
     assert math.isclose(both.meta["volumes"]["feasible"], serial.meta["volumes"]["feasible"], rel_tol=1e-9)
 
 
+def test_a_pool_found_broken_when_submitting_loses_no_box(wrist, monkeypatch):
+    """A worker may die between two waits: the pool is then found broken when the next task is submitted
+    (the race of the test above, made certain here). That task and every one in flight go back to the
+    queue, a new pool takes over, and the paving is the serial one, box for box."""
+    from concurrent.futures.process import BrokenProcessPool
+
+    from kernel import parallel
+
+    serial = solve(wrist, Options(poses="points", eps_scale=2.0))
+    calls = {"n": 0}
+    submit = parallel.Processes.submit
+
+    def breaks_once(self, task, seconds):
+        calls["n"] += 1
+        if calls["n"] == 3:  # (two tasks in flight, whose results are never taken)
+            raise BrokenProcessPool("a child process terminated abruptly")
+        return submit(self, task, seconds)
+
+    monkeypatch.setattr(parallel.Processes, "submit", breaks_once)
+    both = solve(wrist, Options(poses="points", eps_scale=2.0, jobs=2))
+    assert calls["n"] > 3
+    assert both.meta["counts"] == serial.meta["counts"]
+    for c in ("feasible", "neglected", "infeasible"):
+        assert np.array_equal(_rows(both.solver.paving, c), _rows(serial.solver.paving, c))
+    assert math.isclose(sum(both.meta["volumes"].values()), both.start_volume, rel_tol=1e-9)
+
+
 def test_parallel_run_stops_and_resumes_to_the_same_paving(wrist, tmp_path):
     whole = solve(wrist, Options(poses="segments", eps_scale=2.0))
     ckpt = tmp_path / "c.npz"
