@@ -24,9 +24,11 @@ demo: $(STAMP)
 	    --pose 'x=90:100,y=90:100,z_r=450:500,phi1=-20deg:-19deg,phi2=-20deg:-19deg,phi3=-30deg:-29deg'
 	$(BIN)/ivdesign solve active_wrist --poses segments --force
 
-# The test suite, with its 15 slowest tests listed (to keep it under about 10 minutes).
+# The test suite on every core (pytest-xdist; the workers share one module cache), with its 15 slowest
+# tests listed (to keep it under about 10 minutes: 8 min 18 s on the 2 cores of 2026-12-25, 13 min one
+# test at a time).
 test: $(STAMP)
-	$(BIN)/python -m pytest -q --durations=15
+	$(BIN)/python -m pytest -q -n auto --durations=15
 
 # Figures, not timed tests: every benchmark in one JSON file and one Markdown table in results/bench/
 # (about 30 minutes, most of it the pure-Python reference: 14 minutes).

@@ -1099,6 +1099,7 @@ class Verification:
     verdicts: list
     error_names: list = field(default_factory=list)
     budget: int | None = None        # the pose-box evaluations allowed per design (None: the default)
+    units: dict = field(default_factory=dict)  # {parameter: unit} the file declares (shown, not converted)
 
     @property
     def counts(self) -> dict[str, int]:
@@ -1115,20 +1116,24 @@ class Verification:
 
     def lines(self) -> list[str]:
         """The text `ivdesign verify` prints."""
+        from .units import after
+
+        units = self.units
         out = [f"ivdesign verify: {self.architecture}, {len(self.verdicts)} design(s) over the whole workspace box"]
         for v in self.verdicts:
-            text = ", ".join(f"{n}={x:.6g}" for n, x in zip(self.names, v.design))
+            text = ", ".join(f"{n}={after(f'{x:.6g}', n, units)}" for n, x in zip(self.names, v.design))
             line = f"  {v.status:9s} {text}  (varpi {_fraction(v.varpi)}{_UNDECIDED.get(v.why, '')})"
             if v.status == "violated" and v.pose_lo is None:
                 line += "\n            " + v.reason
             elif v.status == "violated":
                 line += "\n            at every pose of " + ", ".join(
-                    f"{n} [{a:.6g}, {b:.6g}]" for n, a, b in zip(self.pose_names, v.pose_lo, v.pose_hi))
+                    after(f"{n} [{a:.6g}, {b:.6g}]", n, units) for n, a, b in zip(self.pose_names, v.pose_lo, v.pose_hi))
                 if v.fails:
                     line += "\n            fails: " + v.fails
             if v.worst_error_hi is not None:
                 line += "\n            worst pose error over the workspace (certified bounds): " + ", ".join(
-                    f"{n} {a:.4g} to {b:.4g}" for n, a, b in zip(self.error_names, v.worst_error_lo, v.worst_error_hi))
+                    after(f"{n} {a:.4g} to {b:.4g}", n, units)
+                    for n, a, b in zip(self.error_names, v.worst_error_lo, v.worst_error_hi))
             out.append(line)
         out.append("  " + ", ".join(f"{c} {n}" for c, n in self.counts.items()))
         hint = self.hint()
@@ -1219,7 +1224,8 @@ def run_verify(args: argparse.Namespace) -> Verification:
         if args.limit is not None:
             designs = designs[:args.limit]
     verdicts = verify_designs(module, designs, varpi=args.varpi, require=args.require, budget=budget)
-    return Verification(module.meta["name"], names, module.pose_names, verdicts, list(module.error_names), budget)
+    return Verification(module.meta["name"], names, module.pose_names, verdicts, list(module.error_names), budget,
+                        dict(module.meta.get("units") or {}))
 
 
 def verify(arch, design=None, designs=None, *, limit: int | None = None, varpi: float | None = None, require=None,

@@ -35,8 +35,14 @@ STRICT_CFLAGS = ("-Wall", "-Wextra", "-Werror")
 
 @pytest.fixture(scope="session", autouse=True)
 def module_cache(tmp_path_factory) -> Path:
-    """Every build of the session goes to a fresh cache folder (never the user's)."""
-    cache = tmp_path_factory.mktemp("ivdesign-cache")
+    """Every build of the session goes to a fresh cache folder (never the user's). Under pytest-xdist
+    (`make test` runs the suite on every core) the workers share one: the cache takes a lock per module,
+    so a module is built once for the whole session, as without xdist."""
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        cache = tmp_path_factory.getbasetemp().parent / "ivdesign-cache"
+        cache.mkdir(exist_ok=True)
+    else:
+        cache = tmp_path_factory.mktemp("ivdesign-cache")
     old = os.environ.get("IVDESIGN_CACHE_DIR")
     os.environ["IVDESIGN_CACHE_DIR"] = str(cache)
     yield cache

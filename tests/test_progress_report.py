@@ -72,7 +72,8 @@ def _fake_solver(boxes: int):
         paving=types.SimpleNamespace(volume=volumes.get), pending_boxes=lambda: 7)
 
 
-def test_on_a_terminal_one_line_rewritten_and_cleared_before_the_summary():
+def test_on_a_terminal_one_line_rewritten_and_cleared_before_the_summary(monkeypatch):
+    monkeypatch.setenv("COLUMNS", "200")  # (a terminal wide enough for the whole line, whatever runs the test)
     stream = _Terminal()
     with Progress(min_seconds=0.0, stream=stream) as bar:
         bar.REFRESH = 0.0

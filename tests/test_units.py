@@ -110,10 +110,10 @@ def test_the_commands_show_the_units(tmp_path):
     assert "tolerance box (+- l1 0.005 m, l2 0.005 m)" in chosen.stdout
 
 
-def test_which_and_sample_show_the_units(tmp_path):
+def test_which_sample_and_verify_show_the_units(tmp_path):
     """On the wrist (mm, rad): `which` writes the design, its boxes, the witness pose box and the tolerance
-    with their units, `sample` says the CSV's columns are in them and records them; a file without units
-    shows bare values and angles in radians, as before."""
+    with their units, `sample` says the CSV's columns are in them and records them, `verify` writes the
+    design with them; a file without units shows bare values and angles in radians, as before."""
     solved = ivdesign("solve", "active_wrist", "--poses", "points", "--eps-scale", "2", "-q", "--out", "w.npz",
                       cwd=tmp_path)
     assert solved.returncode == 0, solved.stderr
@@ -139,6 +139,10 @@ def test_which_and_sample_show_the_units(tmp_path):
     first = (tmp_path / "w-samples.csv").read_text().splitlines()[0]
     assert json.loads(first[len("# ivdesign sample "):])["units"] == {
         "R": "mm", "r": "mm", "alpha": "rad", "beta": "rad", "l": "mm", "s": "mm"}
+    checked = ivdesign("verify", "active_wrist", "--design", "R=525,r=155,alpha=15deg,beta=15deg,l=1025,s=2000",
+                       cwd=tmp_path)
+    assert ("  certified R=525 mm, r=155 mm, alpha=0.261799 rad, beta=0.261799 rad, l=1025 mm, s=2000 mm  "
+            "(varpi 1/8)") in checked.stdout.splitlines(), checked.stdout + checked.stderr
     # the same commands on a file that declares no units
     (tmp_path / "bare.py").write_text(without_units())
     assert ivdesign("solve", "bare.py", "--poses", "points", "-q", "--out", "b.npz", cwd=tmp_path).returncode == 0
@@ -149,6 +153,8 @@ def test_which_and_sample_show_the_units(tmp_path):
     plain = ivdesign("sample", "b.npz", cwd=tmp_path)
     assert "(one design per row; angles in radians; loads with" in plain.stdout, plain.stdout + plain.stderr
     assert "units" not in json.loads((tmp_path / "b-samples.csv").read_text().splitlines()[0][len("# ivdesign sample "):])
+    bare_check = ivdesign("verify", "bare.py", "--design", "l1=0.4,l2=0.35", cwd=tmp_path)
+    assert re.search(r"^  \w+ +l1=0.4, l2=0.35  \(varpi", bare_check.stdout, re.M), bare_check.stdout + bare_check.stderr
 
 
 def test_the_report_labels_its_axes_and_volumes_with_the_units(tmp_path):
