@@ -446,8 +446,10 @@ class Results:
         (`arch`: its file, if it moved; left out when the architecture cannot be found)."""
         names = self.design_names
         if isinstance(design, (str, dict)):
-            values = _point_design(_assignments("design", design),
-                                   [{"name": n, "lo": a, "hi": b} for n, a, b in zip(names, *self.allowed)])
+            from .commands.common import parse_point
+
+            values = parse_point(_assignments("design", design),
+                                 [{"name": n, "lo": a, "hi": b} for n, a, b in zip(names, *self.allowed)])
         else:  # a row of values
             values = design
         x = _designs_array("design", [np.ravel(np.asarray(values, dtype=float))], names)[0]
@@ -1176,23 +1178,12 @@ def _fraction(f: float) -> str:
     return f"1/{round(n)}" if n < 1e6 and abs(n - round(n)) < 1e-9 * n else f"{f:.3g}"
 
 
-def _point_design(text: str, params: list[dict]) -> list[float]:
-    """--design NAME=V,...: one value for every design parameter (params: their names and ranges)."""
-    from .commands.common import parse_box
-
-    lo, hi = parse_box(text, params, "--design")
-    missing = [p["name"] for p, a, b in zip(params, lo, hi) if a != b]
-    if missing:
-        raise UsageError(f"--design: give one value for each parameter (missing or a range: {', '.join(missing)})")
-    return lo
-
-
 def run_verify(args: argparse.Namespace) -> Verification:
     """`ivdesign verify` with the options of the command (an argparse Namespace: file, design 'NAME=V,...',
     designs a CSV path or an (n, n_design) array, limit, varpi, require, form, cache_dir, cflags)."""
     from kernel.verify import check_options, verify as verify_designs
 
-    from .commands.common import compiled_module, refuse_other_kind
+    from .commands.common import compiled_module, parse_point, refuse_other_kind
     from .commands.outputs import stale_samples
     from .designs import read_designs
 
@@ -1208,7 +1199,7 @@ def run_verify(args: argparse.Namespace) -> Verification:
     _, module, _ = compiled_module(args)
     names = module.design_names
     if args.design:
-        designs = np.array([_point_design(args.design, module.meta["design"])])
+        designs = np.array([parse_point(args.design, module.meta["design"])])
     else:
         if isinstance(args.designs, (str, os.PathLike)):
             designs = read_designs(args.designs, names)

@@ -87,6 +87,15 @@ def parse_box(spec: str | None, params: list[dict], option: str) -> tuple[list[f
     return lo, hi
 
 
+def parse_point(text: str, params: list[dict], option: str = "--design") -> list[float]:
+    """NAME=V,...: one value for every parameter (params: their names and ranges), as parse_box reads it."""
+    lo, hi = parse_box(text, params, option)
+    missing = [p["name"] for p, a, b in zip(params, lo, hi) if a != b]
+    if missing:
+        raise UsageError(f"{option}: give one value for each parameter (missing or a range: {', '.join(missing)})")
+    return lo
+
+
 def check_writable(path: Path, what: str) -> None:
     """Before any work: fail now, in one line naming `path`, if the `what` cannot be written there
     (rather than after the work). See check_folder."""

@@ -92,9 +92,9 @@ def make_report(out: Path, arrays: dict, meta: dict, *, pair: str | None, grid: 
         raise UsageError(f"--grid must be a whole number from 2 to 500, not {grid}")
     chosen = None
     if design:  # (in the results' allowed box: the slices need no architecture file, the drawing does)
-        from ..api import _point_design
+        from .common import parse_point
 
-        chosen = _point_design(design, [{"name": n, "lo": a, "hi": b} for n, a, b in
+        chosen = parse_point(design, [{"name": n, "lo": a, "hi": b} for n, a, b in
                                         zip(meta["design_names"], meta["apb_lo"], meta["apb_hi"])])
     refuse_existing(out, "report", force)  # (after the options: a bad one says so first)
     notes = []
