@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from test_cli import assert_clean_error, ivdesign
+from conftest import REPO
 
 NO_POINTS = textwrap.dedent("""\
     import sympy as sp
@@ -258,3 +259,40 @@ def test_an_architecture_without_pose_parameters_solves(tmp_path):
         _, meta = load(tmp_path / f"r-{contract}.npz")
         v = meta["volumes"]
         assert v["feasible"] <= np.pi / 4 <= v["feasible"] + v["neglected"], (contract, v)
+
+
+ROUGH = textwrap.dedent('''
+    """A 2R arm whose elbow must clear a wall: |y| in one constraint (its derivative cannot be enclosed)."""
+    import sympy as sp
+    from generator import Architecture
+
+    l1, l2 = sp.symbols("l1 l2", positive=True)
+    x, y = sp.symbols("x y", real=True)
+    architecture = Architecture(
+        name="rough_arm",
+        design={l1: (0.1, 0.8), l2: (0.1, 0.8)},
+        epsilon={l1: 0.02, l2: 0.02},
+        pose={x: (0.3, 0.6), y: (-0.2, 0.2)},
+        constraints={"reach": x**2 + y**2 <= (l1 + l2)**2,
+                     "wall": sp.Abs(y) * l2 <= 0.12},
+    )
+''')
+
+
+def test_solve_names_the_constraints_the_gradient_step_cannot_take(tmp_path):
+    """--contract ...+gradient on a module where a constraint has no enclosed derivative (|y|): the summary
+    says which, and that HC4 alone contracts them; without the gradient step, or without such a
+    constraint, nothing is said."""
+    (tmp_path / "arm.py").write_text(ROUGH)
+    line = ("  gradient step        not on wall: their derivatives cannot be enclosed (|x|, min, max, or atan2 "
+            "across its cut), HC4 alone contracts them")
+    with_step = ivdesign("solve", "arm.py", "--poses", "box", "--form", "natural+centered",
+                         "--contract", "outer+inner+gradient", "--out", "a.npz", cwd=tmp_path)
+    assert with_step.returncode == 0, with_step.stderr
+    assert line in with_step.stdout.splitlines(), with_step.stdout
+    without = ivdesign("solve", "arm.py", "--poses", "box", "--form", "natural+centered",
+                       "--contract", "outer+inner", "--out", "b.npz", cwd=tmp_path)
+    assert without.returncode == 0 and "gradient step" not in without.stdout, without.stdout + without.stderr
+    smooth = ivdesign("solve", "examples/planar_2r.py", "--poses", "box", "--form", "natural+centered",
+                      "--contract", "outer+inner+gradient", "--out", str(tmp_path / "c.npz"), cwd=REPO)
+    assert smooth.returncode == 0 and "gradient step" not in smooth.stdout, smooth.stdout + smooth.stderr

@@ -119,7 +119,8 @@ def metadata(arch: Architecture, plan_: Plan, accuracy: dict | None = None) -> d
     """What a compiled module says about itself (`CompiledModule.meta`, with the numbers of its
     description.Description): only what shapes its C, so that editing a range, an epsilon or a check point
     does not change it. The key "accuracy" (AccuracyUnits.meta) only for modules with an inverse Jacobian,
-    "forms" only for --form best, "cut" only when a rewrite was over its budget."""
+    "forms" only for --form best, "cut" only when a rewrite was over its budget, "rough" (the constraints
+    whose derivatives cannot be enclosed) only for a derivative form with some."""
     meta = {
         "name": arch.name,
         "ivdesign": __version__,
@@ -138,6 +139,8 @@ def metadata(arch: Architecture, plan_: Plan, accuracy: dict | None = None) -> d
         meta["forms"] = {c.name: f for c, f in zip(arch.constraints, plan_.forms)}
     if plan_.cut:  # [constraint, rewrite] not tried, over the budget (budget.py)
         meta["cut"] = [list(pair) for pair in plan_.cut]
+    if plan_.gradient is not None and plan_.gradient.program.rough:  # no derivative for the gradient step
+        meta["rough"] = [arch.constraints[j].name for j in sorted(plan_.gradient.program.rough)]
     if accuracy is not None:
         meta["accuracy"] = accuracy
     return meta

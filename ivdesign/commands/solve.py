@@ -179,6 +179,12 @@ def _summary(m: dict, module, name: str, how: str, outcome, written: Path, start
     print(f"  module               {how}")
     if m.get("contract_chosen"):
         print(f"  contract auto        {m['contract_chosen']}")
+    rough = module.meta.get("rough")
+    auto = m.get("contract_auto") or {}
+    stepped = auto.get("chosen") if auto.get("chosen") is not None else auto.get("candidates", [])  # (while learning: all)
+    if rough and "gradient" in set(m.get("contract", "").split("+")) | set(stepped):
+        print(f"  gradient step        not on {', '.join(rough)}: their derivatives cannot be enclosed (|x|, "
+              "min, max, or atan2 across its cut), HC4 alone contracts them")
     if m["engine"] != "serial":
         print(f"  ran on               {m['engine']}")
     print(f"  requirements         {', '.join(m['requirements'])}"
