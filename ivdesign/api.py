@@ -1134,7 +1134,7 @@ class Verification:
                     line += "\n            fails: " + v.fails
             if v.worst_error_hi is not None:
                 line += "\n            worst pose error over the workspace (certified bounds): " + ", ".join(
-                    after(f"{n} {a:.4g} to {b:.4g}", n, units)
+                    after(f"{n} {a:.4g} to {b:.4g}", n, units if n in self.pose_names else {})
                     for n, a, b in zip(self.error_names, v.worst_error_lo, v.worst_error_hi))
             out.append(line)
         out.append("  " + ", ".join(f"{c} {n}" for c, n in self.counts.items()))

@@ -26,6 +26,7 @@ import numpy as np
 
 from generator.build.workers import Recipe, obtain, recipe_of
 
+from .errors import SolveError
 from .poses import Pieces, PoseSet
 from .solver import Features, Problem, Solver, Stats, Work  # noqa: F401 (Problem: in Setup)
 from .table import PieceTable
@@ -226,8 +227,10 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
         size = max(1, math.ceil(whole.n_boxes / n_tasks))
         for a in range(0, whole.n_boxes, size):
             pending.append(export(solver, whole.boxes(np.arange(a, min(a + size, whole.n_boxes)))))
+    solver.outside = list(pending)  # (a checkpoint written by the first stop() accounts for them)
     complete = True
     inflight: dict = {}
+    broken = 0  # pools lost in a row with no result taken: a worker that cannot start breaks every pool
     try:
         while pending or inflight:
             stopping = stop is not None and stop()
@@ -242,12 +245,12 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
                     pending.appendleft(task)  # (with every task in flight: none of their results is taken)
                     pending.extendleft(inflight.values())
                     inflight.clear()
-                    engine.recover()
+                    broken = _recovered(engine, broken + 1, exc)
                     continue
                 inflight[future] = task
             if not inflight:
                 break
-            lost_all = False
+            lost_all, lost_exc = False, None
             for future in engine.wait(list(inflight)):
                 task = inflight.pop(future)
                 try:
@@ -257,27 +260,48 @@ def run_parallel(solver: Solver, engine, *, stop=None, on_round=None) -> bool:
                     if how is None:
                         raise
                     pending.appendleft(task)
-                    lost_all = lost_all or how == "all"
+                    if how == "all":
+                        lost_all, lost_exc = True, exc
                     continue
                 solver.paving.add_arrays(boxes)
                 _add_stats(solver.stats, stats)
                 pending.extendleft(reversed(left))  # what outlasted a slice is heavy: it goes first
+                broken = 0
             if lost_all:
                 pending.extendleft(inflight.values())
                 inflight.clear()
-                engine.recover()
+                broken = _recovered(engine, broken + 1, lost_exc)
             solver.outside = list(pending) + list(inflight.values())
             if on_round is not None:
                 on_round(solver)
             if stopping and not inflight:
                 complete = not pending
                 break
+    except SolveError:  # (pools lost for ever: the work left goes back to the solver's stack)
+        pending.extend(inflight.values())
+        solver.outside = []
+        solver.stack = [adopt(solver, t) for t in pending]
+        raise
     finally:
         engine.close()
     solver.outside = []
     solver.stack = [adopt(solver, t) for t in pending]
     solver.stats.seconds += time.perf_counter() - start
     return complete and not solver.stack
+
+
+MAX_BROKEN = 5  # pools lost in a row, no result taken in between, before the run gives up
+
+
+def _recovered(engine, broken: int, exc: BaseException) -> int:
+    """A new pool after one was lost (`broken` in a row): a SolveError once MAX_BROKEN pools were lost without
+    a result between them (their workers die at once: the module cannot be loaded there, memory, a
+    signal), instead of starting pools for ever. The work left stays in the solver's stack."""
+    if broken >= MAX_BROKEN:
+        raise SolveError(f"{broken} pools of worker processes were lost in a row without a result ({exc}): "
+                         "solve without --jobs, or see why the workers die")
+    engine.recover()
+    return broken
 
 
 def _add_stats(total: Stats, part: Stats) -> None:

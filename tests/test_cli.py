@@ -32,7 +32,8 @@ def assert_clean_error(result: subprocess.CompletedProcess, *words: str) -> None
 
 def test_gen_writes_readable_c_then_hits_the_cache(tmp_path):
     (tmp_path / "toy.py").write_text(GOOD)
-    first = ivdesign("gen", "toy.py", cwd=tmp_path)
+    own = {"IVDESIGN_CACHE_DIR": str(tmp_path / "cache")}  # (other tests build the same file in the session's)
+    first = ivdesign("gen", "toy.py", cwd=tmp_path, env=own)
     assert first.returncode == 0, first.stderr
     c_file = tmp_path / "build" / "clitoy" / "clitoy.c"
     assert c_file.is_file() and (c_file.parent / "ivruntime.h").is_file()
@@ -40,9 +41,9 @@ def test_gen_writes_readable_c_then_hits_the_cache(tmp_path):
     assert "constraints    2 (1 design, 1 mixed)" in first.stdout
     assert "operations" in first.stdout and "generation" in first.stdout and ".so" in first.stdout
     assert "cache hit" not in first.stdout
-    second = ivdesign("gen", "toy.py", cwd=tmp_path)
+    second = ivdesign("gen", "toy.py", cwd=tmp_path, env=own)
     assert second.returncode == 0 and "cache hit" in second.stdout
-    custom = ivdesign("gen", "toy.py", "--build-dir", "out", "-q", cwd=tmp_path)
+    custom = ivdesign("gen", "toy.py", "--build-dir", "out", "-q", cwd=tmp_path, env=own)
     assert custom.returncode == 0 and custom.stdout == "" and (tmp_path / "out" / "clitoy.c").is_file()
 
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from generator import Architecture
+from conftest import REPO
+from generator import Architecture, compile_architecture
 from kernel.paving import read_npz
 from kernel.files import write_results
 from kernel.session import Options, solve
@@ -316,6 +317,49 @@ def test_a_pool_found_broken_when_submitting_loses_no_box(wrist, monkeypatch):
     assert both.meta["counts"] == serial.meta["counts"]
     for c in ("feasible", "neglected", "infeasible"):
         assert np.array_equal(_rows(both.solver.paving, c), _rows(serial.solver.paving, c))
+    assert math.isclose(sum(both.meta["volumes"].values()), both.start_volume, rel_tol=1e-9)
+
+
+def _init_fails(setup):
+    """A worker initializer that always fails (the module cannot be loaded there, say)."""
+    raise RuntimeError("cannot load the module here")
+
+
+def test_workers_that_cannot_start_end_the_run_with_a_clear_error(monkeypatch, tmp_path):
+    """Every pool breaks at once (each worker's initializer fails): after MAX_BROKEN pools lost in a row,
+    a SolveError says so, instead of starting pools for ever; the work left is the solver's stack."""
+    from generator import load_architecture
+    from kernel import parallel
+    from kernel.errors import SolveError
+
+    arch = load_architecture(str(REPO / "examples" / "planar_2r.py"))
+    module = compile_architecture(arch, form="best")
+    recovered = {"n": 0}
+    recover = parallel.Processes.recover
+
+    def counted(self):
+        recovered["n"] += 1
+        recover(self)
+
+    monkeypatch.setattr(parallel, "_init_process", _init_fails)
+    monkeypatch.setattr(parallel.Processes, "recover", counted)
+    with pytest.raises(SolveError, match="pools of worker processes were lost in a row"):
+        solve(module, Options(poses="box", eps_scale=0.25, jobs=2, time_limit=60))
+    assert recovered["n"] == parallel.MAX_BROKEN - 1
+
+
+def test_a_checkpoint_in_the_first_parallel_round_accounts_for_every_box(tmp_path):
+    """A checkpoint due at once (--checkpoint-every tiny) is written in the first round of a parallel run,
+    when the frontier has just been handed out as tasks: it accounts for them (it used to fail its volume
+    check and end the run)."""
+    from generator import load_architecture
+
+    arch = load_architecture(str(REPO / "examples" / "planar_2r.py"))
+    module = compile_architecture(arch, form="best")
+    ckpt = tmp_path / "c.npz"
+    whole = solve(module, Options(poses="box", eps_scale=0.25))
+    both = solve(module, Options(poses="box", eps_scale=0.25, jobs=2, checkpoint=ckpt, checkpoint_every=1e-9))
+    assert both.complete and both.meta["counts"] == whole.meta["counts"]
     assert math.isclose(sum(both.meta["volumes"].values()), both.start_volume, rel_tol=1e-9)
 
 

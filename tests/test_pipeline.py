@@ -42,6 +42,18 @@ EDITS = [
 ]
 
 
+@pytest.fixture(scope="module", autouse=True)
+def own_cache(tmp_path_factory):
+    """This file's tests see their first builds as builds: a cache of their own (the session's is shared by
+    the pytest-xdist workers, and another worker may have built the same file in it)."""
+    import os
+
+    old = os.environ["IVDESIGN_CACHE_DIR"]
+    os.environ["IVDESIGN_CACHE_DIR"] = str(tmp_path_factory.mktemp("pipeline-cache"))
+    yield
+    os.environ["IVDESIGN_CACHE_DIR"] = old
+
+
 @pytest.fixture(scope="module")
 def base(tmp_path_factory):
     folder = tmp_path_factory.mktemp("loop")
