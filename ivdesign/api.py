@@ -844,11 +844,14 @@ class Location:
         """What a results file records that the accuracy test proved at an infeasible box's witness."""
         k = int(acc["error"])
         if k >= 0:
+            from .units import after
+
             name = self.error_names[k] if k < len(self.error_names) else f"coordinate {k}"
-            bound = f" > Delta X = {self.delta_x[k]:.6g}" if k < len(self.delta_x) else ""
+            units = self.units if name in self.pose_names else {}  # (an explicit J^-1's own labels: none)
+            bound = f" > Delta X = {after(f'{self.delta_x[k]:.6g}', name, units)}" if k < len(self.delta_x) else ""
             signs = "".join("+" if v > 0 else "-" if v < 0 else "0" for v in acc["signs"])
             return (f"    the accuracy requirement fails there: the pose error in {name} is at least "
-                    f"{acc['error_lo']:.9g}{bound} (sensor errors {signs} Delta rho)")
+                    f"{after(format(acc['error_lo'], '.9g'), name, units)}{bound} (sensor errors {signs} Delta rho)")
         return {-2: "    the accuracy requirement fails there, proved part by part of the box",
                 -3: "    the accuracy requirement fails there: J^-1 is undefined (a leg cannot be assembled)"}.get(k)
 

@@ -173,8 +173,11 @@ def what_fails(module, problem: Problem, design: np.ndarray, qlo: np.ndarray, qh
             for k in over:
                 jl, jh = acc.j_lo[0, k], acc.j_hi[0, k]
                 signs = "".join("+" if a > 0 else "-" if b < 0 else "0" for a, b in zip(jl, jh))
-                parts.append(f"accuracy: the pose error in {module.error_names[k]} is at least "
-                             f"{acc.error_lo[0, k]:.6g} > {dx_hi[k]:.6g} (sensor errors {signs} Delta rho)")
+                name = module.error_names[k]
+                unit = (module.meta.get("units") or {}).get(name) if name in module.pose_names else None
+                u = f" {unit}" if unit else ""  # (shown, not converted)
+                parts.append(f"accuracy: the pose error in {name} is at least "
+                             f"{acc.error_lo[0, k]:.6g}{u} > {dx_hi[k]:.6g}{u} (sensor errors {signs} Delta rho)")
             if not over and acc.a_lo is not None and np.all(np.isnan(acc.a_lo[0])):
                 parts.append("accuracy: J^-1 is undefined there (a leg cannot be assembled)")
             elif not over:  # (proved without J: near a singularity, by a pose error the sensors allow)
