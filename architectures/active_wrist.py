@@ -151,5 +151,5 @@ def explicit_architecture():
         error_coordinates=["x", "y", "z_r", "theta_x", "theta_y", "theta_z"],
         inverse_jacobian=jinv_rows,
         accuracy={"delta_x": list(DELTA_X.values()), "delta_rho": DELTA_RHO},
-        **_common,
+        **dict(_common, units={**_common["units"], "theta_x": "rad", "theta_y": "rad", "theta_z": "rad"}),
     )

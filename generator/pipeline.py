@@ -110,7 +110,14 @@ def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
     from .emit.render import generate
     from .measure.best_form import measured_choice
 
+    from .build import signature
+
     choice = None
     if split_form(form)[0] == "best":
         choice = measured_choice(arch, cache_dir)
-    return build(generate(arch, form, choice=choice), cache_dir=cache_dir, extra_cflags=extra_cflags)
+    generated = generate(arch, form, choice=choice)
+    # the shape key obtain_module gives the same file: a module built here and indexed by the file's bytes
+    # is found again by `ivdesign solve`, and its results must still say which module shape they came from
+    shape = signature.shape_key(arch, shape_form(form, None if choice is None else choice.forms))
+    generated = dataclasses.replace(generated, description=dataclasses.replace(generated.description, shape_key=shape))
+    return build(generated, cache_dir=cache_dir, extra_cflags=extra_cflags)

@@ -847,7 +847,7 @@ class Location:
             from .units import after
 
             name = self.error_names[k] if k < len(self.error_names) else f"coordinate {k}"
-            units = self.units if name in self.pose_names else {}  # (an explicit J^-1's own labels: none)
+            units = self.units
             bound = f" > Delta X = {after(f'{self.delta_x[k]:.6g}', name, units)}" if k < len(self.delta_x) else ""
             signs = "".join("+" if v > 0 else "-" if v < 0 else "0" for v in acc["signs"])
             return (f"    the accuracy requirement fails there: the pose error in {name} is at least "
@@ -1137,7 +1137,7 @@ class Verification:
                     line += "\n            fails: " + v.fails
             if v.worst_error_hi is not None:
                 line += "\n            worst pose error over the workspace (certified bounds): " + ", ".join(
-                    after(f"{n} {a:.4g} to {b:.4g}", n, units if n in self.pose_names else {})
+                    after(f"{n} {a:.4g} to {b:.4g}", n, units)
                     for n, a, b in zip(self.error_names, v.worst_error_lo, v.worst_error_hi))
             out.append(line)
         out.append("  " + ", ".join(f"{c} {n}" for c, n in self.counts.items()))

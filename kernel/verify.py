@@ -174,7 +174,7 @@ def what_fails(module, problem: Problem, design: np.ndarray, qlo: np.ndarray, qh
                 jl, jh = acc.j_lo[0, k], acc.j_hi[0, k]
                 signs = "".join("+" if a > 0 else "-" if b < 0 else "0" for a, b in zip(jl, jh))
                 name = module.error_names[k]
-                unit = (module.meta.get("units") or {}).get(name) if name in module.pose_names else None
+                unit = (module.meta.get("units") or {}).get(name)
                 u = f" {unit}" if unit else ""  # (shown, not converted)
                 parts.append(f"accuracy: the pose error in {name} is at least "
                              f"{acc.error_lo[0, k]:.6g}{u} > {dx_hi[k]:.6g}{u} (sensor errors {signs} Delta rho)")

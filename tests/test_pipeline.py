@@ -111,3 +111,21 @@ def test_select_and_resume_accept_an_edit_that_leaves_the_problem(tmp_path):
     (tmp_path / "edits.py").write_text(BASE.replace("a: (1, 2)", "a: (1.25, 2)"))
     refused = ivdesign("select", "r.npz", cwd=tmp_path)
     assert refused.returncode == 2 and "changed since the run" in refused.stderr
+
+
+def test_a_module_built_from_python_leaves_the_cache_as_solve_would(tmp_path):
+    """compile_architecture (the Python API) indexes the module by the file's bytes as obtain_module does,
+    with its shape: a copy of the file solved by the command line then finds it, and its results stay
+    usable by report after an edit that changes nothing of the problem (they used to be refused as
+    'changed since the run': the index recorded no shape)."""
+    from conftest import REPO
+    from generator import compile_architecture, load_architecture
+
+    compile_architecture(load_architecture(str(REPO / "examples" / "planar_2r.py")), form="best")
+    (tmp_path / "arm.py").write_text((REPO / "examples" / "planar_2r.py").read_text())
+    assert ivdesign("solve", "arm.py", "--poses", "points", "-q", "--out", "r.npz", cwd=tmp_path).returncode == 0
+    with open(tmp_path / "arm.py", "a") as f:
+        f.write("# a comment: the same problem\n")
+    done = ivdesign("report", "r.npz", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "changed since the run" not in done.stdout + done.stderr, done.stdout

@@ -49,7 +49,7 @@ def test_units_load_by_symbol_or_name_in_the_order_of_the_parameters():
     ({"R": ""}, "units of 'R': must be a non-empty one-line text"),
     ({"R": 5}, "units of 'R': must be a non-empty one-line text such as 'mm' or 'rad', not 5"),
     ({R: "mm", "R": "mm"}, "units of 'R': is given twice"),
-    ({3: "mm"}, "units: keys must be parameters (symbols or names) or criterion names, not 3"),
+    ({3: "mm"}, "units: keys must be parameters (symbols or names), criterion names or error coordinate labels, not 3"),
     (["mm"], "units: must be a dict"),
 ])
 def test_bad_units_are_refused_naming_the_item(units, words):
@@ -211,3 +211,38 @@ def test_a_volume_is_in_the_product_of_the_design_units(names, units, text):
     from ivdesign.units import product
 
     assert product(names, units) == text
+
+
+def test_an_explicit_inverse_jacobians_labels_take_units_and_may_not_name_another_parameter():
+    """The error coordinates of an explicit J^-1 may be names of their own (theta_x): `units=` may give
+    theirs, which verify shows; a label that is a design parameter's or a criterion's name is refused (its
+    unit would be that parameter's)."""
+    import sympy as sp
+
+    from generator import Architecture
+
+    a, b = sp.symbols("a b", positive=True)
+    q = sp.Symbol("q", real=True)
+    common = dict(name="labels", design={a: (1, 2), b: (1, 2)}, epsilon={a: 0.1, b: 0.1}, pose={q: (0, 1)},
+                  constraints={"c": a * q <= 3}, actuators=[a * q, b * q],
+                  inverse_jacobian=[[a, 0], [0, b]], accuracy={"delta_x": [1, 1], "delta_rho": 0.1})
+    arch = Architecture(error_coordinates=["u", "w"], units={"a": "mm", "u": "mm", "w": "rad"}, **common)
+    assert arch.units == {"a": "mm", "u": "mm", "w": "rad"}
+    with pytest.raises(ArchitectureError, match="'a' is a design parameter: name the coordinate otherwise"):
+        Architecture(error_coordinates=["u", "a"], **common)
+    with pytest.raises(ArchitectureError, match="'u' is also the name of a criterion"):
+        Architecture(error_coordinates=["u", "w"], criteria={"u": (a + b, "min")}, **common)
+    with pytest.raises(ArchitectureError, match="nor a criterion or error coordinate"):
+        Architecture(error_coordinates=["u", "w"], units={"v": "mm"}, **common)
+
+
+def test_verify_gives_the_explicit_wrists_angular_errors_in_rad(tmp_path):
+    from conftest import REPO
+
+    (tmp_path / "explicit.py").write_text((REPO / "architectures" / "active_wrist.py").read_text()
+                                          + "\narchitecture = explicit_architecture()\n")
+    out = ivdesign("verify", "explicit.py", "--design", "R=525,r=155,alpha=15deg,beta=15deg,l=1025,s=2000",
+                   "--require", "accuracy", cwd=tmp_path)
+    assert out.returncode in (0, 1), out.stdout + out.stderr
+    worst = next(line for line in out.stdout.splitlines() if "worst pose error" in line)
+    assert re.search(r"theta_x [-\d.e+]+ to [-\d.e+]+ rad", worst) and re.search(r"x [-\d.e+]+ to [-\d.e+]+ mm", worst), worst

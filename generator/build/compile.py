@@ -275,7 +275,8 @@ def build(generated, *, cache_dir: str | os.PathLike | None = None,
     description = generated.description
     if description is not None:
         module = module.with_description(description)
-        if description.source_sha256:
+        if description.source_sha256 and description.shape_key is not None:  # (the file's own module, whole:
+            # not a measuring module of `ivdesign forms`, without the accuracy code, nor one without its shape)
             write_index(cache, module, extra_cflags, generated.plan.selection)
     return module.with_build_info(cache_hit=hit, seconds=time.perf_counter() - start)
 

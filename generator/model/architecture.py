@@ -110,14 +110,20 @@ class Architecture:
         self.actuators = _actuators(actuators, self.design, self.pose)
         self.explicit_inverse_jacobian = _explicit_matrix(inverse_jacobian, self.design, self.pose)
         self.error_coordinates, self.error_symbols = _error_coordinates(
-            error_coordinates, self.pose, bool(self.actuators), self.explicit_inverse_jacobian is not None)
+            error_coordinates, self.pose, bool(self.actuators), self.explicit_inverse_jacobian is not None,
+            self.design)
         self.n_actuators = _check_jacobian_shape(self.actuators, self.error_symbols, self.explicit_inverse_jacobian)
         self._inverse_jacobian: sympy.Matrix | None = None  # derived when asked for (analysis.inverse_jacobian)
         self.accuracy = _accuracy(accuracy, self.n_actuators, self.error_coordinates)
         self.requirements = _requirements(requirements, self.constraints)
         self.criteria = _criteria(criteria, self.design, self.pose, self.checkpoints)
+        labels = [n for n, sym in zip(self.error_coordinates, self.error_symbols) if sym is None]
+        for c in self.criteria:
+            if c.name in labels:
+                raise ArchitectureError(f"'{c.name}' is also the name of a criterion: name the coordinate otherwise",
+                                        item="error_coordinates")
         self.drawing = _drawing(drawing, self.design, self.pose)
-        self.units = _units(units, self.design, self.pose, self.criteria)
+        self.units = _units(units, self.design, self.pose, self.criteria, labels)
         # Set by the loader: where the architecture came from.
         self.file: str | None = None
         self.source_sha256: str | None = None
@@ -491,28 +497,30 @@ def _drawing(drawing: Any, design: list[Parameter], pose: list[Parameter]) -> di
     return {"points": points, "segments": segments}
 
 
-def _units(units: Any, design: list[Parameter], pose: list[Parameter], criteria: list[Criterion]) -> dict[str, str]:
-    """{name: unit}: the units of design and pose parameters and of criteria, keyed by symbol or name, as
-    texts shown beside their values ('mm', 'rad'). Metadata only: nothing converts them, and they do not
-    shape the C (signature.py), so adding them compiles nothing. In the order of the parameters, then of
-    the criteria."""
+def _units(units: Any, design: list[Parameter], pose: list[Parameter], criteria: list[Criterion],
+           labels: list[str] = ()) -> dict[str, str]:
+    """{name: unit}: the units of design and pose parameters, of criteria and of an explicit J^-1's error
+    coordinate labels, keyed by symbol or name, as texts shown beside their values ('mm', 'rad'). Metadata
+    only: nothing converts them, and they do not shape the C (signature.py), so adding them compiles
+    nothing. In the order of the parameters, then of the criteria, then of the labels."""
     if units is None:
         return {}
     if not isinstance(units, Mapping):
         raise ArchitectureError("must be a dict {symbol or name: 'unit'}, such as {R: 'mm', alpha: 'rad'}",
                                 item="units")
-    known = [p.name for p in design + pose] + [c.name for c in criteria]
+    known = [p.name for p in design + pose] + [c.name for c in criteria] + list(labels)
     given: dict[str, str] = {}
     for key, unit in units.items():
         name = key.name if isinstance(key, sympy.Symbol) else key
         if not isinstance(name, str):
-            raise ArchitectureError(f"keys must be parameters (symbols or names) or criterion names, not {key!r}",
-                                    item="units")
+            raise ArchitectureError(f"keys must be parameters (symbols or names), criterion names or error "
+                                    f"coordinate labels, not {key!r}", item="units")
         item = f"units of '{name}'"
         if name not in known:
             close = difflib.get_close_matches(name, known, n=1)
             hint = f"; did you mean '{close[0]}'?" if close else ""
-            raise ArchitectureError(f"is neither a design or pose parameter nor a criterion{hint} (they are "
+            what = "a criterion" + (" or error coordinate" if labels else "")
+            raise ArchitectureError(f"is neither a design or pose parameter nor {what}{hint} (they are "
                                     f"{', '.join(known)})", item=item)
         if name in given:
             raise ArchitectureError("is given twice (as a symbol and as a name)", item=item)
@@ -581,8 +589,8 @@ def _explicit_matrix(matrix: Any, design: list[Parameter], pose: list[Parameter]
                           for k, v in enumerate(row)] for i, row in enumerate(rows)])
 
 
-def _error_coordinates(coords: Any, pose: list[Parameter], derived: bool,
-                       explicit: bool) -> tuple[list[str], list[sympy.Symbol | None]]:
+def _error_coordinates(coords: Any, pose: list[Parameter], derived: bool, explicit: bool,
+                       design: list[Parameter] = ()) -> tuple[list[str], list[sympy.Symbol | None]]:
     """Names of the error coordinates, and their pose symbols (None for a label of an explicit J^-1)."""
     item = "error_coordinates"
     if coords is None:
@@ -606,6 +614,9 @@ def _error_coordinates(coords: Any, pose: list[Parameter], derived: bool,
             names.append(c)
             symbols.append(by_name[c])
         elif isinstance(c, str) and explicit and _NAME.match(c):
+            if c in {p.name for p in design}:
+                raise ArchitectureError(f"'{c}' is a design parameter: name the coordinate otherwise (a pose "
+                                        "parameter, or a name of its own)", item=item)
             names.append(c)  # a label: the explicit J^-1 says what the coordinate means
             symbols.append(None)
         else:
