@@ -107,10 +107,9 @@ def compile_architecture(arch, *, cache_dir: str | os.PathLike | None = None,
                          extra_cflags: list[str] | tuple[str, ...] = (), form: str = "natural") -> CompiledModule:
     """Generate the C for an Architecture (its constraints in `form`) and return its compiled module."""
     from .build.compile import build
+    from .build import signature
     from .emit.render import generate
     from .measure.best_form import measured_choice
-
-    from .build import signature
 
     choice = None
     if split_form(form)[0] == "best":
