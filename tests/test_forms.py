@@ -320,3 +320,30 @@ def test_solve_with_a_form_records_it(tmp_path):
     with np.load(tmp_path / "r.npz") as r:
         meta = __import__("json").loads(str(r["meta"]))
     assert meta["form"] == "rationalized" and meta["complete"]
+
+
+RATIONALIZED_FILES = ("active_wrist", "gough_stewart", "planar_3rpr", "examples/planar_2r.py",
+                      *(f"benchmarks/mechanisms/{n}.py" for n in ("delta3", "fivebar", "planar_3rrr", "rpr3_box")))
+
+
+def test_the_rationalized_rewrite_is_an_identity_on_every_mechanism():
+    """`rationalized` is offered without an equivalence check at run time (forms.BY_CONSTRUCTION): here
+    every rationalized rewrite of every constraint of the bundled, example and suite mechanisms passes
+    the full check, symbolically, and the wrist's leg limits (the rewrite's reason to be) are among them."""
+    from pathlib import Path
+
+    from generator.model.loader import load_architecture
+    from generator.symbolic.forms import _rewrite, equivalence, over_budget
+
+    root = Path(__file__).resolve().parent.parent
+    rewritten = []
+    for file in RATIONALIZED_FILES:
+        arch = load_architecture(root / file if "/" in file else file)
+        ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
+        for c in arch.constraints:
+            symbols = [s for s in arch.design_symbols + arch.pose_symbols if c.g.has(s)]
+            form = None if over_budget(c.g, "rationalized") else _rewrite(c.g, "rationalized", symbols)
+            if form is not None:
+                assert equivalence(c.g, form, symbols, ranges) == "symbolic", (file, c.name)
+                rewritten.append((arch.name, c.name))
+    assert {("active_wrist", f"rho{i}_{b}") for i in range(6) for b in ("min", "max")} <= set(rewritten)

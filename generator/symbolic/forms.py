@@ -3,7 +3,7 @@ overestimates less (section 3.1 of the paper: x^2 + x vs (x + 1/2)^2 - 1/4).
 
 A form is accepted only if it is equivalent to the constraint: their difference simplifies to zero, or,
 when sympy cannot decide, agrees to 30 digits at random points (then only numerically, with a
-warning). A form keeps the constraint's domain: the generator evaluates the original's
+warning); a generated rewrite that is an identity by its construction (BY_CONSTRUCTION) is not checked. A form keeps the constraint's domain: the generator evaluates the original's
 domain-restricted sub-expressions (square roots, logarithms, divisions, ...) beside the form, so a
 form never reports as defined what the constraint leaves undefined.
 
@@ -88,6 +88,14 @@ def _rationalize(expr: sympy.Expr) -> sympy.Expr:
                     break
     return sympy.Add(*terms)
 
+
+# Generated rewrites that are identities by their construction, so that no equivalence check is run for
+# them (about 0.25 s of sympy.cancel per constraint of the wrist, most of the time of finding its forms):
+# `rationalized` writes c sqrt(a) - c sqrt(b) as c (a - b) / (sqrt(a) + sqrt(b)), equal wherever both
+# roots are real and not both zero; where both are zero the form is 0/0, undefined, so its pairs are
+# undecided, never wrong (the constraint's own domain guards are evaluated beside a form anyway).
+# tests/test_forms.py holds the construction to the full check on every mechanism it has.
+BY_CONSTRUCTION = frozenset({"rationalized"})
 
 REWRITES = {
     "expanded": "multiplied out",
@@ -215,6 +223,14 @@ def equivalence(g: sympy.Expr, form: sympy.Expr, symbols: list[sympy.Symbol], ra
     return "numerical"
 
 
+def _generated_equivalence(g: sympy.Expr, name: str, form: sympy.Expr, symbols, ranges) -> str:
+    """equivalence() of a generated rewrite `name` of g; 'symbolic' without a check for the rewrites that
+    are identities by construction (BY_CONSTRUCTION)."""
+    if name in BY_CONSTRUCTION and form != g:
+        return "symbolic"
+    return equivalence(g, form, symbols, ranges)
+
+
 def candidate_forms(arch, constraint) -> list[Form]:
     """Every accepted form of a constraint: generated rewrites and the file's own alternatives."""
     symbols = [s for s in arch.design_symbols + arch.pose_symbols if constraint.g.has(s)]
@@ -222,7 +238,7 @@ def candidate_forms(arch, constraint) -> list[Form]:
     forms = []
     for name, g in _rewrites(constraint.g, symbols).items():
         try:
-            forms.append(Form(name, g, equivalence(constraint.g, g, symbols, ranges)))
+            forms.append(Form(name, g, _generated_equivalence(constraint.g, name, g, symbols, ranges)))
         except ValueError:
             continue  # a rewrite of ours that is not equivalent (a branch of sqrt, say) is dropped
     for name, g in arch.forms.get(constraint.name, {}).items():
@@ -334,7 +350,7 @@ def _rewrite_verdict(arch, constraint, name: str) -> tuple[Form | None, bool, bo
         return None, False, True
     ranges = {p.symbol: (p.lo, p.hi) for p in arch.design + arch.pose}
     try:
-        how = equivalence(constraint.g, g, symbols, ranges)
+        how = _generated_equivalence(constraint.g, name, g, symbols, ranges)
     except NotEquivalent as exc:
         return None, exc.sampled, not exc.sampled
     return Form(name, g, how), how == "numerical", how != "numerical"
