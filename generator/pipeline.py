@@ -56,25 +56,37 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
     path = resolve(file)
     cache = cache_folder(cache_dir)
     extra_cflags = tuple(extra_cflags)
-    seconds: dict[str, float] = {}
     start = time.perf_counter()
     if not regenerate:
         module = find_cached(source_digest(path), cache_dir=cache, extra_cflags=extra_cflags, form=form)
         if module is not None:
             return Obtained(module, path, "index", seconds={"load": time.perf_counter() - start})
+    from .build.compile import FixedInBackground
+
+    fixed = FixedInBackground(cache, extra_cflags)  # the fixed C's objects, compiled while sympy works
+    try:
+        return _generated_module(file, path, form, cache, extra_cflags, regenerate, fixed, start)
+    finally:
+        fixed.close()
+
+
+def _generated_module(file, path: Path, form: str, cache: Path, extra_cflags: tuple, regenerate: bool, fixed,
+                      start: float) -> Obtained:
+    """obtain_module's ways 2 and 3 (`fixed`: the FixedInBackground compiling the fixed C meanwhile)."""
     from .build import signature
-    from .build.compile import build
+    from .build.compile import TAPE_SOURCES, build
     from .emit.render import AccuracyUnits, accuracy_units, generate
     from .model.description import describe
     from .model.loader import load_architecture
     from .symbolic.forms import recall
 
+    seconds: dict[str, float] = {}
     arch = load_architecture(file)
     choice = None
     if split_form(form)[0] == "best":  # the choice first (cheap when its tapes are cached): it shapes the C
         from .measure.best_form import measured_choice
 
-        choice = measured_choice(arch, cache)
+        choice = measured_choice(arch, cache, ready=lambda: fixed.wait(TAPE_SOURCES))
     shape = signature.shape_key(arch, shape_form(form, None if choice is None else choice.forms))
     description = dataclasses.replace(describe(arch), shape_key=shape)
     ranges = signature.ranges_key(description)
@@ -97,8 +109,11 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
     recall(arch, form, choice, cache)  # the rewrites it uses, from the cache where it has them
     generated = dataclasses.replace(generate(arch, form, accuracy=accuracy, choice=choice), description=description)
     seconds["generate"] = time.perf_counter() - start
+    start = time.perf_counter()
+    fixed.wait()  # (what the compilers in the background have left: part of compiling)
+    waited = time.perf_counter() - start
     module = build(generated, cache_dir=cache, extra_cflags=extra_cflags)
-    seconds["compile"] = module.build_seconds or 0.0
+    seconds["compile"] = waited + (module.build_seconds or 0.0)
     write_shape(cache, shape, module, generated.range_dependent, ranges, extra_cflags)
     return Obtained(module, path, "cache" if module.cache_hit else "built", arch, generated, seconds)
 

@@ -109,6 +109,46 @@ def test_compiler_error_shows_command_stderr_and_kept_source(tmp_path, monkeypat
     assert not leftovers, "nothing half-built is left in the cache (lock files stay, unlocked)"
 
 
+def _objects(cache: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(cache)): p.read_bytes() for p in sorted((cache / "objects").rglob("*.o"))}
+
+
+def test_the_fixed_c_compiled_in_the_background_is_what_the_build_compiles(tmp_path):
+    """The objects FixedInBackground stores (while the generator works) are byte for byte those the build
+    itself compiles, under the same keys: same compiler, same flags (the interval flags above all), so
+    a module linked from either is the same; nothing is left in the cache but the objects."""
+    from generator.build.compile import FixedInBackground, compile_fixed, fixed_units
+
+    background = FixedInBackground(tmp_path / "a")
+    assert background.lanes, "started: the cache is empty"
+    background.wait()
+    compile_fixed(tmp_path / "b")
+    ours, theirs = _objects(tmp_path / "a"), _objects(tmp_path / "b")
+    assert len(ours) == len(fixed_units()) and ours == theirs
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["objects"]
+    assert not FixedInBackground(tmp_path / "a").lanes, "nothing to compile: nothing started"
+
+
+def test_the_background_compilers_are_stopped_and_their_failures_reported_by_the_build(tmp_path, monkeypatch):
+    """`close` stops the lanes at once and leaves no scratch folder (an error of the architecture file
+    while they run); a unit that fails in the background is compiled again by the build, whose
+    CompilerError names it, and the failed lanes store nothing."""
+    from generator.build.compile import FixedInBackground
+    from generator.pipeline import obtain_module
+
+    started = FixedInBackground(tmp_path / "stop")
+    lanes = list(started.lanes)
+    started.close()
+    assert lanes and all(lane.poll() is not None for lane in lanes)
+    assert not list((tmp_path / "stop").glob(".build-*"))
+    (tmp_path / "tiny.py").write_text(TINY)
+    monkeypatch.setenv("IVDESIGN_CFLAGS", "-march=nonexistent")   # accepted here, refused by the compiler
+    with pytest.raises(CompilerError) as info:
+        obtain_module(tmp_path / "tiny.py", cache_dir=tmp_path / "cache")
+    assert "-march=nonexistent" in info.value.command and "nonexistent" in info.value.stderr
+    assert not list((tmp_path / "cache").glob(".build-*")) and not list((tmp_path / "cache").rglob("*.o"))
+
+
 def test_strict_warnings_build_of_the_active_wrist(wrist):
     """The generated module compiles with -Wall -Wextra -Werror (the session fixture)."""
     assert wrist.n_constraints == 18 and wrist.path.exists()

@@ -47,18 +47,29 @@ def test_gen_writes_readable_c_then_hits_the_cache(tmp_path):
     assert custom.returncode == 0 and custom.stdout == "" and (tmp_path / "out" / "clitoy.c").is_file()
 
 
-def test_gen_builds_the_modules_solve_uses_by_default(tmp_path):
-    """Without --form, gen builds best and best+monotone (solve's default on the whole workspace box), so
-    that `gen FILE && solve FILE` compiles nothing, whatever the pose set."""
+def test_gen_builds_the_points_module_and_the_first_box_solve_the_box_module(tmp_path):
+    """Without --form, gen builds best (solve's default on the check points and segments: `gen FILE &&
+    solve FILE --poses points` compiles nothing) and says how the box module (best+monotone) comes: the
+    first solve on the box builds it, and says so; after that gen finds it in the cache. gen --regenerate
+    builds both (the index would otherwise give a box solve a module of the file's old helpers)."""
     (tmp_path / "toy.py").write_text(GOOD.replace("constraints=", "checkpoints=[{q: -1}, {q: 1}], constraints="))
-    gen = ivdesign("gen", "toy.py", cwd=tmp_path)
+    own = {"IVDESIGN_CACHE_DIR": str(tmp_path / "cache")}  # (other tests build the same file in the session's)
+    gen = ivdesign("gen", "toy.py", cwd=tmp_path, env=own)
     assert gen.returncode == 0, gen.stderr
     assert "form best\n" in gen.stdout
-    assert "box module     form best+monotone (solve's default on the whole workspace box): " in gen.stdout, gen.stdout
-    for poses, form in (("box", "best+monotone"), ("segments", "best"), ("points", "best")):
-        solved = ivdesign("solve", "toy.py", "--poses", poses, "--out", f"{poses}.npz", cwd=tmp_path)
+    assert ("box module     form best+monotone (solve's default on the whole workspace box): built when a solve "
+            "on the box first needs it (or now: ivdesign gen toy.py --form best+monotone)") in gen.stdout, gen.stdout
+    for poses, form, how in (("segments", "best", "cache hit"), ("points", "best", "cache hit"),
+                             ("box", "best+monotone", "code generated and compiled"), ("box", "best+monotone", "cache hit")):
+        solved = ivdesign("solve", "toy.py", "--poses", poses, "--out", f"{poses}.npz", "--force", cwd=tmp_path,
+                          env=own)
         assert solved.returncode == 0, solved.stderr
-        assert f"form {form}, contract outer+inner+auto" in solved.stdout and "cache hit" in solved.stdout, solved.stdout
+        assert f"form {form}, contract outer+inner+auto" in solved.stdout and how in solved.stdout, solved.stdout
+    again = ivdesign("gen", "toy.py", cwd=tmp_path, env=own)
+    assert "(solve's default on the whole workspace box): in the cache" in again.stdout, again.stdout
+    regenerated = ivdesign("gen", "toy.py", "--regenerate", cwd=tmp_path, env=own)
+    box_line = next(line for line in regenerated.stdout.splitlines() if line.startswith("  box module"))
+    assert "generating the code" in box_line or "code generated" in box_line, box_line
     helped = " ".join(ivdesign("solve", "--help", cwd=tmp_path).stdout.split())
     assert "Default: best on the check points and segments, best+monotone on the whole workspace box" in helped
 

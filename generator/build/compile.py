@@ -23,7 +23,9 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shlex
 import shutil
+import signal
 import subprocess
 import sys
 import tempfile
@@ -162,6 +164,88 @@ def compile_fixed(cache_dir=None, extra_cflags=()) -> list[Path]:
         shutil.rmtree(scratch, ignore_errors=True)
 
 
+TAPE_SOURCES = ("prims.c", "tape.c")  # what the tape runner links: the primitives and tape.c
+# A process group of its own (so that `close` stops a lane's shell and its compiler together), in this
+# session: a new session would be a new scheduler autogroup on Linux, where `nice` counts for nothing.
+_OWN_GROUP = {"process_group": 0} if sys.version_info >= (3, 11) else {"preexec_fn": os.setpgrp}
+
+
+class FixedInBackground:
+    """The fixed C's missing objects, compiled at the lowest priority (`nice -n 19`) while this process
+    does the sympy work of generating a module: the compilers take the CPU time that the generator leaves
+    idle (its serial stretches) and almost none from it, and the build that follows finds the objects in
+    the object cache. Two lanes of compilers one after the other, the tape runner's units first (--form
+    best measures with them). Nothing is reported from here: a unit that fails (or a missing compiler) is
+    compiled again by the build itself, which reports it as usual. `wait` stores the objects compiled;
+    `close` (also on an error) stops what still runs. Without `nice` and `sh` on the PATH, nothing starts."""
+
+    LANES = (TAPE_SOURCES + ("bookkeeping.c", "refine.c"), ("contract.c", "accuracy.c"))
+
+    def __init__(self, cache_dir=None, extra_cflags=()):
+        self.lanes: list[subprocess.Popen] = []
+        self.objects: list[tuple[str, Path, Path, int]] = []   # (unit, scratch object, cache object, lane)
+        self.scratch: Path | None = None
+        nice, sh = shutil.which("nice"), shutil.which("sh")
+        if nice is None or sh is None:
+            return
+        try:
+            cc, cflags = toolchain(extra_cflags)
+            cache = Path(os.path.abspath(cache_dir if cache_dir is not None else default_cache_dir()))
+            cache.mkdir(parents=True, exist_ok=True)
+            self.scratch = Path(tempfile.mkdtemp(prefix=".build-background-", dir=cache))
+            texts = dict(fixed_units())
+            for lane in self.LANES:
+                steps = []
+                for name in lane:
+                    flags = unit_flags(cflags, texts[name])
+                    obj = _object_path(cache, name, texts[name], cc, flags)
+                    if obj.is_file():
+                        continue
+                    (self.scratch / name).write_text(texts[name])
+                    out = name[:-2] + ".o"
+                    cmd = [*cc, *flags, "-fvisibility=hidden", f"-I{runtime.folder()}", "-c", name, "-o", out + ".part"]
+                    steps.append(" ".join(map(shlex.quote, cmd)) + f" && mv {out}.part {out}")
+                    self.objects.append((name, self.scratch / out, obj, len(self.lanes)))
+                if steps:
+                    self.lanes.append(subprocess.Popen(
+                        [nice, "-n", "19", sh, "-c", "; ".join(steps)], cwd=self.scratch, stdin=subprocess.DEVNULL,
+                        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **_OWN_GROUP))
+        except (OSError, BuildError):  # (the build compiles what is missing, and says why it cannot)
+            self.close()
+
+    def wait(self, names: tuple[str, ...] | None = None) -> None:
+        """Wait for the compilers of the units `names` (default: all, then close), and store each object
+        compiled in the cache (as _compile_object does)."""
+        wanted = [o for o in self.objects if names is None or o[0] in names]
+        try:
+            for _, out, obj, lane in wanted:
+                while not out.is_file() and self.lanes[lane].poll() is None:
+                    time.sleep(0.005)
+                if out.is_file():
+                    obj.parent.mkdir(parents=True, exist_ok=True)
+                    tmp = obj.with_name(f".{obj.name}.{os.getpid()}.bg.tmp")
+                    shutil.copyfile(out, tmp)
+                    os.replace(tmp, obj)
+        except OSError:
+            pass
+        self.objects = [o for o in self.objects if o not in wanted]
+        if names is None:
+            self.close()
+
+    def close(self) -> None:
+        for lane in self.lanes:
+            if lane.poll() is None:
+                try:
+                    os.killpg(lane.pid, signal.SIGKILL)  # (the shell and the compiler it runs)
+                except OSError:
+                    pass
+            lane.wait()
+        self.lanes, self.objects = [], []
+        if self.scratch is not None:
+            shutil.rmtree(self.scratch, ignore_errors=True)
+            self.scratch = None
+
+
 def _link(spec: BuildSpec, scratch: Path, objects: list[Path]) -> Path:
     key_c = scratch / "ivd_key.c"
     key_c.write_text('#include "ivd_api.h"\n' f'const char *ivd_key(void) {{ return "{spec.key}"; }}\n')
@@ -226,9 +310,6 @@ def obtain_spec(spec: BuildSpec, cache: Path) -> tuple[CompiledModule, bool]:
              "name": spec.name, "files": [name for name, _ in spec.units]}, indent=1) + "\n")
         os.replace(scratch, entry)
         return load_module(entry, spec.module_name, spec.key), False
-
-
-TAPE_SOURCES = ("prims.c", "tape.c")  # what the tape runner links: the primitives and tape.c
 
 
 def tape_runner(cache_dir: str | os.PathLike | None = None, extra_cflags=()) -> TapeRunner:

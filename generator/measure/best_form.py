@@ -113,12 +113,10 @@ def _load(path: Path):
         return None
 
 
-def choose(arch, runner, cache: Path | None = None) -> Choice:
-    """The choice for `arch`, its enclosures computed by `runner` (a module, or compile.tape_runner()). With
-    `cache` (a cache folder), the candidates' tapes are kept there (`forms/`), so that after an edit of
-    the numbers only the measurement runs. measured_choice gives both from a cache folder."""
+def candidate_tapes(arch, cache: Path | None = None) -> list[tuple[str, list[int], Tape]]:
+    """_tapes, from the cache folder `cache` (`forms/`) when it has them, and kept there otherwise, so that
+    after an edit of the numbers only the measurement runs."""
     from ..build.signature import candidates_key
-    from ..symbolic.forms import over_budget_rewrites
 
     path = None if cache is None else Path(cache) / "forms" / f"{candidates_key(arch, candidates(arch))[:32]}.npz"
     tapes = None if path is None or not path.is_file() else _load(path)
@@ -126,6 +124,19 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
         tapes = _tapes(arch, cache)
         if path is not None:
             _save(path, tapes)
+    return tapes
+
+
+def choose(arch, runner, cache: Path | None = None) -> Choice:
+    """The choice for `arch`, its enclosures computed by `runner` (a module, or compile.tape_runner()), the
+    candidates' tapes kept in the cache folder `cache` (candidate_tapes). measured_choice gives both from
+    a cache folder."""
+    return _measured(arch, candidate_tapes(arch, cache), runner)
+
+
+def _measured(arch, tapes, runner) -> Choice:
+    from ..symbolic.forms import over_budget_rewrites
+
     rng = np.random.default_rng(SEED)
     lo, hi = (np.vstack(b) for b in zip(*(random_boxes(arch, size, BOXES, rng) for size in SIZES)))
     natural = None
@@ -152,10 +163,15 @@ def choose(arch, runner, cache: Path | None = None) -> Choice:
     return Choice(forms, scores, over_budget_rewrites(arch, arch.constraints, candidates(arch)[1:]))
 
 
-def measured_choice(arch, cache_dir: str | os.PathLike | None = None):
+def measured_choice(arch, cache_dir: str | os.PathLike | None = None, ready=None):
     """--form best's choice for `arch` (`choose`), measured by the tape runner of the cache folder
-    `cache_dir` (default the user's), which keeps the candidates' tapes."""
+    `cache_dir` (default the user's), which keeps the candidates' tapes. `ready()`, when given, is called
+    between the sympy work and the tape runner's first use (the pipeline waits there for the objects
+    compiled in the background)."""
     from ..build.cache import cache_folder
     from ..build.compile import tape_runner
 
-    return choose(arch, tape_runner(cache_dir), cache_folder(cache_dir))
+    tapes = candidate_tapes(arch, cache_folder(cache_dir))
+    if ready is not None:
+        ready()
+    return _measured(arch, tapes, tape_runner(cache_dir))

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from generator.form_option import BOX_FORM, DEFAULT_FORM
 
-from .common import (FORM_HELP, add_file_arguments, compiled_module, cut_text, obtained, parse_box, say, shown,
+from .common import (FORM_HELP, add_file_arguments, cflags, compiled_module, cut_text, obtained, parse_box, say, shown,
                      warn_check_points, warn_pose_outside, warn_wide_epsilon)
 
 
@@ -24,8 +24,9 @@ def add_parser(subparsers) -> None:
     p.add_argument("--build-dir", metavar="DIR", default=None,
                    help="where to write the generated C (default: build/<name>/ under the current folder)")
     p.add_argument("--form", default=None, metavar="FORM",
-                   help=FORM_HELP + f" (as solve --form; default: {DEFAULT_FORM}, and {BOX_FORM} as well for solve's "
-                                    "default on the whole workspace box, so that solve finds both in the cache)")
+                   help=FORM_HELP + f" (as solve --form; default: {DEFAULT_FORM}, solve's default on the check points and "
+                                    f"segments; {BOX_FORM}, its default on the whole workspace box, is built by the "
+                                    "first solve there, or here with --form)")
     p.add_argument("--regenerate", action="store_true",
                    help="generate the C again even when the cache has the module (after changing a file the "
                         "architecture file imports: the cache knows only the file's own bytes)")
@@ -89,9 +90,21 @@ def run_gen(args: argparse.Namespace) -> int:
     for stage, label in (("load", "loading"), ("generate", "generation"), ("compile", "compilation")):
         if stage in got.seconds:
             say(q, f"  {label:14s} {got.seconds[stage]:.2f} s")
-    if args.form is None and module.n_pose:  # solve's default module on the whole workspace box as well
-        box = obtained(args, BOX_FORM, regenerate=args.regenerate)
-        say(q, f"  box module     form {BOX_FORM} (solve's default on the whole workspace box): {box.how}")
+    if args.form is None and module.n_pose:  # solve's default module on the whole workspace box: built when
+        # a solve there first needs it (the forms and J^-1 are in the cache by then: most of the work), so that
+        # a user of the check points or segments does not wait for it; with --regenerate, now (else the
+        # index would give a box solve the module of the file's old helpers)
+        label = f"  box module     form {BOX_FORM} (solve's default on the whole workspace box): "
+        if args.regenerate:
+            say(q, label + obtained(args, BOX_FORM, regenerate=True).how)
+        else:
+            from generator.build.cache import find_cached
+            from generator.model.files import source_digest
+
+            box = find_cached(source_digest(got.file), cache_dir=args.cache_dir, extra_cflags=cflags(args),
+                              form=BOX_FORM)
+            say(q, label + ("in the cache" if box is not None else "built when a solve on the box first needs it "
+                            f"(or now: ivdesign gen {args.file} --form {BOX_FORM})"))
     say(q, f"  total          {time.perf_counter() - start:.2f} s")
     warn_check_points(module, "gen")
     warn_wide_epsilon(module, "gen")
