@@ -50,9 +50,11 @@ class Obtained:
 
 
 def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflags=(), cache_dir=None,
-                  regenerate: bool = False) -> Obtained:
+                  regenerate: bool = False, building=None) -> Obtained:
     """The module of an architecture file in a form (see the module doc). `regenerate` skips both indexes
-    (for a file whose helpers changed: the index knows only the file's own bytes)."""
+    (for a file whose helpers changed: the index knows only the file's own bytes). `building()`, when
+    given, is called once the file's index has no module: the file runs, and the C may be generated and
+    compiled (seconds)."""
     path = resolve(file)
     cache = cache_folder(cache_dir)
     extra_cflags = tuple(extra_cflags)
@@ -63,6 +65,8 @@ def obtain_module(file: str | os.PathLike, form: str = "natural", *, extra_cflag
             return Obtained(module, path, "index", seconds={"load": time.perf_counter() - start})
     from .build.compile import FixedInBackground
 
+    if building is not None:
+        building()
     fixed = FixedInBackground(cache, extra_cflags)  # the fixed C's objects, compiled while sympy works
     try:
         return _generated_module(file, path, form, cache, extra_cflags, regenerate, fixed, start)

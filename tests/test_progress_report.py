@@ -132,3 +132,31 @@ def test_report_steps_caption_and_equal_axes(tiny, monkeypatch, capsys):
         widths = [np.diff(ax.get_xlim3d())[0], np.diff(ax.get_ylim3d())[0], np.diff(ax.get_zlim3d())[0]]
         assert np.allclose(widths, widths[0]) and widths[0] >= 0.6, widths
         assert np.allclose(ax.get_box_aspect(), ax.get_box_aspect()[0])
+
+
+def test_a_module_being_built_is_said_on_a_terminal_and_cleared(tmp_path):
+    """While a command builds a module (seconds of sympy and the compiler, before any other output), one
+    line on a terminal, cleared when the module is there; obtain_module calls for it only when the
+    file's index has no module (never on a cache hit), and nothing is written off a terminal or when quiet."""
+    from generator.pipeline import obtain_module
+    from ivdesign.commands.common import BuildNote
+
+    (tmp_path / "toy.py").write_text("import sympy as sp\nfrom generator import Architecture\na, q = sp.symbols('a q')\n"
+                                     "architecture = Architecture(name='notetoy', design={a: (1, 2)}, epsilon={a: 0.1}, "
+                                     "pose={q: (-1, 1)}, constraints={'c': a * q <= 1})\n")
+    stream = _Terminal()
+    note = BuildNote("toy.py (form best)", stream=stream)
+    obtain_module(tmp_path / "toy.py", "best", cache_dir=tmp_path / "cache", building=note.show)
+    note.clear()
+    shown = stream.getvalue()
+    assert shown.startswith("\rivdesign: loading toy.py (form best) and building its module") and shown.endswith("\r\x1b[K")
+    again = _Terminal()
+    note = BuildNote("toy.py (form best)", stream=again)
+    assert obtain_module(tmp_path / "toy.py", "best", cache_dir=tmp_path / "cache", building=note.show).way == "index"
+    note.clear()
+    assert again.getvalue() == ""
+    for quiet, stream in ((True, _Terminal()), (False, io.StringIO())):
+        note = BuildNote("toy.py", quiet=quiet, stream=stream)
+        note.show()
+        note.clear()
+        assert stream.getvalue() == ""

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 import tempfile
 from pathlib import Path
 
@@ -216,7 +217,38 @@ def obtained(args: argparse.Namespace, form: str | None = None, regenerate: bool
 
     form = form or getattr(args, "form", None) or DEFAULT_FORM
     refuse_other_kind(args.file, "architecture")
-    return obtain_module(args.file, form, extra_cflags=cflags(args), cache_dir=args.cache_dir, regenerate=regenerate)
+    note = BuildNote(f"{args.file} (form {form})", quiet=bool(getattr(args, "quiet", False)))  # (on a terminal)
+    try:
+        return obtain_module(args.file, form, extra_cflags=cflags(args), cache_dir=args.cache_dir,
+                             regenerate=regenerate, building=note.show)
+    finally:
+        note.clear()
+
+
+class BuildNote:
+    """While a command runs an architecture file and builds its module (seconds: sympy, then the C
+    compiler), one line on a terminal's stderr, cleared when that is done (the command's own lines then
+    say how the module was obtained); nothing off a terminal, nor when quiet."""
+
+    def __init__(self, what: str, quiet: bool = False, stream=None):
+        self.what, self.stream, self.shown = what, sys.stderr if stream is None else stream, False
+        try:
+            self.enabled = not quiet and bool(self.stream.isatty())
+        except (AttributeError, ValueError):
+            self.enabled = False
+
+    def show(self) -> None:
+        if self.enabled:
+            self.stream.write(f"\rivdesign: loading {self.what} and building its module if the cache lacks it "
+                              "(sympy, then the C compiler) ...\x1b[K")
+            self.stream.flush()
+            self.shown = True
+
+    def clear(self) -> None:
+        if self.shown:
+            self.stream.write("\r\x1b[K")
+            self.stream.flush()
+            self.shown = False
 
 
 def compiled_module(args: argparse.Namespace, form: str | None = None):
