@@ -14,7 +14,8 @@ $(STAMP): pyproject.toml
 
 # The main job: generate and compile the paper's active wrist, evaluate its constraints on one box pair,
 # then find its feasible design boxes on the 28 check segments at the paper's epsilon, contracting the boxes
-# (the default --contract outer+inner: 10-12 s solving on 2 shared cores on 2026-12-24). --force: the demo
+# (the default --contract outer+inner+auto: 13.6 s solving on 2026-12-25, gen 10 s with an empty module
+# cache: docs/performance.md). --force: the demo
 # may run again on the same clone, replacing its results/active_wrist-segments.npz (solve refuses to
 # replace an existing results file without it).
 demo: $(STAMP)
