@@ -90,7 +90,8 @@ def _generated_module(file, path: Path, form: str, cache: Path, extra_cflags: tu
     if split_form(form)[0] == "best":  # the choice first (cheap when its tapes are cached): it shapes the C
         from .measure.best_form import measured_choice
 
-        choice = measured_choice(arch, cache, ready=lambda: fixed.wait(TAPE_SOURCES))
+        # (the tape runner is linked with the default flags: with others, the background's are not its own)
+        choice = measured_choice(arch, cache, ready=None if extra_cflags else lambda: fixed.wait(TAPE_SOURCES))
     shape = signature.shape_key(arch, shape_form(form, None if choice is None else choice.forms))
     description = dataclasses.replace(describe(arch), shape_key=shape)
     ranges = signature.ranges_key(description)

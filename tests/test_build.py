@@ -7,6 +7,7 @@ import re
 import subprocess
 import sys
 import textwrap
+import time
 from pathlib import Path
 
 import numpy as np
@@ -113,40 +114,77 @@ def _objects(cache: Path) -> dict[str, bytes]:
     return {str(p.relative_to(cache)): p.read_bytes() for p in sorted((cache / "objects").rglob("*.o"))}
 
 
-def test_the_fixed_c_compiled_in_the_background_is_what_the_build_compiles(tmp_path):
+def test_the_fixed_c_compiled_in_the_background_is_what_the_build_compiles(tmp_path, monkeypatch):
     """The objects FixedInBackground stores (while the generator works) are byte for byte those the build
     itself compiles, under the same keys: same compiler, same flags (the interval flags above all), so
-    a module linked from either is the same; nothing is left in the cache but the objects."""
+    a module linked from either is the same; nothing is left in the cache but the objects, and nothing
+    starts (not even a scratch folder) when the cache has them all."""
     from generator.build.compile import FixedInBackground, compile_fixed, fixed_units
 
+    monkeypatch.delenv("IVDESIGN_CFLAGS", raising=False)  # (-g would write each scratch folder's name)
     background = FixedInBackground(tmp_path / "a")
     assert background.lanes, "started: the cache is empty"
-    background.wait()
+    background.wait(patience=120.0)  # (a slow machine: here the objects are what is compared)
     compile_fixed(tmp_path / "b")
     ours, theirs = _objects(tmp_path / "a"), _objects(tmp_path / "b")
     assert len(ours) == len(fixed_units()) and ours == theirs
     assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["objects"]
-    assert not FixedInBackground(tmp_path / "a").lanes, "nothing to compile: nothing started"
+    idle = FixedInBackground(tmp_path / "a")
+    assert not idle.lanes and idle.scratch is None
+    assert sorted(p.name for p in (tmp_path / "a").iterdir()) == ["objects"]
 
 
-def test_the_background_compilers_are_stopped_and_their_failures_reported_by_the_build(tmp_path, monkeypatch):
-    """`close` stops the lanes at once and leaves no scratch folder (an error of the architecture file
-    while they run); a unit that fails in the background is compiled again by the build, whose
-    CompilerError names it, and the failed lanes store nothing."""
+def _live_members(group: int) -> list[int]:
+    """The processes of a process group that are not zombies (Linux's /proc; a zombie waits for init)."""
+    assert Path("/proc/self/stat").is_file(), "needs Linux's /proc"
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[2]) == group and fields[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
+def test_the_background_compilers_are_stopped_and_what_they_miss_the_build_compiles(tmp_path, monkeypatch):
+    """`close` stops each lane's shell and compiler at once (no process of its group is left) and leaves
+    no scratch folder; a lane whose units all fail stores nothing, and the build then compiles them
+    itself; a failure of the build's own is reported by the build (its CompilerError names the unit)."""
     from generator.build.compile import FixedInBackground
     from generator.pipeline import obtain_module
 
     started = FixedInBackground(tmp_path / "stop")
-    lanes = list(started.lanes)
+    groups = [lane.pid for lane in started.lanes]
+    assert len(groups) == 2
+    for _ in range(500):  # until a compiler runs under the shell of the lane of the long units (contract.c)
+        if len(_live_members(groups[1])) >= 2:
+            break
+        time.sleep(0.01)
+    assert len(_live_members(groups[1])) >= 2
     started.close()
-    assert lanes and all(lane.poll() is not None for lane in lanes)
     assert not list((tmp_path / "stop").glob(".build-*"))
+    time.sleep(0.2)
+    assert not [m for g in groups for m in _live_members(g)], "a lane's compiler outlived close"
+    impatient = FixedInBackground(tmp_path / "now")  # (no time to wait: what runs is stopped, not waited for)
+    groups = [lane.pid for lane in impatient.lanes]
+    impatient.wait(patience=0.0)
+    time.sleep(0.2)
+    assert groups and not [m for g in groups for m in _live_members(g)]
+    assert not list((tmp_path / "now").glob(".build-*"))
+    failing = FixedInBackground(tmp_path / "cache", extra_cflags=("-march=nonexistent",))  # refused by the compiler
+    assert failing.lanes
+    failing.wait(patience=120.0)
+    assert not list((tmp_path / "cache").rglob("*.o")) and not list((tmp_path / "cache").glob(".build-*"))
     (tmp_path / "tiny.py").write_text(TINY)
-    monkeypatch.setenv("IVDESIGN_CFLAGS", "-march=nonexistent")   # accepted here, refused by the compiler
+    module = obtain_module(tmp_path / "tiny.py", cache_dir=tmp_path / "cache").module
+    assert module.evaluate(np.array([1.0]), np.array([2.0]), np.array([-1.0]), np.array([0.25])).hi[0, 0] < 0
+    monkeypatch.setenv("IVDESIGN_CFLAGS", "-march=nonexistent")
     with pytest.raises(CompilerError) as info:
-        obtain_module(tmp_path / "tiny.py", cache_dir=tmp_path / "cache")
+        obtain_module(tmp_path / "tiny.py", cache_dir=tmp_path / "other")
     assert "-march=nonexistent" in info.value.command and "nonexistent" in info.value.stderr
-    assert not list((tmp_path / "cache").glob(".build-*")) and not list((tmp_path / "cache").rglob("*.o"))
+    assert not list((tmp_path / "other").glob(".build-*")) and not list((tmp_path / "other").rglob("*.o"))
 
 
 def test_strict_warnings_build_of_the_active_wrist(wrist):

@@ -175,32 +175,44 @@ class FixedInBackground:
     does the sympy work of generating a module: the compilers take the CPU time that the generator leaves
     idle (its serial stretches) and almost none from it, and the build that follows finds the objects in
     the object cache. Two lanes of compilers one after the other, the tape runner's units first (--form
-    best measures with them). Nothing is reported from here: a unit that fails (or a missing compiler) is
-    compiled again by the build itself, which reports it as usual. `wait` stores the objects compiled;
-    `close` (also on an error) stops what still runs. Without `nice` and `sh` on the PATH, nothing starts."""
+    best measures with them). Nothing here is waited for long nor reported: beside other work at the
+    usual priority (a solve on every core) the compilers get almost no CPU, so `wait` gives them a
+    bounded time, stores the objects they finished and, at the end, stops the others; whatever is
+    missing (a unit that failed, a missing compiler) the build compiles itself at the usual priority,
+    and reports as usual. The first wait tells whether they get CPU time: once one ran out of time, the
+    last one does not wait at all. `close` (also on an error) stops what still runs. Without `nice` and
+    `sh` on the PATH, nothing starts."""
 
     LANES = (TAPE_SOURCES + ("bookkeeping.c", "refine.c"), ("contract.c", "accuracy.c"))
+    # seconds given to the compilers: by the first wait (the tape runner's units, compiled while the forms
+    # are found: done by then on an idle core), by the last one after a first wait they met (then they
+    # get CPU time, and the generator's is over), and by a last one without a first
+    FIRST, AFTER_MET, ALONE = 1.0, 30.0, 2.0
 
     def __init__(self, cache_dir=None, extra_cflags=()):
         self.lanes: list[subprocess.Popen] = []
         self.objects: list[tuple[str, Path, Path, int]] = []   # (unit, scratch object, cache object, lane)
         self.scratch: Path | None = None
+        self.starved: bool | None = None  # did a wait run out of time? (None: none has waited yet)
         nice, sh = shutil.which("nice"), shutil.which("sh")
         if nice is None or sh is None:
             return
         try:
             cc, cflags = toolchain(extra_cflags)
             cache = Path(os.path.abspath(cache_dir if cache_dir is not None else default_cache_dir()))
-            cache.mkdir(parents=True, exist_ok=True)
-            self.scratch = Path(tempfile.mkdtemp(prefix=".build-background-", dir=cache))
             texts = dict(fixed_units())
-            for lane in self.LANES:
+            lanes = [list(lane) for lane in self.LANES]
+            lanes[-1] += [name for name in texts if not any(name in lane for lane in self.LANES)]
+            for lane in lanes:
                 steps = []
                 for name in lane:
                     flags = unit_flags(cflags, texts[name])
                     obj = _object_path(cache, name, texts[name], cc, flags)
                     if obj.is_file():
                         continue
+                    if self.scratch is None:
+                        cache.mkdir(parents=True, exist_ok=True)
+                        self.scratch = Path(tempfile.mkdtemp(prefix=".build-background-", dir=cache))
                     (self.scratch / name).write_text(texts[name])
                     out = name[:-2] + ".o"
                     cmd = [*cc, *flags, "-fvisibility=hidden", f"-I{runtime.folder()}", "-c", name, "-o", out + ".part"]
@@ -212,38 +224,69 @@ class FixedInBackground:
                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, **_OWN_GROUP))
         except (OSError, BuildError):  # (the build compiles what is missing, and says why it cannot)
             self.close()
+        except BaseException:
+            self.close()
+            raise
 
-    def wait(self, names: tuple[str, ...] | None = None) -> None:
-        """Wait for the compilers of the units `names` (default: all, then close), and store each object
-        compiled in the cache (as _compile_object does)."""
+    def wait(self, names: tuple[str, ...] | None = None, patience: float | None = None) -> None:
+        """Give the compilers of the units `names` (default: all) up to `patience` seconds (default: as the
+        class says), store each of those objects compiled by then in the cache (as _compile_object does);
+        waiting for all, then stop the rest (the build compiles what is missing)."""
+        if patience is None:
+            patience = (self.FIRST if names is not None else
+                        self.ALONE if self.starved is None else 0.0 if self.starved else self.AFTER_MET)
         wanted = [o for o in self.objects if names is None or o[0] in names]
+        deadline = time.monotonic() + patience
         try:
             for _, out, obj, lane in wanted:
-                while not out.is_file() and self.lanes[lane].poll() is None:
+                while not out.is_file() and self.lanes[lane].poll() is None and time.monotonic() < deadline:
                     time.sleep(0.005)
                 if out.is_file():
                     obj.parent.mkdir(parents=True, exist_ok=True)
                     tmp = obj.with_name(f".{obj.name}.{os.getpid()}.bg.tmp")
                     shutil.copyfile(out, tmp)
                     os.replace(tmp, obj)
+                elif self.lanes[lane].poll() is None:
+                    self.starved = True
         except OSError:
             pass
+        if self.starved is None and wanted:
+            self.starved = False
         self.objects = [o for o in self.objects if o not in wanted]
         if names is None:
             self.close()
 
     def close(self) -> None:
+        """Stop the lanes still running, shells and compilers (SIGTERM, which lets a compiler remove its
+        temporary files, then SIGKILL for what is left after half a second), and remove the scratch folder."""
+        groups = [lane.pid for lane in self.lanes if lane.poll() is None]
+        for group in groups:
+            _signal_group(group, signal.SIGTERM)
+        deadline = time.monotonic() + 0.5
+        while groups and time.monotonic() < deadline:
+            for lane in self.lanes:
+                lane.poll()  # (reaps the shells)
+            groups = [g for g in groups if _signal_group(g, 0)]
+            time.sleep(0.005)
+        for group in groups:
+            _signal_group(group, signal.SIGKILL)
         for lane in self.lanes:
-            if lane.poll() is None:
-                try:
-                    os.killpg(lane.pid, signal.SIGKILL)  # (the shell and the compiler it runs)
-                except OSError:
-                    pass
             lane.wait()
         self.lanes, self.objects = [], []
         if self.scratch is not None:
             shutil.rmtree(self.scratch, ignore_errors=True)
             self.scratch = None
+
+
+def _signal_group(group: int, sig) -> bool:
+    """os.killpg, False when the group has no process left."""
+    try:
+        os.killpg(group, sig)
+    except ProcessLookupError:
+        return False
+    except OSError:
+        pass
+    return True
 
 
 def _link(spec: BuildSpec, scratch: Path, objects: list[Path]) -> Path:

@@ -92,9 +92,11 @@ def _rationalize(expr: sympy.Expr) -> sympy.Expr:
 # Generated rewrites that are identities by their construction, so that no equivalence check is run for
 # them (about 0.25 s of sympy.cancel per constraint of the wrist, most of the time of finding its forms):
 # `rationalized` writes c sqrt(a) - c sqrt(b) as c (a - b) / (sqrt(a) + sqrt(b)), equal wherever both
-# roots are real and not both zero; where both are zero the form is 0/0, undefined, so its pairs are
-# undecided, never wrong (the constraint's own domain guards are evaluated beside a form anyway).
-# tests/test_forms.py holds the construction to the full check on every mechanism it has.
+# roots are real and not both zero, with a - b formed by sympy's addition (exact for integers and
+# rationals; Float coefficients are added in floating point, as every rewrite and the check itself do).
+# Where both roots are zero the form is 0/0: undefined there, where the constraint is 0 (the cancel check
+# accepted the same rewrite). tests/test_forms.py holds the construction to the full check on every
+# mechanism it has.
 BY_CONSTRUCTION = frozenset({"rationalized"})
 
 REWRITES = {

@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import argparse
+import shlex
 import time
 from pathlib import Path
 
@@ -103,8 +104,11 @@ def run_gen(args: argparse.Namespace) -> int:
 
             box = find_cached(source_digest(got.file), cache_dir=args.cache_dir, extra_cflags=cflags(args),
                               form=BOX_FORM)
+            now = ["ivdesign", "gen", str(args.file), "--form", BOX_FORM]
+            now += ["--cache-dir", str(args.cache_dir)] if args.cache_dir else []
+            now += [f"--cflags={args.cflags}"] if getattr(args, "cflags", None) else []
             say(q, label + ("in the cache" if box is not None else "built when a solve on the box first needs it "
-                            f"(or now: ivdesign gen {args.file} --form {BOX_FORM})"))
+                            f"(or now: {shlex.join(now)})"))
     say(q, f"  total          {time.perf_counter() - start:.2f} s")
     warn_check_points(module, "gen")
     warn_wide_epsilon(module, "gen")

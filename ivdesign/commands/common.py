@@ -239,8 +239,12 @@ class BuildNote:
 
     def show(self) -> None:
         if self.enabled:
-            self.stream.write(f"\rivdesign: loading {self.what} and building its module if the cache lacks it "
-                              "(sympy, then the C compiler) ...\x1b[K")
+            import shutil
+
+            text = (f"ivdesign: loading {self.what} and building its module if the cache lacks it (sympy, then "
+                    "the C compiler) ...")
+            columns = shutil.get_terminal_size((100, 24)).columns  # (one screen line: \r clears only that)
+            self.stream.write("\r" + text[:max(columns - 1, 20)] + "\x1b[K")
             self.stream.flush()
             self.shown = True
 
