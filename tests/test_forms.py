@@ -347,3 +347,35 @@ def test_the_rationalized_rewrite_is_an_identity_on_every_mechanism():
                 assert equivalence(c.g, form, symbols, ranges) == "symbolic", (file, c.name)
                 rewritten.append((arch.name, c.name))
     assert {("active_wrist", f"rho{i}_{b}") for i in range(6) for b in ("min", "max")} <= set(rewritten)
+
+
+def test_floating_point_numbers_are_taken_exactly_by_the_normal_form_and_every_rewrite():
+    """A Float in a file is a binary number; the constraint is the function with that exact number. The
+    normal form g = lhs - rhs and every generated rewrite are that function at 60 digits (with Floats
+    kept, sympy adds coefficients in floating point: 0.3 x - 0.1 x would become 0.2 x, a rewrite of
+    sqrt(x + 2y + 3) - sqrt(1e-20 x + 2y + 2) would drop the 1e-20 x of its numerator)."""
+    from fractions import Fraction
+
+    from generator.model.loader import load_architecture  # noqa: F401  (the file's path: Architecture here)
+
+    written = {"scaled": (0.3 * x <= 0.1 * x + 1),
+               "roots": sp.sqrt(x + 2 * y + 3) - sp.sqrt(sp.Float(1e-20) * x + 2 * y + 2) - 0.5}
+    arch = Architecture(name="floats", design={x: (1, 2)}, epsilon={x: 0.1}, pose={y: (0, 1)}, constraints=written)
+    exact = {  # the written numbers as the exact rationals of their doubles, by hand
+        "scaled": lambda a, b: (a * mpmath.mpf(Fraction(0.3).numerator) / Fraction(0.3).denominator
+                                - a * mpmath.mpf(Fraction(0.1).numerator) / Fraction(0.1).denominator - 1),
+        "roots": lambda a, b: (mpmath.sqrt(a + 2 * b + 3) - mpmath.sqrt(mpmath.mpf(Fraction(1e-20).numerator)
+                                                                          / Fraction(1e-20).denominator * a + 2 * b + 2)
+                               - mpmath.mpf(1) / 2)}
+    rng = np.random.default_rng(11)
+    rewritten = set()
+    for c in arch.constraints:
+        for form in candidate_forms(arch, c):
+            f = sp.lambdify([x, y], form.g, "mpmath")
+            rewritten.add((c.name, form.name))
+            with mpmath.workdps(60):
+                for _ in range(20):
+                    a, b = mpmath.mpf(1 + rng.uniform()), mpmath.mpf(rng.uniform())
+                    want = exact[c.name](a, b)
+                    assert abs(f(a, b) - want) <= mpmath.mpf(10) ** -50 * (1 + abs(want)), (c.name, form.name)
+    assert ("roots", "rationalized") in rewritten and ("scaled", "natural") in rewritten

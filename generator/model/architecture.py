@@ -18,7 +18,7 @@ from sympy.core.relational import Relational
 
 from ..errors import ArchitectureError
 from .constants import NotAConstantError, enclose
-from .expressions import NOT_SMOOTH, find_unsupported
+from .expressions import NOT_SMOOTH, exact_numbers, find_unsupported
 
 _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_-]*$")
 _KIND_DESIGN, _KIND_POSE, _KIND_MIXED = "design", "pose", "mixed"
@@ -286,14 +286,14 @@ def _normal_form(name: str, relation: Any) -> tuple[sympy.Expr, bool]:
         if isinstance(relation, (sympy.Eq, sympy.Ne)):
             raise ArchitectureError(f"{relation} is an (in)equality: interval bisection cannot certify "
                                     "it; write it as inequalities (<=, >=, <, >)", item=item)
-        lhs, rhs = relation.lhs, relation.rhs
+        lhs, rhs = exact_numbers(relation.lhs), exact_numbers(relation.rhs)  # (then lhs - rhs is exact)
         if isinstance(relation, (sympy.LessThan, sympy.StrictLessThan)):
             g = lhs - rhs
         else:
             g = rhs - lhs
         return g, isinstance(relation, (sympy.StrictLessThan, sympy.StrictGreaterThan))
     if isinstance(relation, sympy.Expr):
-        return relation, False
+        return exact_numbers(relation), False
     raise ArchitectureError(f"is neither a sympy relational (a <= b) nor an expression (meaning "
                             f"expr <= 0): got {type(relation).__name__} {relation!r}", item=item)
 
@@ -551,7 +551,7 @@ def _check_expression(expr: Any, item: str, design: list[Parameter], pose: list[
     bad = find_unsupported(e)
     if bad is not None:
         raise ArchitectureError(f"{bad[1]}: {bad[0]}", item=item)
-    return e
+    return exact_numbers(e)
 
 
 def _actuators(actuators: Any, design: list[Parameter], pose: list[Parameter]) -> list[sympy.Expr]:

@@ -6,6 +6,10 @@ interval code, and of what has no derivative everywhere.
   (`SUPPORTED`).
 - NOT_SMOOTH: the functions whose derivative formula does not prove differentiability where they are
   defined.
+- `exact_numbers`: an expression with each floating-point number (sympy Float, a Python float in the file)
+  replaced by the exact rational it is, so that the normal form, the rewrites and the derivatives do
+  their arithmetic exactly: with Floats, sympy adds and multiplies coefficients in floating point (a
+  rewrite that merges 1.0 x and 1e-20 x would be a slightly different function than the constraint).
 
 The architecture checks its expressions against these on construction (a located error before any code is
 generated); lowering, the analyses and the schedule use the same definitions.
@@ -102,3 +106,12 @@ def _first_unsupported(node: sympy.Basic, seen: dict, constant: dict) -> tuple[s
                 break
     seen[node] = found
     return found
+
+
+def exact_numbers(expr: sympy.Expr) -> sympy.Expr:
+    """expr with every sympy Float replaced by the exact rational of its binary value (a Float is a binary
+    number of its precision: 0.1 is 3602879701896397 / 2**55), the function unchanged; the lowering
+    encloses those rationals outward, as it does the Floats."""
+    floats = expr.atoms(sympy.Float)
+    return expr.xreplace({f: sympy.Rational(f) for f in floats}) if floats else expr
+
