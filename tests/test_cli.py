@@ -65,9 +65,9 @@ def test_gen_builds_the_points_module_and_the_first_box_solve_the_box_module(tmp
                           env=own)
         assert solved.returncode == 0, solved.stderr
         assert f"form {form}, contract outer+inner+auto" in solved.stdout and how in solved.stdout, solved.stdout
-    elsewhere = ivdesign("gen", "toy.py", "--cache-dir", "other cache", "--cflags=-march=x86-64", cwd=tmp_path)
+    elsewhere = ivdesign("gen", "toy.py", "--cache-dir", "other cache", "--cflags=-Wall", cwd=tmp_path)
     assert ("(or now: ivdesign gen toy.py --form best+monotone --cache-dir 'other cache' "
-            "--cflags=-march=x86-64)") in elsewhere.stdout, elsewhere.stdout + elsewhere.stderr
+            "--cflags=-Wall)") in elsewhere.stdout, elsewhere.stdout + elsewhere.stderr
     again = ivdesign("gen", "toy.py", cwd=tmp_path, env=own)
     assert "(solve's default on the whole workspace box): in the cache" in again.stdout, again.stdout
     regenerated = ivdesign("gen", "toy.py", "--regenerate", cwd=tmp_path, env=own)
