@@ -124,13 +124,24 @@ def _compile_object(cache: Path, scratch: Path, file_name: str, text: str, cc, c
     source = scratch / file_name
     source.write_text(text)
     out = scratch / (file_name[:-2] + ".o")
-    _run(list(cc) + list(cflags) + ["-fvisibility=hidden", f"-I{runtime.folder()}", "-c", source.name, "-o", out.name],
-         scratch, source)
+    _run(_compile_command(cc, cflags, source.name, out.name), scratch, source)
+    _store_object(out, obj)
+    return obj
+
+
+def _compile_command(cc, cflags, source: str, out: str) -> list[str]:
+    """The command compiling one unit `source` (a name in the current folder) into `out`, with the unit's
+    flags (unit_flags): the build's and the background's (FixedInBackground) alike."""
+    return [*cc, *cflags, "-fvisibility=hidden", f"-I{runtime.folder()}", "-c", source, "-o", out]
+
+
+def _store_object(out: Path, obj: Path) -> None:
+    """The object `out` into the object cache at `obj`, by a temporary name and one rename (so that
+    concurrent builds may share objects)."""
     obj.parent.mkdir(parents=True, exist_ok=True)
     tmp = obj.with_name(f".{obj.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     shutil.copyfile(out, tmp)
     os.replace(tmp, obj)
-    return obj
 
 
 def compile_units(cache: Path, scratch: Path, units: list[tuple[str, str]], cc, cflags, jobs: int | None = None) -> list[Path]:
@@ -215,7 +226,7 @@ class FixedInBackground:
                         self.scratch = Path(tempfile.mkdtemp(prefix=".build-background-", dir=cache))
                     (self.scratch / name).write_text(texts[name])
                     out = name[:-2] + ".o"
-                    cmd = [*cc, *flags, "-fvisibility=hidden", f"-I{runtime.folder()}", "-c", name, "-o", out + ".part"]
+                    cmd = _compile_command(cc, flags, name, out + ".part")
                     steps.append(" ".join(map(shlex.quote, cmd)) + f" && mv {out}.part {out}")
                     self.objects.append((name, self.scratch / out, obj, len(self.lanes)))
                 if steps:
@@ -230,7 +241,7 @@ class FixedInBackground:
 
     def wait(self, names: tuple[str, ...] | None = None, patience: float | None = None) -> None:
         """Give the compilers of the units `names` (default: all) up to `patience` seconds (default: as the
-        class says), store each of those objects compiled by then in the cache (as _compile_object does);
+        class says), store each of those objects compiled by then in the cache;
         waiting for all, then stop the rest (the build compiles what is missing)."""
         if patience is None:
             patience = (self.FIRST if names is not None else
@@ -242,10 +253,7 @@ class FixedInBackground:
                 while not out.is_file() and self.lanes[lane].poll() is None and time.monotonic() < deadline:
                     time.sleep(0.005)
                 if out.is_file():
-                    obj.parent.mkdir(parents=True, exist_ok=True)
-                    tmp = obj.with_name(f".{obj.name}.{os.getpid()}.bg.tmp")
-                    shutil.copyfile(out, tmp)
-                    os.replace(tmp, obj)
+                    _store_object(out, obj)
                 elif self.lanes[lane].poll() is None:
                     self.starved = True
         except OSError:
